@@ -20,8 +20,9 @@
   <exec_depend>trajectory_msgs</exec_depend>
   <exec_depend>rcl_interfaces</exec_depend>
   <exec_depend>ament_index_python</exec_depend>
-  <!-- The numerical Python dependencies (numpy, scipy, proxsuite, pin, mujoco, ...) are
-       pinned in requirements.lock and installed with pip. -->
+  <!-- The numerical Python dependencies (numpy, scipy, proxsuite, pin, mujoco, ...) and the
+       MCAP writer of recorder_node (mcap) are pinned in requirements.lock and installed
+       with pip. -->
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
 

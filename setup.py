@@ -25,6 +25,7 @@ setup(
         "console_scripts": [
             "closedloop-walking = closedloop_walking.cli:main",
             "mpc_node = closedloop_walking.nodes.mpc_node:main",
+            "recorder_node = closedloop_walking.nodes.recorder_node:main",
         ],
     },
 )
