@@ -3,8 +3,8 @@
 ``mpc``: one IS-MPC update (vector updates + solve, constant blocks already built, warm
 started), replayed on the inputs recorded from a closed-loop pendulum walk.
 ``force_distribution``: one double-support update of (57)-(59) on the same walk.
-``feasibility``: one update of the Sec. IV solver on the same walk with the DCM pushed 3 cm
-forward (so that the four QPs run); the feasible fast path is reported apart.
+``feasibility``: one update of the Sec. IV solver on the same walk with the DCM moved 3-6 cm
+in a random direction (timed when the four QPs run); the feasible fast path apart.
 """
 
 from __future__ import annotations
@@ -100,29 +100,34 @@ def bench_force_distribution(robot, repeat: int = 3) -> dict:
     }
 
 
-def bench_feasibility(robot, repeat: int = 3, push_m: float = 0.03) -> dict:
+def bench_feasibility(robot, repeat: int = 3, push_m: tuple[float, float] = (0.03, 0.06)) -> dict:
     """Replay the recorded walk through the feasibility solver: timed with the measured DCM
-    (feasible: no QP) and with the DCM 3 cm ahead (the four BCD QPs)."""
+    (feasible: no QP) and with the DCM moved 3-6 cm in a seeded random direction (timed
+    when the four BCD QPs run, i.e. when the plan had to change)."""
     from closedloop_walking.core.feasibility import FeasibilitySolver
 
     solver = FeasibilitySolver(robot.omega_per_s, robot.feet, robot.steps)
-    inputs = [
-        (state, plan) for state, plan in record_mpc_inputs(robot)
-        if not plan.is_standing_plan and state.t_s < plan.end_s
-    ]  # fmt: skip
-    pushed, feasible = [], []
+    rng = np.random.default_rng(0)
+    inputs = []
+    for state, plan in record_mpc_inputs(robot):
+        if plan.is_standing_plan or state.t_s >= plan.end_s:
+            continue
+        dcm = state.com_xy_m + state.com_velocity_xy_mps / robot.omega_per_s
+        angle = rng.uniform(0.0, 2.0 * np.pi)
+        pushed = dcm + rng.uniform(*push_m) * np.array([np.cos(angle), np.sin(angle)])
+        inputs.append((state.t_s, plan, dcm, pushed))
+    pushed_ms, feasible_ms = [], []
     for _ in range(repeat):
-        for state, plan in inputs:
-            dcm = state.com_xy_m + state.com_velocity_xy_mps / robot.omega_per_s
-            for offset, samples in ((0.0, feasible), (push_m, pushed)):
+        for t_s, plan, dcm, pushed in inputs:
+            for point, samples, changes in ((dcm, feasible_ms, False), (pushed, pushed_ms, True)):
                 start = time.perf_counter()
-                result = solver.solve(plan, state.t_s, dcm + np.array([offset, 0.0]))
+                result = solver.solve(plan, t_s, point)
                 elapsed_ms = 1e3 * (time.perf_counter() - start)
-                if result.changed == (offset > 0.0):
+                if result.changed == changes:
                     samples.append(elapsed_ms)
-    return _timings("feasibility", robot, pushed) | {
-        "feasible_input_median_ms": float(np.median(feasible)),
-        "feasible_input_samples": len(feasible),
+    return _timings("feasibility", robot, pushed_ms) | {
+        "feasible_input_median_ms": float(np.median(feasible_ms)),
+        "feasible_input_samples": len(feasible_ms),
     }
 
 

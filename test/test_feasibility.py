@@ -726,8 +726,7 @@ def test_solve_time_of_the_four_qps(record_property):
     for key, value in medians.items():
         record_property(f"median_ms_{key.replace(' ', '_')}", value)
     print(f"\nfeasibility solve median: four QPs {medians['four QPs']:.3f} ms, feasible input "
-          f"{medians['feasible']:.3f} ms, over {len(inputs)} inputs x 3; cold retries "
-          f"{s.cold_retries}")  # fmt: skip
+          f"{medians['feasible']:.3f} ms, over {len(inputs)} inputs x 3")  # fmt: skip
 
 
 @pytest.mark.parametrize("k", [2, 3])

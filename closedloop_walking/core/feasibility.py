@@ -52,13 +52,15 @@ penalty: no slack when the push can be absorbed, which the IS-MPC needs).
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass, field, replace
+from functools import cached_property
 
 import numpy as np
 
 from closedloop_walking.core.errors import InvalidInputError, require_finite
 from closedloop_walking.core.footsteps import Foot, Footstep, FootstepPlan, SolePose, mean_angle
-from closedloop_walking.core.qp import DenseQp, InfeasibleQpError, QpProblem
+from closedloop_walking.core.qp import ActiveSetQp, InfeasibleQpError, QpProblem
 from closedloop_walking.core.zmp_constraints import kinematic_bounds
 from closedloop_walking.core.zmp_dynamics import ZmpModel
 
@@ -68,8 +70,6 @@ _MIN_REMAINING_S = 1e-6  # the current phase ends after t⁰, so the new plan ke
 _TOL_M = 1e-5  # region and slack tolerance [m] (the timings QP linearizes the DS pieces)
 _TOL_S = 1e-9  # duration tolerance [s]
 _KIN_TOL_M = 1e-6  # kinematic tolerance [m] (the QPs meet their bounds within 1e-7)
-_WARM_MAX_ITER = 30  # warm-started QPs that need more are retried cold
-_COLD_MAX_ITER = 200
 _ROW_SCALE = 1e3  # (44) rows scaled: their multipliers, ~ w_1 + 2 w_s s, become O(10)
 _ACTIVE_TOL = 1e-6  # a bound counts as active within this [m] or [s]
 # T of the step weight of (52) floored at this [s]: K_s^i ∝ 1/(1 − e^{−ω T̂_i})² diverges when
@@ -262,10 +262,11 @@ class FeasibilityResult:
     ``plan`` is the input object itself when it was already feasible (``changed`` false).
     ``costs``: the exact cost (51) after each of the four QPs (empty when unchanged);
     ``step_fractions``: the part of each QP's step that was kept (1: all of it, 0: none);
-    ``failed_qps``: QPs (0-3) that the solver could not solve, warm or cold (their block
+    ``failed_qps``: QPs (0-3) that the solver could not solve (their block
     kept the previous point).
     ``slack_m``: per row of (44), how far the DCM stays outside ``region_after`` [m];
-    ``feasible``: the DCM is inside ``region_after``.
+    ``feasible``: the DCM is inside ``region_after``; ``active``: the constraints at their
+    limits, found on first access (a diagnostic the control loop does not need each Δt).
     """
 
     plan: FootstepPlan
@@ -274,34 +275,24 @@ class FeasibilityResult:
     region_before: FeasibilityRegion
     region_after: FeasibilityRegion
     slack_m: np.ndarray
-    active: ActiveConstraints
     costs: tuple[float, ...]
     step_fractions: tuple[float, ...]
     failed_qps: tuple[int, ...] = ()
+    _find_active: Callable[[], ActiveConstraints] | None = field(default=None, repr=False)
 
-
-class _FeasibleQp(DenseQp):
-    """A DenseQp for QPs that are feasible by construction (slack on (44), consistent boxes
-    and duration bounds): proxsuite's primal infeasibility test is switched off. Warm-started
-    from the duals of another problem, it declared 80 of 131 such QPs infeasible within two
-    iterations in a walking benchmark; with ``eps_primal_inf`` = 1e-12, 125 solve warm. The
-    others do not converge warm (hundreds of iterations): a warm solve is cut at
-    ``max_iter`` (a cold one takes about 20) and retried cold."""
-
-    def __init__(self, n: int, n_in: int, max_iter: int):
-        super().__init__(n, 0, n_in, max_iter=max_iter)
-        self._qp.settings.eps_primal_inf = 1e-12
-
-    def limit(self, max_iter: int) -> None:
-        """Iteration cap of the next solves."""
-        self._qp.settings.max_iter = self._qp.settings.max_iter_in = max_iter
+    @cached_property
+    def active(self) -> ActiveConstraints:
+        """Stability rows with slack, (29) and (48) bounds met within 1 µm / 1 µs."""
+        if self._find_active is None:
+            return ActiveConstraints((), (), ())
+        return self._find_active()
 
 
 @dataclass
 class _Workspace:
-    """One QP size: a warm-started DenseQp and its matrices (constant blocks filled once)."""
+    """One QP size: its solver and matrices (constant blocks filled once)."""
 
-    qp: DenseQp
+    qp: ActiveSetQp
     h: np.ndarray
     g: np.ndarray
     a: np.ndarray
@@ -351,7 +342,7 @@ class FeasibilitySolver:
     gives the ZMP rectangle dx × dy, the sole and s_y. ``steps``
     (:class:`~closedloop_walking.core.config.StepConfig`) gives the kinematic box (29)-(31)
     and the duration bounds (48). QP workspaces, with their constant blocks, are built once
-    per problem size and warm-started.
+    per problem size.
     """
 
     def __init__(self, omega_per_s: float, feet, steps, params: FeasibilityParams | None = None):
@@ -368,7 +359,6 @@ class FeasibilitySolver:
         self._kinematic = {foot: kinematic_bounds(foot, *self.box) for foot in Foot}
         self._workspaces: dict = {}
         self._cost_cache: tuple | None = None  # (θ, problem, parts of (51) fixed by θ)
-        self.cold_retries = 0  # warm-started QPs that had to be solved again from cold
 
     # ------------------------------------------------------------------ region
     def region(self, plan: FootstepPlan, t_s: float) -> FeasibilityRegion:
@@ -581,12 +571,11 @@ class FeasibilitySolver:
         return np.maximum(1.0 - td / np.concatenate([[1.0], td[:-1]]), problem.f_min)
 
     def _workspace(self, key, n_var: int, n_in: int, init=None) -> _Workspace:
-        """DenseQp and matrices of one QP of the BCD (its stage 0-3 and size), constant blocks
-        filled once; each of the four keeps its own warm start, from the same QP of the
-        previous update."""
+        """Solver and matrices of one QP of the BCD (its stage 0-3 and size), constant blocks
+        filled once."""
         if key not in self._workspaces:
             ws = _Workspace(
-                qp=_FeasibleQp(n_var, n_in, _WARM_MAX_ITER), h=np.zeros((n_var, n_var)),
+                qp=ActiveSetQp(), h=np.zeros((n_var, n_var)),
                 g=np.zeros(n_var),
                 a=np.zeros((0, n_var)), b=np.zeros(0), c=np.zeros((n_in, n_var)),
                 lower=np.full(n_in, -_INF), upper=np.full(n_in, _INF),
@@ -601,27 +590,10 @@ class FeasibilitySolver:
         return self._workspaces[key]
 
     def _solve(self, ws: _Workspace, name: str) -> np.ndarray:
-        """Warm-started solve, checked; once more from a cold start if it fails or if its
-        slack is not the least that its (44) row needs (then it is not the optimum).
-
-        The check catches a warm start that proxsuite accepts without iterating: when only
-        the DCM changed since the previous solve of this workspace, the previous point
-        still has zero primal and dual residuals, with multipliers on rows that are no
-        longer active (complementarity, which proxsuite does not check, fails). A failed
-        DenseQp also keeps the scaling of its first problem; a fresh one starts over.
-        """
-        problem = QpProblem(ws.h, ws.g, ws.a, ws.b, ws.c, ws.lower, ws.upper)
-        try:
-            x = ws.qp.solve(problem, name)
-            if _least_slack(ws, x):
-                return x
-        except InfeasibleQpError:
-            pass
-        self.cold_retries += 1
-        ws.qp = _FeasibleQp(len(ws.g), len(ws.lower), _COLD_MAX_ITER)
-        x = ws.qp.solve(problem, name)
-        ws.qp.limit(_WARM_MAX_ITER)  # the next updates warm-start from this solution
-        return x
+        """The exact optimum of one QP (a dual active-set method: the QPs mix slack weights
+        of 1e6 with timing weights of 1e-4, which proxsuite's proximal iterations took up to
+        thousands of iterations to resolve, warm or cold)."""
+        return ws.qp.solve(QpProblem(ws.h, ws.g, ws.a, ws.b, ws.c, ws.lower, ws.upper), name)
 
     def _positions_qp(self, problem: _Problem, theta: np.ndarray, stage: int) -> np.ndarray:
         """Step positions with the times fixed (Sec. IV-D, QPs 1 and 3).
@@ -734,7 +706,7 @@ class FeasibilitySolver:
         """The plan with every future duration clamped into (48) by a forward pass (the
         current phase ending after t⁰); the same object when nothing needs it."""
         phase, c = _locate(plan, t0)
-        if phase in ("standing", "final"):
+        if phase in ("standing", "final") or self._durations_hold(plan, phase, c):
             return plan
         steps, last = plan.steps, len(plan.steps) - 1
         times = {(i, k): (s.t_ds_s if k == "ds" else s.t_s_s)
@@ -772,6 +744,21 @@ class FeasibilitySolver:
         return replace(plan, steps=tuple(
             replace(s, t_ds_s=new[(i, "ds")], t_s_s=new[(i, "s")]) for i, s in enumerate(steps)
         ))  # fmt: skip
+
+    def _durations_hold(self, plan: FootstepPlan, phase: str, c: int) -> bool:
+        """Whether every duration that :meth:`_repair` would clamp is inside (48), within half
+        its tolerance (then the forward pass, which also bounds a double support by the step
+        bounds less the single support's, would change nothing)."""
+        t_ds, t_s = plan.phase_times()
+        before = np.concatenate([[plan.start_s if plan.starts_from_stance else np.nan], t_s[:-1]])
+        first_ds = c if phase == "double" else c + 1
+        ds = (t_ds - before)[first_ds:]
+        ss, step = (t_s - t_ds)[c:-1], (t_s - before)[c:-1]
+        if c == 0 and not plan.starts_from_stance:
+            ds, step = ds[~np.isnan(ds)], step[1:]  # nothing before the first step
+        tol = 0.5 * _TOL_S
+        spans = zip((ds, ss, step), (self.bounds[p] for p in _PHASES), strict=True)
+        return all(bool(np.all((d >= lo - tol) & (d <= hi + tol))) for d, (lo, hi) in spans)
 
     def _step_offsets(self, plan: FootstepPlan) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """R(ψ^{i−1})ᵀ (p^i − p^{i−1}) for steps i = 1..S−1, and its bounds (29)-(31) [m]."""
@@ -827,7 +814,7 @@ class FeasibilitySolver:
             region_before=before,
             region_after=after,
             slack_m=slack,
-            active=self._active(new_plan, t0, slack),
+            _find_active=lambda: self._active(new_plan, t0, slack),
             costs=costs,
             step_fractions=fractions,
             failed_qps=failed,
@@ -948,33 +935,31 @@ def _time_expressions(chain: _Chain, plan: FootstepPlan, timing_steps: int, boun
     """Free: the end of the current phase and the phase ends of the next ``timing_steps``
     steps. Later phase ends keep their durations after the last free one (rigid tail).
     Earlier ones are past and stay."""
-    steps, c, last = plan.steps, chain.support, len(plan.steps) - 1
+    c, last = chain.support, len(plan.steps) - 1
     keys = ([(c, "ds")] if chain.phase == "double" else []) + [(c, "s")]
-    keys += [(i, k) for i in range(c + 1, last + 1) for k in ("ds", "s")]
-    keys = [key for key in keys if key != (last, "s")]
-    n_free = sum(1 for i, _ in keys if i <= c + timing_steps)
-    chain.var_keys = tuple(keys[:n_free])
-    n, v = len(steps), n_free
-    chain.ds_c = np.array([s.t_ds_s for s in steps], dtype=float)
-    chain.s_c = np.array([s.t_s_s for s in steps], dtype=float)
-    chain.ds_a, chain.s_a = np.zeros((n, v)), np.zeros((n, v))
+    keys += [(i, k) for i in range(c + 1, min(last, c + timing_steps) + 1) for k in ("ds", "s")]
+    chain.var_keys = tuple(key for key in keys if key != (last, "s"))
+    v = len(chain.var_keys)
+    chain.ds_c, chain.s_c = plan.phase_times()
+    chain.ds_a, chain.s_a = np.zeros((last + 1, v)), np.zeros((last + 1, v))
+    i_a, k_a = chain.var_keys[-1]
+    anchor_s = float(chain.ds_c[i_a] if k_a == "ds" else chain.s_c[i_a])
+    # times of the steps up to the last free one, as _time_bounds reads them: past times,
+    # variable indices, and the last contact's derived single support end
     chain.roles = {(i, k): float(chain.ds_c[i] if k == "ds" else chain.s_c[i])
-                   for i in range(n) for k in ("ds", "s")}  # fmt: skip
+                   for i in range(i_a + 1) for k in ("ds", "s")}  # fmt: skip
     chain.roles[(-1, "s")] = float(plan.start_s) if plan.starts_from_stance else None
-    anchor = v - 1
-    i_a, k_a = chain.var_keys[anchor]
-    anchor_s = steps[i_a].t_ds_s if k_a == "ds" else steps[i_a].t_s_s
-    for index, key in enumerate(keys):
-        i, kind = key
+    for index, (i, kind) in enumerate(chain.var_keys):
         const, coef = (chain.ds_c, chain.ds_a) if kind == "ds" else (chain.s_c, chain.s_a)
-        if index < n_free:
-            const[i], coef[i, index] = 0.0, 1.0
-            chain.roles[key] = index
-        else:  # rigid tail: the reference time minus the last free one's
-            const[i] = const[i] - anchor_s
-            coef[i, anchor] = 1.0
-            chain.roles[key] = "tail"
-    held = 0.0 if plan.ends_standing else steps[-1].t_s_s - steps[-1].t_ds_s
+        const[i], coef[i, index] = 0.0, 1.0
+        chain.roles[(i, kind)] = index
+    first_tail = c + timing_steps + 1  # rigid tail: the reference time minus the last free one's
+    if first_tail <= last:
+        chain.ds_c[first_tail:] -= anchor_s
+        chain.ds_a[first_tail:, v - 1] = 1.0
+        chain.s_c[first_tail:last] -= anchor_s
+        chain.s_a[first_tail:last, v - 1] = 1.0
+    held = 0.0 if plan.ends_standing else plan.steps[-1].t_s_s - plan.steps[-1].t_ds_s
     chain.s_c[-1], chain.s_a[-1] = chain.ds_c[-1] + held, chain.ds_a[-1]
     chain.roles[(last, "s")] = "derived"
     _time_bounds(chain, plan, bounds, omega)
@@ -985,7 +970,7 @@ def _time_bounds(chain: _Chain, plan: FootstepPlan, bounds, omega: float) -> Non
     free end, a free start a pair; no free time before t⁰ (μ <= 1 of (51))."""
     chain.box = [[chain.t0 + _MIN_REMAINING_S, math.inf] for _ in range(chain.n_vars)]
     chain.pairs = []
-    for _, _, start, end, (lo, hi) in _durations(plan, bounds):
+    for _, _, start, end, (lo, hi) in _durations(plan, bounds, chain.var_keys[-1][0]):
         a, b = chain.roles.get(start), chain.roles.get(end)
         if not isinstance(b, int):
             continue  # past, or inside the rigid tail (constant durations)
@@ -1094,13 +1079,13 @@ def _previous_pose(plan: FootstepPlan, c: int) -> SolePose:
     return plan.steps[c - 1].pose
 
 
-def _durations(plan: FootstepPlan, bounds: dict):
-    """(step, phase, start key, end key, (min, max)) of every duration bounded by (48); key
-    (−1, "s") is the plan's start. The last contact has no single support (it is the final
-    stance, or held)."""
+def _durations(plan: FootstepPlan, bounds: dict, until: int | None = None):
+    """(step, phase, start key, end key, (min, max)) of every duration bounded by (48), of
+    steps up to ``until`` (all by default); key (−1, "s") is the plan's start. The last
+    contact has no single support (it is the final stance, or held)."""
     last = len(plan.steps) - 1
     out = []
-    for i in range(last + 1):
+    for i in range(min(last, last if until is None else until) + 1):
         before = (i - 1, "s") if i > 0 or plan.starts_from_stance else None
         if before is not None:
             out.append((i, "double_support", before, (i, "ds"), bounds["double_support"]))
@@ -1109,13 +1094,6 @@ def _durations(plan: FootstepPlan, bounds: dict):
             if before is not None:
                 out.append((i, "step", before, (i, "s"), bounds["step"]))
     return out
-
-
-def _least_slack(ws: _Workspace, x: np.ndarray) -> bool:
-    """Whether each slack s_r is max(0, l_r − C_r x), the least its row of (44) needs: at the
-    optimum of w_s ‖s‖² + ..., 2 w_s s_r is the row's multiplier, zero if it is inactive."""
-    needed = np.maximum(ws.lower[:4] - ws.c[:4, :-4] @ x[:-4], 0.0) / _ROW_SCALE
-    return bool(np.all(np.abs(x[-4:] - needed) <= 1e-7 + 1e-6 * needed))
 
 
 def _timing_rows(ws: _Workspace, v: int) -> None:

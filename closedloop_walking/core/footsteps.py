@@ -173,8 +173,25 @@ class FootstepPlan:
         return np.array(rows)
 
     def points_yaw(self) -> np.ndarray:
+        """Yaws of every plan point, shape (n_points,) [rad] (a copy)."""
+        return self._points_yaw.copy()
+
+    @cached_property
+    def _points_yaw(self) -> np.ndarray:
         yaws = [self.stance.left.yaw_rad, self.stance.right.yaw_rad]
         return np.array(yaws + [s.pose.yaw_rad for s in self.steps])
+
+    def phase_times(self) -> tuple[np.ndarray, np.ndarray]:
+        """(t_ds^i, t_s^i) of every step, two arrays of shape (S,) [s] (copies)."""
+        t_ds, t_s = self._phase_times
+        return t_ds.copy(), t_s.copy()
+
+    @cached_property
+    def _phase_times(self) -> tuple[np.ndarray, np.ndarray]:
+        return (
+            np.array([s.t_ds_s for s in self.steps], dtype=float),
+            np.array([s.t_s_s for s in self.steps], dtype=float),
+        )
 
     def with_step_positions(self, first_step: int, xy: np.ndarray) -> FootstepPlan:
         """The plan with steps ``first_step, first_step+1, ...`` moved to rows of ``xy``."""

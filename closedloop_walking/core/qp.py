@@ -115,3 +115,42 @@ class DenseQp:
     @property
     def last_iterations(self) -> int:
         return int(self._qp.results.info.iter)
+
+
+class ActiveSetQp:
+    """DAQP's dual active-set method for small, strictly convex QPs (``H`` positive definite).
+
+    An active-set method ends on the exact optimum of its final working set (no tolerance
+    trade-off, no iteration cap to tune) and is a pure function of the problem: the same QP
+    gives the same bits in any process. For the feasibility solver's QPs (up to ~50
+    variables, slack weights 1e6 next to timing weights 1e-4) it takes ~25 µs where
+    proxsuite's proximal method took from 0.1 ms to 100 ms, warm or cold.
+    """
+
+    _DAQP_INF = 1e30
+    _EQUALITY = 5  # DAQP's sense flag of an equality row
+    _OPTIMAL = (1, 2)  # optimal, soft optimal
+
+    def __init__(self, iter_limit: int = 1000):
+        self.iter_limit = iter_limit
+        self.last_iterations = 0
+
+    def solve(self, problem: QpProblem, name: str = "QP") -> np.ndarray:
+        """Solve ``problem``; raise :class:`InfeasibleQpError` unless DAQP reports it optimal."""
+        import daqp  # noqa: PLC0415 - only the solvers that use it pay for the import
+
+        p = problem
+        rows = np.vstack([p.A, p.C]) if len(p.b) else p.C
+        upper = np.concatenate([p.b, np.minimum(p.u, self._DAQP_INF)])
+        lower = np.concatenate([p.b, np.maximum(p.l, -self._DAQP_INF)])
+        sense = np.zeros(len(upper), dtype=np.int32)
+        sense[: len(p.b)] = self._EQUALITY
+        x, _, flag, info = daqp.solve(
+            p.H, p.g, np.ascontiguousarray(rows), upper, lower, sense, iter_limit=self.iter_limit
+        )
+        self.last_iterations = int(info["iterations"])
+        x = np.asarray(x, dtype=float)
+        if flag not in self._OPTIMAL or not np.isfinite(x).all():
+            residual = p.residual(x) if np.isfinite(x).all() else float("inf")
+            raise InfeasibleQpError(f"{name} failed", p, f"DAQP exit flag {flag}", residual)
+        return x
