@@ -394,9 +394,54 @@ class StabilizerConfig(_Section):
         )
 
 
+def _names(key: str, value: object) -> tuple[str, ...]:
+    """A list of non-empty names (a YAML list of strings, a ROS string array) as a tuple."""
+    if isinstance(value, str) or not isinstance(value, (list, tuple)):
+        raise ConfigError(key, f"expected a list of names, got {_describe(value)}")
+    for item in value:
+        if not isinstance(item, str) or not item.strip():
+            raise ConfigError(key, f"expected non-empty names, got {_describe(item)}")
+    if len(set(value)) != len(value):
+        raise ConfigError(key, "names must be unique")
+    return tuple(value)
+
+
+def _vector3(key: str, value: object) -> tuple[float, float, float]:
+    """Three finite numbers (a position [m]) as a tuple of floats."""
+    if not isinstance(value, (list, tuple)) or len(value) != 3:
+        raise ConfigError(key, f"expected a list of 3 numbers, got {_describe(value)}")
+    return tuple(_coerce(key, float, item) for item in value)  # type: ignore[return-value]
+
+
+def _joint_values(key: str, value: object) -> tuple[tuple[str, float], ...]:
+    """A mapping joint name → number, kept as ``((name, value), ...)`` in file order.
+
+    A tuple of pairs rather than a dict keeps the frozen configuration hashable.
+    """
+    if isinstance(value, tuple) and all(isinstance(pair, tuple) for pair in value):
+        value = dict(value)
+    if not isinstance(value, dict):
+        raise ConfigError(key, f"expected a mapping joint -> number, got {_describe(value)}")
+    return tuple((str(name), _coerce(f"{key}.{name}", float, v)) for name, v in value.items())
+
+
+MODEL_FORMATS = ("urdf", "mjcf")
+"""Model file formats the simulation builds from (``model.format``)."""
+
+
 @dataclass(frozen=True)
 class ModelConfig(_Section):
-    """Which packaged robot description the simulation uses for this robot."""
+    """The robot's model file and how the simulation turns it into a walking robot.
+
+    ``description`` names the installed package that ships the model and ``file`` the model
+    file inside that package's data directory (see
+    :mod:`closedloop_walking.core.robot_description`); ``--robot-file PATH`` replaces both.
+    Body names are those of the model file. The sole frame of a foot is the frame of its foot
+    body translated by ``*_sole_position_m`` (same axes): origin at the centre of the sole
+    rectangle (``feet.sole_length_m`` x ``feet.sole_width_m``), on the sole surface, x
+    forward, z up out of the sole. The position servos apply
+    ``tau = kp (q_cmd - q) - kd q_dot`` on every joint not listed in ``locked_joints``.
+    """
 
     SECTION: ClassVar[str] = "model"
 
@@ -406,9 +451,106 @@ class ModelConfig(_Section):
     """Packaged model used until a model of this robot exists, e.g. ``jvrc1``."""
     note: str = ""
     """Why this binding (free text, may be empty)."""
+    file: str = ""
+    """Model file, relative to the package's data directory (``urdf/jvrc1.urdf``)."""
+    format: str = ""
+    """``urdf`` or ``mjcf``; empty: from the file's extension (``.urdf`` or ``.xml``)."""
+    base_body: str = ""
+    """Body whose pose and twist are the floating base (ground truth); empty: the root."""
+    left_foot_body: str = ""
+    """Body of the left foot (the ankle link that carries the sole)."""
+    right_foot_body: str = ""
+    """Body of the right foot."""
+    left_sole_position_m: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    """Sole centre in the left foot body frame [m] (the sole frame origin)."""
+    right_sole_position_m: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    """Sole centre in the right foot body frame [m]."""
+    imu_body: str = ""
+    """Body that carries the IMU; empty: the base body."""
+    imu_position_m: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    """IMU position in the IMU body frame [m] (same axes as the body)."""
+    locked_joints: tuple[str, ...] = ()
+    """Joints welded at their zero position (JVRC-1's finger joints, URDF mimic joints)."""
+    half_sitting: tuple[tuple[str, float], ...] = ()
+    """Half-sitting posture, joint → angle [rad]; unlisted joints at 0."""
+    servo_kp: float = 10000.0
+    """Position-servo stiffness kp [N·m/rad] of every joint."""
+    servo_kd: float = 100.0
+    """Position-servo damping kd [N·m·s/rad] of every joint."""
+    armature: float = 0.1
+    """Reflected rotor inertia added to every joint [kg·m²]."""
+    servo_kp_per_joint: tuple[tuple[str, float], ...] = ()
+    """Overrides of ``servo_kp``, joint → kp [N·m/rad]."""
+    servo_kd_per_joint: tuple[tuple[str, float], ...] = ()
+    """Overrides of ``servo_kd``, joint → kd [N·m·s/rad]."""
+    sole_friction: float = 1.0
+    """Coulomb friction coefficient of the sole contacts [-]."""
+
+    _NAMES: ClassVar[tuple[str, ...]] = ("locked_joints",)
+    _VECTORS: ClassVar[tuple[str, ...]] = (
+        "left_sole_position_m",
+        "right_sole_position_m",
+        "imu_position_m",
+    )
+    _JOINT_VALUES: ClassVar[tuple[str, ...]] = (
+        "half_sitting",
+        "servo_kp_per_joint",
+        "servo_kd_per_joint",
+    )
+
+    def __post_init__(self) -> None:
+        converters = (
+            (self._NAMES, _names),
+            (self._VECTORS, _vector3),
+            (self._JOINT_VALUES, _joint_values),
+        )
+        for names, convert in converters:
+            for name in names:
+                object.__setattr__(self, name, convert(self._key(name), getattr(self, name)))
+        for spec in fields(self):
+            if spec.name not in self._NAMES + self._VECTORS + self._JOINT_VALUES:
+                value = _coerce(self._key(spec.name), spec.type, getattr(self, spec.name))
+                object.__setattr__(self, spec.name, value)
+        self._validate()
+
+    @property
+    def half_sitting_rad(self) -> dict[str, float]:
+        """:attr:`half_sitting` as a dict joint → angle [rad]."""
+        return dict(self.half_sitting)
+
+    def servo_gains(self, joint: str) -> tuple[float, float]:
+        """(kp [N·m/rad], kd [N·m·s/rad]) of ``joint``, overrides applied."""
+        kp = dict(self.servo_kp_per_joint).get(joint, self.servo_kp)
+        return kp, dict(self.servo_kd_per_joint).get(joint, self.servo_kd)
+
+    @property
+    def model_format(self) -> str:
+        """``urdf`` or ``mjcf``: :attr:`format`, or guessed from :attr:`file`'s extension."""
+        if self.format:
+            return self.format
+        return "urdf" if self.file.lower().endswith(".urdf") else "mjcf"
 
     def _validate(self) -> None:
         self._non_empty("description", "binds_to")
+        choices = ", ".join(repr(name) for name in MODEL_FORMATS)
+        self._require(
+            "format",
+            self.format in MODEL_FORMATS + ("",),
+            f"must be one of {choices} or empty (got {self.format!r})",
+        )
+        self._positive("servo_kp", "armature")
+        self._non_negative("servo_kd", "sole_friction")
+        for name in ("servo_kp_per_joint", "servo_kd_per_joint"):
+            for joint, value in getattr(self, name):
+                key = f"{self._key(name)}.{joint}"
+                if value < 0.0:
+                    raise ConfigError(key, f"must be >= 0 (got {value:g})")
+        locked = set(self.locked_joints)
+        for name in self._JOINT_VALUES:
+            for joint, _ in getattr(self, name):
+                if joint in locked:
+                    reason = "is a locked joint (model.locked_joints)"
+                    raise ConfigError(f"{self._key(name)}.{joint}", reason)
 
 
 @dataclass(frozen=True, kw_only=True)
