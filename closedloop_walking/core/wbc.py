@@ -1,0 +1,553 @@
+"""Whole-body task-space QP of Sec. VII (Table IV), integrated into joint position commands.
+
+mc_rtc-style kinematic control: every whole-body period δ the QP chooses the floating-base
+and joint accelerations a of the controller's own *control robot* (its configuration q and
+velocity v, not the measured ones); they are integrated twice, v⁺ = v + a δ,
+q⁺ = q ⊕ v⁺ δ, and the joints of q⁺ are the position commands of the servos. The measured
+robot enters through the references (MPC, force distribution) and the measured wrenches of
+the force-control tasks.
+
+QP layout, one solve per tick:
+
+    Variables    a (nv): base (6, in the base frame) and joint accelerations
+    Objective    Σ_k w_k ‖J_k a + J̇_k v − ẍ_k‖² + ε ‖a‖² (divided by the largest w_k),
+                 tasks k of Table IV with
+                 ẍ_k = ẍ_r + K_d (ẋ_r − ẋ) + K_p (x_r − x):
+                 CoM (3)            the MPC's CoM position, velocity and acceleration
+                 CoP (2 or 3/foot)  admittance (11)-(13) on each support sole's roll and
+                                    pitch; in double support FFDC (14)-(16) on its normal
+                 swing foot (6)     :class:`~closedloop_walking.core.swing.SwingTrajectory`
+                 chest (3)          upright, heading = mean yaw of the two soles
+                 posture (nj)       half-sitting, low gain
+    Equalities   each support sole's remaining components (x, y, yaw; and normal in single
+                 support; in double support the sum of the two normals, which FFDC leaves
+                 unchanged): a stiff PD back to the contact pose, the foot stays put
+    Inequalities joint velocities v⁺ within their limits and joint positions approaching
+                 their limits at most by the fraction ρ of the distance left per tick:
+                 ρ (q_min − q) ≤ v⁺ δ ≤ ρ (q_max − q), so q⁺ never crosses a limit
+
+Contacts. A support foot lifts when the plan's :class:`SwingStep` says so (at its lift-off
+time t_ds); a swinging foot becomes a support when its measured normal force passes a
+threshold once past the swing's apex (early touchdown: it stops where it touched), or,
+after the planned touchdown t_s without contact, keeps descending slowly until then (late
+touchdown). The contact pose is the sole's pose at the switch.
+
+Where this departs from the paper: the CoP task's K_p (Table IV: 1) is a weak spring of the
+admittance components back to the contact pose; the contact components are held by a stiff
+PD (``contact_stiffness_per_s2``) rather than a zero acceleration, which would let
+integration errors accumulate; the CoP task's K_d is the damping of (11).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+
+import numpy as np
+import pinocchio as pin
+
+from closedloop_walking.core.config import GRAVITY_MPS2
+from closedloop_walking.core.errors import InvalidInputError, require_finite
+from closedloop_walking.core.footsteps import Foot, SolePose, mean_angle
+from closedloop_walking.core.force_control import (
+    SoleWrench,
+    admittance_angular_velocity,
+    ffdc_velocity_difference,
+    ffdc_vertical_velocities,
+    tracking_acceleration,
+)
+from closedloop_walking.core.qp import DenseQp, QpProblem
+from closedloop_walking.core.robot_model import RobotModel, frame_yaw_rad
+from closedloop_walking.core.swing import SwingTrajectory
+
+# sole-frame components in pinocchio's order: linear x, y, z, angular x, y, z
+_NORMAL, _ROLL, _PITCH = 2, 3, 4
+_HARD_SINGLE = np.array([0, 1, 2, 5])  # x, y, normal, yaw
+_HARD_DOUBLE = np.array([0, 1, 5])
+_SOFT_SINGLE = np.array([_ROLL, _PITCH])
+_SOFT_DOUBLE = np.array([_NORMAL, _ROLL, _PITCH])
+_SAME_TIME_S = 1e-6
+
+
+# ---------------------------------------------------------------------------- configuration
+@dataclass(frozen=True)
+class TaskGains:
+    """Weight [-], stiffness K_p [1/s²] and damping K_d [1/s] of one task (Table IV);
+    K_d defaults to the critical 2√K_p."""
+
+    weight: float
+    stiffness_per_s2: float
+    damping_per_s: float = math.nan
+
+    def __post_init__(self) -> None:
+        if math.isnan(self.damping_per_s):
+            object.__setattr__(self, "damping_per_s", 2.0 * math.sqrt(self.stiffness_per_s2))
+        values = (self.weight, self.stiffness_per_s2, self.damping_per_s)
+        if not all(math.isfinite(x) and x >= 0.0 for x in values) or self.weight == 0.0:
+            raise ValueError(f"task gains must be finite, >= 0, weight > 0: {values}")
+
+
+@dataclass(frozen=True)
+class WbcConfig:
+    """Table IV's tasks, and the contact switching and limit parameters."""
+
+    com: TaskGains = TaskGains(1e4, 100.0)
+    cop: TaskGains = TaskGains(1e6, 1.0, 150.0)
+    swing_foot: TaskGains = TaskGains(5000.0, 200.0)
+    chest: TaskGains = TaskGains(200.0, 50.0)
+    posture: TaskGains = TaskGains(10.0, 1.0)
+    contact_stiffness_per_s2: float = 2500.0
+    """K_p [1/s²] holding a support sole's x, y, yaw (and normal in single support)."""
+    swing_apex_height_m: float = 0.05
+    """h [m]: swing apex above the higher of lift-off and landing heights."""
+    touchdown_force_ratio: float = 0.1
+    """Touchdown when the swing sole's measured normal force exceeds this fraction of m g."""
+    late_touchdown_descent_mps: float = 0.05
+    """[m/s]: descent of a swing sole past its planned touchdown until contact."""
+    joint_limit_approach: float = 0.2
+    """ρ [-]: fraction of the distance to a joint limit the joint may cover per tick."""
+    regularization: float = 1e-6
+    """ε [-]: weight of ‖a‖² (keeps the Hessian positive definite)."""
+
+    def __post_init__(self) -> None:
+        positive = (self.contact_stiffness_per_s2, self.touchdown_force_ratio)
+        if not all(x > 0.0 for x in positive) or not 0.0 < self.joint_limit_approach <= 1.0:
+            raise ValueError("contact stiffness, touchdown ratio > 0 and 0 < ρ <= 1 required")
+        if self.swing_apex_height_m < 0.0 or self.late_touchdown_descent_mps < 0.0:
+            raise ValueError("swing apex height and descent speed must be >= 0")
+
+
+# ---------------------------------------------------------------------------- inputs, outputs
+@dataclass(frozen=True)
+class SwingStep:
+    """The plan's current step: ``foot`` lifts at ``lift_off_s`` (t_ds) and lands at
+    ``target`` (world x, y [m], yaw [rad]) at height ``target_height_m`` at ``touchdown_s``
+    (t_s)."""
+
+    foot: Foot
+    target: SolePose
+    lift_off_s: float
+    touchdown_s: float
+    target_height_m: float = 0.0
+
+
+@dataclass(frozen=True)
+class WbcInput:
+    """One tick's references and measurements, at time ``t_s`` [s].
+
+    CoM references are world-frame (3,) vectors [m], [m/s], [m/s²] (the MPC's, at the
+    pendulum height). Wrenches are per foot (:class:`SoleWrench`: ground on sole, sole
+    frame): ``measured_wrenches`` for both feet, ``reference_wrenches`` (the force
+    distribution's) for the feet in support; a support foot without a reference has no
+    admittance. ``swing`` is the plan's current or next step, or None (standing).
+    """
+
+    t_s: float
+    com_reference_m: np.ndarray
+    com_velocity_reference_mps: np.ndarray
+    com_acceleration_reference_mps2: np.ndarray
+    measured_wrenches: Mapping[Foot, SoleWrench]
+    reference_wrenches: Mapping[Foot, SoleWrench]
+    swing: SwingStep | None = None
+
+
+@dataclass(frozen=True)
+class TaskErrors:
+    """Diagnostics of one tick, at the control robot's state before the update.
+
+    ``com_m``: CoM reference − CoM [m]; ``chest_rad``: rotation vector from the chest to its
+    target (world) [rad]; ``posture_rad``: largest |half-sitting − joint| [rad];
+    ``swing_m``: swing reference − swing sole position [m] (None without swing);
+    ``moment_error_nm``: measured − reference sole moments (τ_x, τ_y) [N m] per admittance
+    foot; ``admittance_velocity``: (ω_x,r, ω_y,r, v_z,r) [rad/s, m/s] of (13)-(15) per
+    support foot; ``ffdc_velocity_difference_mps``: v_δf of (16) (0 outside double support).
+    """
+
+    com_m: np.ndarray
+    chest_rad: np.ndarray
+    posture_rad: float
+    swing_m: np.ndarray | None
+    moment_error_nm: dict[Foot, np.ndarray]
+    admittance_velocity: dict[Foot, np.ndarray]
+    ffdc_velocity_difference_mps: float
+
+
+@dataclass(frozen=True)
+class WbcOutput:
+    """Joint position commands [rad] for ``t_s + δ`` in ``joint_names`` order, the feet in
+    support after this tick, the foot that touched down this tick (if any), the errors."""
+
+    t_s: float
+    joint_names: tuple[str, ...]
+    joint_positions_rad: np.ndarray
+    support: frozenset[Foot]
+    touchdown: Foot | None
+    errors: TaskErrors | None = field(default=None, repr=False)
+
+    def commands(self) -> dict[str, float]:
+        """Joint position commands by joint name [rad]."""
+        return dict(zip(self.joint_names, self.joint_positions_rad.tolist(), strict=True))
+
+
+# ---------------------------------------------------------------------------- contact states
+@dataclass(frozen=True)
+class _Support:
+    pose: pin.SE3  # contact pose of the sole in the world
+
+
+@dataclass(frozen=True)
+class _Swing:
+    step: SwingStep
+    trajectory: SwingTrajectory
+
+
+class WholeBodyController:
+    """The QP of the module docstring on ``model``; one :meth:`step` per period δ.
+
+    ``admittance_gain`` K_a [rad/(N m s)] of (13), ``ffdc_gain`` K_z [m/(N s)] of (16),
+    ``period_s`` δ [s] (``force_control`` of the robot's YAML, Table I).
+    """
+
+    def __init__(
+        self,
+        model: RobotModel,
+        period_s: float,
+        admittance_gain: float,
+        ffdc_gain: float,
+        config: WbcConfig | None = None,
+    ):
+        if not period_s > 0.0:
+            raise ValueError(f"whole-body period must be > 0 s (got {period_s})")
+        self.model = model
+        self.period_s = float(period_s)
+        self.admittance_gain = float(admittance_gain)
+        self.ffdc_gain = float(ffdc_gain)
+        self.config = config or WbcConfig()
+        self._touchdown_force_n = self.config.touchdown_force_ratio * model.mass_kg * GRAVITY_MPS2
+        self._build_constant_blocks()
+        self._qps: dict[int, DenseQp] = {}
+        self.reset()
+
+    def _build_constant_blocks(self) -> None:
+        """Posture Hessian, regularisation and the joint-limit rows: fixed for the model."""
+        m, c = self.model, self.config
+        nv, joints_v = m.nv, m.joint_v_index
+        self._selection = np.zeros((len(joints_v), nv))
+        self._selection[np.arange(len(joints_v)), joints_v] = 1.0
+        # the cost is divided by the largest weight: the same minimiser, better scaled
+        weights = (c.com.weight, c.cop.weight, c.swing_foot.weight, c.chest.weight)
+        self._cost_scale = 1.0 / max(weights + (c.posture.weight,))
+        self._hessian_constant = c.posture.weight * self._selection.T @ self._selection
+        self._hessian_constant += c.regularization * np.eye(nv)
+        self._hessian_constant *= self._cost_scale
+        self._lower_rad, self._upper_rad = m.lower_limits_rad, m.upper_limits_rad
+        self._speed_radps = m.velocity_limits_radps
+        m.update(m.half_sitting_q, np.zeros(nv))
+        self._chest_rest = m.placement(m.chest_frame).rotation.copy()  # soles' yaw: 0
+
+    def reset(self, q: np.ndarray | None = None) -> WbcOutput:
+        """Start from ``q`` (default: half-sitting) at rest, both feet in support."""
+        m = self.model
+        self.q = (m.half_sitting_q if q is None else require_finite("q", q, (m.nq,))).copy()
+        self.v = np.zeros(m.nv)
+        m.update(self.q, self.v)
+        self._feet: dict[Foot, _Support | _Swing] = {
+            foot: _Support(m.sole_placement(foot).copy()) for foot in Foot
+        }
+        self._landed: dict[Foot, float] = {}  # lift-off time of the step each foot landed
+        for qp in self._qps.values():
+            qp.reset()
+        self.last_output = WbcOutput(
+            math.nan, m.joint_names, m.joint_positions(self.q), frozenset(Foot), None
+        )
+        return self.last_output
+
+    @property
+    def support(self) -> frozenset[Foot]:
+        return frozenset(f for f, s in self._feet.items() if isinstance(s, _Support))
+
+    # ---------------------------------------------------------------------------- one tick
+    def step(self, inputs: WbcInput) -> WbcOutput:
+        """One whole-body update. Raises :class:`InvalidInputError` on bad input and
+        :class:`~closedloop_walking.core.qp.InfeasibleQpError` on a failed QP; in both cases
+        nothing changes and :attr:`last_output` still holds the last valid command."""
+        inputs = _validated(inputs)
+        m = self.model
+        m.update(self.q, self.v)
+        feet, landed, touchdown = self._contact_transitions(inputs)
+        rows, equalities, errors = self._tasks(inputs, feet)
+        problem = self._problem(rows, equalities)
+        n_eq = len(equalities[1])
+        if n_eq not in self._qps:
+            self._qps[n_eq] = DenseQp(m.nv, n_eq, len(self._lower_rad))
+        a = self._qps[n_eq].solve(problem, "whole-body QP")
+        self.v = self.v + self.period_s * a
+        self.q = m.integrate(self.q, self.period_s * self.v)
+        self._feet, self._landed = feet, landed
+        self.last_output = WbcOutput(
+            inputs.t_s, m.joint_names, m.joint_positions(self.q), self.support, touchdown, errors
+        )
+        return self.last_output
+
+    # ---------------------------------------------------------------------------- contacts
+    def _contact_transitions(self, inputs: WbcInput):
+        """The feet's states and landed steps after this tick's lift-off or touchdown, and
+        the foot that touched down (nothing is committed here)."""
+        feet, landed, touchdown = dict(self._feet), dict(self._landed), None
+        step = inputs.swing
+        for foot, state in self._feet.items():
+            if not isinstance(state, _Swing):
+                continue
+            if step is not None and _same_step(step, state.step) and step != state.step:
+                feet[foot] = state = self._swing(step, state.trajectory)  # re-planned
+            if self._touches_down(foot, state, inputs):
+                feet[foot] = _Support(self.model.sole_placement(foot).copy())
+                landed[foot] = state.step.lift_off_s
+                touchdown = foot
+        if step is not None and touchdown is None and _may_lift(step, feet, landed, inputs.t_s):
+            feet[step.foot] = self._swing(step, None)
+        return feet, landed, touchdown
+
+    def _touches_down(self, foot: Foot, state: _Swing, inputs: WbcInput) -> bool:
+        """Measured normal force above the threshold, past the swing's apex."""
+        past_apex = inputs.t_s >= 0.5 * (state.step.lift_off_s + state.step.touchdown_s)
+        force = inputs.measured_wrenches[foot].normal_force_n
+        return past_apex and force >= self._touchdown_force_n
+
+    def _swing(self, step: SwingStep, previous: SwingTrajectory | None) -> _Swing:
+        """The trajectory of ``step``: from the sole's current pose at lift-off, or, for a
+        step re-planned mid-swing, from the previous trajectory's start."""
+        if previous is None:
+            sole = self.model.sole_placement(step.foot)
+            start_m, start_yaw = sole.translation.copy(), frame_yaw_rad(sole)
+        else:
+            start_m, start_yaw = previous.start_m, previous.start_yaw_rad
+        target = np.array([step.target.x_m, step.target.y_m, step.target_height_m])
+        trajectory = SwingTrajectory(
+            start_m, start_yaw, target, step.target.yaw_rad, step.lift_off_s, step.touchdown_s,
+            self.config.swing_apex_height_m, self.config.late_touchdown_descent_mps,
+        )  # fmt: skip
+        return _Swing(step, trajectory)
+
+    # ---------------------------------------------------------------------------- tasks
+    def _tasks(self, inputs: WbcInput, feet: dict):
+        """Weighted rows (J, ẍ − J̇v, √w) of every task, the equality rows, the errors."""
+        m, c = self.model, self.config
+        rows = []
+        com_error = inputs.com_reference_m - m.com_m
+        com_acc = inputs.com_acceleration_reference_mps2 + c.com.stiffness_per_s2 * com_error
+        com_acc += c.com.damping_per_s * (inputs.com_velocity_reference_mps - m.com_velocity_mps)
+        rows.append((m.com_jacobian, com_acc - m.com_drift_mps2, c.com.weight))
+        chest_error = self._chest_error()
+        rows.append(self._orientation_row(m.chest_frame, chest_error, c.chest))
+        swing_error = None
+        for foot, state in feet.items():
+            if isinstance(state, _Swing):
+                swing_error, row = self._swing_row(foot, state.trajectory, inputs.t_s)
+                rows.append(row)
+        equalities, moment_errors, velocities, v_df = self._contact_rows(inputs, feet, rows)
+        joints = m.joint_positions(self.q)
+        posture_error = m.joint_positions(m.half_sitting_q) - joints
+        self._posture_acc = c.posture.stiffness_per_s2 * posture_error
+        self._posture_acc -= c.posture.damping_per_s * self.v[m.joint_v_index]
+        errors = TaskErrors(
+            com_error, chest_error, float(np.max(np.abs(posture_error))), swing_error,
+            moment_errors, velocities, v_df,
+        )  # fmt: skip
+        return rows, equalities, errors
+
+    def _chest_error(self) -> np.ndarray:
+        m = self.model
+        yaws = [frame_yaw_rad(m.sole_placement(f)) for f in (Foot.LEFT, Foot.RIGHT)]
+        heading = pin.rpy.rpyToMatrix(0.0, 0.0, mean_angle(*yaws))
+        return pin.log3(heading @ self._chest_rest @ m.placement(m.chest_frame).rotation.T)
+
+    def _orientation_row(self, frame: int, error_rad: np.ndarray, gains: TaskGains):
+        m = self.model
+        acc = gains.stiffness_per_s2 * error_rad - gains.damping_per_s * m.velocity(frame)[3:]
+        return m.jacobian(frame)[3:], acc - m.drift(frame)[3:], gains.weight
+
+    def _swing_row(self, foot: Foot, trajectory: SwingTrajectory, t_s: float):
+        """Swing-foot task (6 rows): position and yaw of the trajectory, sole level."""
+        m, g = self.model, self.config.swing_foot
+        frame = m.sole_frames[foot]
+        sole, velocity = m.placement(frame), m.velocity(frame)
+        ref = trajectory.sample(t_s)
+        error = ref.position_m - sole.translation
+        acc = np.empty(6)
+        acc[:3] = ref.acceleration_mps2 + g.stiffness_per_s2 * error
+        acc[:3] += g.damping_per_s * (ref.velocity_mps - velocity[:3])
+        rotation_error = pin.log3(pin.rpy.rpyToMatrix(0.0, 0.0, ref.yaw_rad) @ sole.rotation.T)
+        acc[3:] = g.stiffness_per_s2 * rotation_error - g.damping_per_s * velocity[3:]
+        acc[5] += ref.yaw_acceleration_radps2 + g.damping_per_s * ref.yaw_rate_radps
+        return error, (m.jacobian(frame), acc - m.drift(frame), g.weight)
+
+    def _contact_rows(self, inputs: WbcInput, feet: dict, rows: list):
+        """Admittance (11)-(13) and FFDC (14)-(16) rows of each support sole (appended to
+        ``rows``), and the equality rows holding its other components."""
+        c = self.config
+        support = [f for f in (Foot.LEFT, Foot.RIGHT) if isinstance(feet[f], _Support)]
+        double = len(support) == 2
+        reference_velocity = {f: np.zeros(6) for f in support}
+        moment_errors, v_df = {}, 0.0
+        for foot in support:
+            reference = inputs.reference_wrenches.get(foot)
+            if reference is not None:
+                measured = inputs.measured_wrenches[foot]
+                moment_errors[foot] = measured.torque_nm[:2] - reference.torque_nm[:2]
+                reference_velocity[foot][_ROLL : _PITCH + 1] = admittance_angular_velocity(
+                    self.admittance_gain, measured, reference
+                )
+        if double and all(f in inputs.reference_wrenches for f in Foot):
+            ref, meas = inputs.reference_wrenches, inputs.measured_wrenches
+            v_df = ffdc_velocity_difference(
+                self.ffdc_gain, ref[Foot.LEFT].normal_force_n, ref[Foot.RIGHT].normal_force_n,
+                meas[Foot.LEFT].normal_force_n, meas[Foot.RIGHT].normal_force_n,
+            )  # fmt: skip
+            left, right = ffdc_vertical_velocities(v_df)
+            reference_velocity[Foot.LEFT][_NORMAL] = left
+            reference_velocity[Foot.RIGHT][_NORMAL] = right
+        hard, soft = (_HARD_DOUBLE, _SOFT_DOUBLE) if double else (_HARD_SINGLE, _SOFT_SINGLE)
+        k_p = c.contact_stiffness_per_s2
+        eq_rows, eq_targets, normals = [], [], []
+        for foot in support:
+            jacobian, drift, velocity, error = self._sole_state(foot, feet[foot].pose)
+            acc = tracking_acceleration(
+                c.cop.damping_per_s, velocity, reference_velocity[foot],
+                c.cop.stiffness_per_s2, error,
+            )  # fmt: skip
+            rows.append((jacobian[soft], acc[soft] - drift[soft], c.cop.weight))
+            hold = tracking_acceleration(2.0 * math.sqrt(k_p), velocity, 0.0, k_p, error)
+            eq_rows.append(jacobian[hard])
+            eq_targets.append(hold[hard] - drift[hard])
+            normals.append((jacobian[_NORMAL], hold[_NORMAL] - drift[_NORMAL]))
+        if double:  # FFDC moves the feet apart only: their mean height is held
+            eq_rows.append(normals[0][0] + normals[1][0])
+            eq_targets.append(np.array([normals[0][1] + normals[1][1]]))
+        velocities = {f: reference_velocity[f][[_ROLL, _PITCH, _NORMAL]] for f in support}
+        equalities = (np.vstack(eq_rows), np.concatenate(eq_targets))
+        return equalities, moment_errors, velocities, v_df
+
+    def _sole_state(self, foot: Foot, contact: pin.SE3):
+        """Jacobian, drift, velocity of the sole and its pose error from ``contact``, all in
+        the sole frame (pinocchio order: linear, angular)."""
+        m = self.model
+        frame = m.sole_frames[foot]
+        sole = m.placement(frame)
+        rotation = sole.rotation
+        stacked = np.column_stack((m.jacobian(frame), m.drift(frame), m.velocity(frame)))
+        in_sole = np.empty_like(stacked)
+        in_sole[:3], in_sole[3:] = rotation.T @ stacked[:3], rotation.T @ stacked[3:]
+        relative = contact.actInv(sole)
+        error = np.concatenate((relative.translation, pin.log3(relative.rotation)))
+        return in_sole[:, :-2], in_sole[:, -2], in_sole[:, -1], error
+
+    # ---------------------------------------------------------------------------- QP
+    def _problem(self, rows: list, equalities: tuple) -> QpProblem:
+        """H = Σ w JᵀJ + posture + ε I, g = −Σ w Jᵀ b; joint bounds on a (see module doc)."""
+        m, c = self.model, self.config
+        jacobians = np.vstack([r[0] for r in rows])
+        targets = np.concatenate([r[1] for r in rows])
+        weights = np.concatenate([np.full(len(r[1]), r[2]) for r in rows]) * self._cost_scale
+        weighted = jacobians.T * weights
+        H = weighted @ jacobians + self._hessian_constant
+        posture = (c.posture.weight * self._cost_scale) * self._posture_acc
+        g = -(weighted @ targets) - self._selection.T @ posture
+        joints, speeds = m.joint_positions(self.q), self.v[m.joint_v_index]
+        rho, dt = c.joint_limit_approach, self.period_s
+        upper = np.minimum(self._speed_radps, rho * (self._upper_rad - joints) / dt)
+        lower = np.maximum(-self._speed_radps, rho * (self._lower_rad - joints) / dt)
+        lower = np.minimum(lower, upper)
+        return QpProblem(
+            H, g, equalities[0], equalities[1], self._selection,
+            (lower - speeds) / dt, (upper - speeds) / dt,
+        )  # fmt: skip
+
+
+def _same_step(a: SwingStep, b: SwingStep) -> bool:
+    """The same step of the plan (its lift-off time, already past, does not move)."""
+    return a.foot is b.foot and abs(a.lift_off_s - b.lift_off_s) <= _SAME_TIME_S
+
+
+def _may_lift(step: SwingStep, feet: dict, landed: dict, t_s: float) -> bool:
+    """``step``'s foot lifts now: inside its swing, both feet down, not yet landed."""
+    already = landed.get(step.foot)
+    return (
+        step.lift_off_s <= t_s < step.touchdown_s
+        and all(isinstance(s, _Support) for s in feet.values())
+        and (already is None or abs(already - step.lift_off_s) > _SAME_TIME_S)
+    )
+
+
+def _validated(inputs: WbcInput) -> WbcInput:
+    """``inputs`` with float arrays, or InvalidInputError naming the first bad field."""
+    try:  # fast path: every value finite and well shaped, checked at once
+        checked = _as_arrays(inputs)
+        if math.isfinite(float(np.sum(np.concatenate(checked[1]))) + checked[2]):
+            return checked[0]
+    except (TypeError, ValueError, AttributeError):
+        pass
+    _name_bad_field(inputs)
+    raise InvalidInputError(f"whole-body input not usable: {inputs!r}")
+
+
+def _as_arrays(inputs: WbcInput) -> tuple[WbcInput, list[np.ndarray], float]:
+    """The input with float arrays, its arrays and its scalars' sum; ValueError if a shape or
+    a key is wrong."""
+    com = [
+        np.asarray(x, dtype=float)
+        for x in (
+            inputs.com_reference_m,
+            inputs.com_velocity_reference_mps,
+            inputs.com_acceleration_reference_mps2,
+        )
+    ]
+    wrenches = [
+        {foot: SoleWrench(np.asarray(w.force_n, float), np.asarray(w.torque_nm, float))
+         for foot, w in group.items()}
+        for group in (inputs.measured_wrenches, inputs.reference_wrenches)
+    ]  # fmt: skip
+    arrays = com + [
+        a for group in wrenches for w in group.values() for a in (w.force_n, w.torque_nm)
+    ]
+    if any(a.shape != (3,) for a in arrays) or set(wrenches[0]) != set(Foot):
+        raise ValueError("shape or feet")
+    if not all(isinstance(foot, Foot) for foot in wrenches[1]):
+        raise ValueError("unknown foot")
+    scalars = float(inputs.t_s)
+    swing = inputs.swing
+    if swing is not None:
+        if not isinstance(swing.foot, Foot) or not swing.touchdown_s > swing.lift_off_s:
+            raise ValueError("swing")
+        scalars += swing.target.x_m + swing.target.y_m + swing.target.yaw_rad
+        scalars += swing.target_height_m + swing.lift_off_s + swing.touchdown_s
+    return WbcInput(inputs.t_s, *com, *wrenches, swing), arrays, scalars
+
+
+def _name_bad_field(inputs: WbcInput) -> None:
+    """Raise InvalidInputError naming the first field of ``inputs`` that is not usable."""
+    require_finite("WBC time", inputs.t_s, ())
+    require_finite("CoM reference", inputs.com_reference_m, (3,))
+    require_finite("CoM velocity reference", inputs.com_velocity_reference_mps, (3,))
+    require_finite("CoM acceleration reference", inputs.com_acceleration_reference_mps2, (3,))
+    measured = _wrenches("measured", inputs.measured_wrenches)
+    if set(measured) != set(Foot):
+        raise InvalidInputError(f"measured wrenches needed for both feet, got {set(measured)}")
+    _wrenches("reference", inputs.reference_wrenches)
+    swing = inputs.swing
+    if swing is not None:
+        if not isinstance(swing.foot, Foot):
+            raise InvalidInputError(f"swing foot must be a Foot, got {swing.foot!r}")
+        target = (swing.target.x_m, swing.target.y_m, swing.target.yaw_rad)
+        require_finite("swing target", target + (swing.target_height_m,))
+        require_finite("swing times", (swing.lift_off_s, swing.touchdown_s))
+        if not swing.touchdown_s > swing.lift_off_s:
+            raise InvalidInputError("swing touchdown must come after its lift-off")
+
+
+def _wrenches(kind: str, wrenches: Mapping) -> None:
+    for foot, wrench in wrenches.items():
+        if not isinstance(foot, Foot):
+            raise InvalidInputError(f"{kind} wrench for an unknown foot {foot!r}")
+        wrench.validated(f"{foot.value} {kind}")
