@@ -414,15 +414,17 @@ def _vector3(key: str, value: object) -> tuple[float, float, float]:
 
 
 def _joint_values(key: str, value: object) -> tuple[tuple[str, float], ...]:
-    """A mapping joint name → number, kept as ``((name, value), ...)`` in file order.
+    """A mapping joint name → number, kept as ``((name, value), ...)`` sorted by name.
 
-    A tuple of pairs rather than a dict keeps the frozen configuration hashable.
+    A sorted tuple of pairs rather than a dict keeps the frozen configuration hashable and
+    its equality independent of the key order in the file.
     """
     if isinstance(value, tuple) and all(isinstance(pair, tuple) for pair in value):
         value = dict(value)
     if not isinstance(value, dict):
         raise ConfigError(key, f"expected a mapping joint -> number, got {_describe(value)}")
-    return tuple((str(name), _coerce(f"{key}.{name}", float, v)) for name, v in value.items())
+    pairs = ((str(name), _coerce(f"{key}.{name}", float, v)) for name, v in value.items())
+    return tuple(sorted(pairs))
 
 
 MODEL_FORMATS = ("urdf", "mjcf")

@@ -58,3 +58,35 @@
       note: >-
         No public model of HRP-2KAI. JVRC-1 (62.4 kg, HRP-style legs and joint names) is the
         packaged humanoid closest in mass and stature to HRP-2KAI (65 kg, 1.71 m).
+      # Model keys below: those of jvrc1.yaml (the bound model); the sole contact boxes
+      # are this robot's soles (feet:), so the controller's support polygon is simulated.
+      file: urdf/jvrc1.urdf
+      base_body: PELVIS_S
+      left_foot_body: L_ANKLE_P_S
+      right_foot_body: R_ANKLE_P_S
+      # Sole centre in the ankle-pitch link frame: centre of the bounding box of the
+      # L/R_ANKLE_P_S.dae mesh (x in [-0.095, 0.157] m, y in [-0.05, 0.05] m, bottom at
+      # z = -0.1077 m).
+      left_sole_position_m: [0.031, 0.0, -0.1077]
+      right_sole_position_m: [0.031, 0.0, -0.1077]
+      imu_body: gyrometer  # the URDF's gyro/accelerometer frames (gyrometer, gsensor) on PELVIS_S
+      # The ten finger joints mimic the thumbs: all twelve are welded at zero.
+      locked_joints: [R_UTHUMB, R_LTHUMB, R_UINDEX, R_LINDEX, R_ULITTLE, R_LLITTLE,
+                      L_UTHUMB, L_LTHUMB, L_UINDEX, L_LINDEX, L_ULITTLE, L_LLITTLE]
+      # Half-sitting: knees bent, soles level (ankle = -(hip + knee)), arms off the body.
+      half_sitting:
+        R_HIP_P: -0.38
+        R_KNEE: 0.72
+        R_ANKLE_P: -0.34
+        L_HIP_P: -0.38
+        L_KNEE: 0.72
+        L_ANKLE_P: -0.34
+        R_SHOULDER_R: -0.2
+        L_SHOULDER_R: 0.2
+        R_ELBOW_P: -0.5
+        L_ELBOW_P: -0.5
+      # Stiff position servos of an HRP-style robot; armature >= 0.1 keeps 1 ms physics
+      # free of servo chatter. Provisional, not identified.
+      servo_kp: 10000.0
+      servo_kd: 100.0
+      armature: 0.1

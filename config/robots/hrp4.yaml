@@ -55,3 +55,34 @@
       note: >-
         No public model of HRP-4. Unitree G1 (33 kg, about 1.3 m, 6-DoF legs with ankle
         roll) is the packaged humanoid closest in mass and stature to HRP-4 (39 kg, 1.51 m).
+      # Model keys below: those of g1.yaml (the bound model); the sole contact boxes
+      # are this robot's soles (feet:), so the controller's support polygon is simulated.
+      file: unitree_g1/g1.xml
+      base_body: pelvis
+      left_foot_body: left_ankle_roll_link
+      right_foot_body: right_ankle_roll_link
+      # Sole centre in the ankle-roll link frame: the rectangle spanned by the model's four
+      # contact spheres per foot (centres x in [-0.05, 0.12] m, y in [-0.03, 0.03] m, at
+      # z = -0.03 m, radius 0.005 m).
+      left_sole_position_m: [0.035, 0.0, -0.035]
+      right_sole_position_m: [0.035, 0.0, -0.035]
+      imu_body: pelvis
+      imu_position_m: [0.04525, 0.0, -0.08339]  # the model's imu_in_pelvis site
+      # Half-sitting: knees bent, soles level (ankle = -(hip + knee)); arms as in the
+      # model's "stand" keyframe.
+      half_sitting:
+        left_hip_pitch_joint: -0.3
+        left_knee_joint: 0.6
+        left_ankle_pitch_joint: -0.3
+        right_hip_pitch_joint: -0.3
+        right_knee_joint: 0.6
+        right_ankle_pitch_joint: -0.3
+        left_shoulder_pitch_joint: 0.2
+        left_shoulder_roll_joint: 0.2
+        left_elbow_joint: 1.28
+        right_shoulder_pitch_joint: 0.2
+        right_shoulder_roll_joint: -0.2
+        right_elbow_joint: 1.28
+      servo_kp: 5000.0
+      servo_kd: 50.0
+      armature: 0.1

@@ -57,3 +57,39 @@
       note: >-
         No public model of RHPS1. PAL Talos (90.3 kg, about 1.75 m) is the packaged humanoid
         closest to the estimated 80 kg (JVRC-1, 62.4 kg, is further away).
+      # Model keys below: those of talos.yaml (the bound model); the sole contact boxes
+      # are this robot's soles (feet:), so the controller's support polygon is simulated.
+      file: robots/talos_data/robots/talos_reduced.urdf
+      base_body: base_link
+      left_foot_body: leg_left_6_link
+      right_foot_body: leg_right_6_link
+      # Sole centre in the ankle link frame: the URDF's left/right_sole_link is 0.107 m
+      # below it; x = centre of the ankle_X_collision.stl bounding box (x in [-0.116,
+      # 0.105] m, y in [-0.067, 0.067] m, bottom at z = -0.1074 m).
+      left_sole_position_m: [-0.006, 0.0, -0.107]
+      right_sole_position_m: [-0.006, 0.0, -0.107]
+      imu_body: imu_link  # on torso_2_link, rotated (rpy = pi, 0, pi/2) as in the URDF
+      # Half-sitting: the SRDF's half_sitting group state (talos.srdf).
+      half_sitting:
+        arm_left_1_joint: 0.25847
+        arm_left_2_joint: 0.173046
+        arm_left_3_joint: -0.0002
+        arm_left_4_joint: -0.525366
+        arm_left_7_joint: 0.1
+        arm_right_1_joint: -0.25847
+        arm_right_2_joint: -0.173046
+        arm_right_3_joint: 0.0002
+        arm_right_4_joint: -0.525366
+        arm_right_7_joint: 0.1
+        leg_left_3_joint: -0.411354
+        leg_left_4_joint: 0.859395
+        leg_left_5_joint: -0.448041
+        leg_left_6_joint: -0.001708
+        leg_right_3_joint: -0.411354
+        leg_right_4_joint: 0.859395
+        leg_right_5_joint: -0.448041
+        leg_right_6_joint: -0.001708
+        torso_2_joint: 0.006761
+      servo_kp: 20000.0
+      servo_kd: 200.0
+      armature: 0.1
