@@ -2,7 +2,7 @@
 
 Subcommands: ``toy`` (Sec. III-A), ``lipm`` (one pendulum walk), ``lipm-sweep`` (largest
 survived push per scheme), ``feasibility-plot`` (Fig. 6), ``bench`` (component timings),
-``demo`` (what ``make run`` runs).
+``sim-check`` (a MuJoCo humanoid standing under PD), ``demo`` (what ``make run`` runs).
 """
 
 from __future__ import annotations
@@ -201,6 +201,39 @@ def cmd_bench(args) -> int:
     return 0
 
 
+# ---------------------------------------------------------------------------- sim-check
+def cmd_sim_check(args) -> int:
+    """5 s of PD holding half-sitting in MuJoCo; writes sim_check.json."""
+    from closedloop_walking.core.errors import InvalidInputError
+    from sim_bridge.disturbances import Push
+    from sim_bridge.robot_builder import ModelBuildError
+    from sim_bridge.sim_check import run_sim_check, write_sim_check
+    from sim_bridge.simulator import Simulator
+    from sim_bridge.terrain import Terrain
+
+    try:
+        pushes = [Push.parse(text) for text in args.push or []]
+        pushes += [Push.parse(text, impulse=True) for text in args.impulse or []]
+        sim = Simulator(
+            _robot(args), Terrain.parse(args.terrain), seed=args.seed, robot_file=args.robot_file
+        )
+        result = run_sim_check(sim, duration_s=args.duration, pushes=tuple(pushes))
+    except (ModelBuildError, InvalidInputError) as error:
+        print(f"closedloop-walking sim-check: {error}", file=sys.stderr)
+        return 2
+    path = write_sim_check(result, Path(args.out))
+    print(
+        f"{result['robot']} on {result['terrain']} ground, {result['duration_s']:g} s: mass "
+        f"{result['mass_kg']:.2f} kg, sum Fz {result['sum_fz_N']:.1f} N "
+        f"(m g = {result['expected_fz_N']:.1f} N), tilt {result['tilt_deg']:.2f} deg, CoP "
+        f"error {result['cop_error_mm']:.2g} mm, {result['physics_steps_per_s']:.0f} physics "
+        f"steps/s ({result['real_time_factor']:.1f}x real time), warnings "
+        f"{result['warnings'] or 'none'}"
+    )
+    print(f"wrote {path}")
+    return 0
+
+
 # --------------------------------------------------------------------------------- demo
 def cmd_demo(args) -> int:
     """The toy example of Sec. III-A and the scheme comparison of Sec. VI-B."""
@@ -228,6 +261,10 @@ def cmd_demo(args) -> int:
 def _add_robot(p: argparse.ArgumentParser, default: str = "jvrc1") -> None:
     p.add_argument("--robot", default=default, help=f"robot name ({', '.join(available_robots())})")
     p.add_argument("--robot-config", help="path to a robot YAML (overrides --robot)")
+
+
+def _add_robot_file(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--robot-file", help="URDF or MJCF model file (replaces the YAML's model.file)")
 
 
 def _add_walk(p: argparse.ArgumentParser, duration: float = 20.0) -> None:
@@ -314,6 +351,19 @@ def build_parser() -> argparse.ArgumentParser:
     _add_robot(p)
     p.add_argument("--out", required=True)
     p.set_defaults(func=cmd_bench)
+
+    p = sub.add_parser("sim-check", help="MuJoCo: 5 s standing in half-sitting under PD")
+    _add_robot(p)
+    _add_robot_file(p)
+    p.add_argument(
+        "--terrain", default="flat", help="flat, uneven[:H_m], slope[:DEG] or soft[:K[,B]]"
+    )
+    p.add_argument("--duration", type=float, default=5.0, help="standing time [s]")
+    p.add_argument("--seed", type=int, default=0, help="terrain seed (uneven ground)")
+    p.add_argument("--push", action="append", help="BODY:T:FX,FY,FZ[,TX,TY,TZ]:DUR [N, N m, s]")
+    p.add_argument("--impulse", action="append", help="BODY:T:JX,JY,JZ[,...]:DUR [N s, s]")
+    p.add_argument("--out", required=True)
+    p.set_defaults(func=cmd_sim_check)
 
     p = sub.add_parser("demo", help="what `make run` runs: toy example + pendulum comparison")
     p.add_argument("--robot", default="rhps1", help="robot YAML for the comparison")
