@@ -21,7 +21,7 @@ from closedloop_walking.core.schemes import PendulumController
 from closedloop_walking.core.zmp_dynamics import ZmpModel
 from closedloop_walking.pendulum.episode import EpisodeSpec, run_episode
 
-COMPONENTS = ("mpc", "force_distribution", "feasibility")
+COMPONENTS = ("mpc", "force_distribution", "feasibility", "physics")
 
 
 def record_mpc_inputs(robot, duration_s: float = 20.0) -> list[tuple]:
@@ -131,6 +131,38 @@ def bench_feasibility(robot, repeat: int = 3, push_m: tuple[float, float] = (0.0
     }
 
 
+def bench_physics(robot, seconds: float = 10.0, block: int = 100) -> dict:
+    """Time ``mj_step`` in blocks of ``block`` steps over ``seconds`` of standing, then the
+    Simulator's own step over the same duration."""
+    import mujoco
+
+    from sim_bridge.simulator import Simulator
+
+    sim = Simulator(robot, physics_dt_s=0.001)
+    model, data = sim.model, sim.data
+    samples = []
+    for _ in range(round(seconds * 1000 / block)):
+        start = time.perf_counter()
+        for _ in range(block):
+            mujoco.mj_step(model, data)
+        samples.append(1e3 * (time.perf_counter() - start) / block)
+    sim.reset()
+    ticks = round(seconds * 1e9 / sim.control_period_ns)
+    start = time.perf_counter()
+    for _ in range(ticks):
+        sim.step()
+    simulator_steps_per_s = ticks * sim.steps_per_control / (time.perf_counter() - start)
+    steps_per_s = 1e3 / float(np.median(samples))
+    return _timings("physics", robot, samples) | {
+        "physics_dt_s": 0.001,
+        "physics_steps_per_s": steps_per_s,
+        "real_time_factor": steps_per_s * 0.001,
+        "simulator_steps_per_s": simulator_steps_per_s,
+        "simulator_real_time_factor": simulator_steps_per_s * 0.001,
+        "warnings": sim.warnings(),
+    }
+
+
 def _timings(component: str, robot, samples_ms: list[float]) -> dict:
     a = np.array(samples_ms)
     return {
@@ -151,6 +183,7 @@ def run_bench(component: str, robot, out_dir: Path) -> dict:
         "mpc": bench_mpc,
         "force_distribution": bench_force_distribution,
         "feasibility": bench_feasibility,
+        "physics": bench_physics,
     }[component]
     result = bench(robot)
     out_dir.mkdir(parents=True, exist_ok=True)

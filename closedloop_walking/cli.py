@@ -197,6 +197,13 @@ def cmd_bench(args) -> int:
         f"{result['component']} on {result['robot']}: median {result['median_ms']:.3f} ms, "
         f"p95 {result['p95_ms']:.3f} ms over {result['samples']} updates"
     )
+    if "physics_steps_per_s" in result:
+        print(
+            f"{result['physics_steps_per_s']:.0f} physics steps/s "
+            f"({result['real_time_factor']:.1f}x real time at 1 ms); Simulator.step: "
+            f"{result['simulator_steps_per_s']:.0f} steps/s "
+            f"({result['simulator_real_time_factor']:.1f}x)"
+        )
     print(f"wrote {Path(args.out) / 'bench.json'}")
     return 0
 
