@@ -63,3 +63,24 @@ def test_sole_frame_matches_the_yaml_rectangle(standing):
     for index, _ in enumerate(FEET):
         half = sim.model.geom_size[sim.built.sole_geom_ids[index]]
         assert 2 * half[:2] == pytest.approx([feet.sole_length_m, feet.sole_width_m])
+
+
+def test_sim_check_command_writes_its_json(tmp_path):
+    import json
+
+    from closedloop_walking.cli import main
+
+    assert main(["sim-check", "--robot", "g1", "--duration", "1", "--out", str(tmp_path)]) == 0
+    result = json.loads((tmp_path / "sim_check.json").read_text())
+    for key in ("mass_kg", "sum_fz_N", "tilt_deg", "cop_error_mm", "physics_steps_per_s"):
+        assert isinstance(result[key], float)
+    assert result["warnings"] == {}
+    assert result["sum_fz_N"] == pytest.approx(result["mass_kg"] * 9.81, rel=0.01)
+
+
+def test_sim_check_refuses_a_missing_robot_file(tmp_path, capsys):
+    from closedloop_walking.cli import main
+
+    missing = str(tmp_path / "absent.urdf")
+    assert main(["sim-check", "--robot-file", missing, "--out", str(tmp_path)]) == 2
+    assert "--robot-file: file not found" in capsys.readouterr().err
