@@ -15,20 +15,12 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from closedloop_walking.core.external_forces import known_disturbance
-from closedloop_walking.core.feasibility import FeasibilitySolver, steps_for_lagged_zmp
-from closedloop_walking.core.footstep_planner import FootstepPlanner, VelocityCommand
+from closedloop_walking.core.footstep_planner import VelocityCommand
 from closedloop_walking.core.footsteps import FootstepPlan
-from closedloop_walking.core.force_distribution import (
-    ContactModelState,
-    ContactPhase,
-    ForceDistribution,
-    ForceDistributionInput,
-    planned_zmp_samples,
-)
 from closedloop_walking.core.ismpc import ExternalForce
 from closedloop_walking.core.schemes import PendulumController, PendulumMeasurement
-from closedloop_walking.core.step_recovery import StandingRecovery
 from closedloop_walking.core.support_polygon import distance_outside_polygon, support_polygon
+from closedloop_walking.core.walking import WalkingLayer
 from closedloop_walking.core.zmp_constraints import rectangle_violation, zmp_rectangle_half_size
 from closedloop_walking.pendulum.feet import FootReferences
 from closedloop_walking.pendulum.gait import stance_at, velocity_plan
@@ -137,24 +129,15 @@ def run_episode(
         zmp_xy_m=np.zeros(2),
         pushes=spec.pushes,
     )
-    reference = spec.plan()
-    plan = reference
-    distribution = ForceDistribution(robot) if spec.force_distribution else None
-    planner = None
-    if spec.planner:
-        planner = FootstepPlanner(robot.steps, robot.mpc.preview_horizon_s)
-        reference = plan = FootstepPlan.standing(reference.stance)
-        stop_s = spec.duration_s - 3.0 if spec.stop_s is None else spec.stop_s
-    fd_state = ContactModelState.standing(robot.body.mass_kg)
+    layer = WalkingLayer(
+        robot, spec.plan(), spec.scheme, adapt=spec.adapt, recovery=spec.recovery,
+        recovery_margin_m=spec.recovery_margin_m, force_distribution=spec.force_distribution,
+        planner=spec.planner, controller=controller,
+    )  # fmt: skip
+    stop_s = spec.duration_s - 3.0 if spec.stop_s is None else spec.stop_s
+    plan = layer.plan
     foot_references = None
     recoveries: list[dict] = []
-    recovery = None
-    lag_s = 0.0
-    if spec.recovery:
-        lag_s = controller.mpc.model.response_s
-        steps = steps_for_lagged_zmp(robot.steps, controller.mpc.model)
-        solver = FeasibilitySolver(robot.omega_per_s, robot.feet, steps)
-        recovery = StandingRecovery(solver, steps, margin_m=spec.recovery_margin_m)
     half_zmp = zmp_rectangle_half_size(robot.feet.zmp_rect_x_m, robot.feet.zmp_rect_y_m)
     n_ticks = round(spec.duration_s / period)
     rows: dict[str, list] = {k: [] for k in _SERIES}
@@ -174,40 +157,24 @@ def run_episode(
         )
         runs_mpc = t >= controller.next_update_s - 1e-9
         start = time.perf_counter()
-        if recovery is not None and runs_mpc and t >= reference.end_s:
-            stance = plan.final_stance() if plan.steps else plan.stance
-            dcm = m.com_xy_m + m.com_velocity_xy_mps / robot.omega_per_s
-            triggered = recovery.update(t, stance, dcm, m.zmp_xy_m, robot.omega_per_s, lag_s)
-            if triggered is not None:
-                reference = triggered.plan
-                recoveries.append(
-                    {
-                        "t_s": t,
-                        "support": triggered.support.value,
-                        "frontal": bool(triggered.frontal),
-                        "feasible": bool(triggered.result.feasible),
-                    }
-                )
         known = _known_push(spec, t, robot) if spec.pushes_known and runs_mpc else None
-        if planner is not None and runs_mpc:
-            moving = t < stop_s
-            command = VelocityCommand(
-                spec.vx_mps if moving else 0.0, spec.vy_mps if moving else 0.0,
-                spec.wz_radps if moving else 0.0,
-            )  # fmt: skip
-            reference = planner.update(t, plan, command).plan
-        previous_command = m.zmp_xy_m if controller.command is None else controller.command
-        out = controller.step(m, reference, known)
-        if distribution is not None and out.solution is not None:
-            fd_state, foot_references = _distribute(
-                distribution,
-                out.solution,
-                m,
-                previous_command,
-                fd_state,
-                robot,
-                controller.mpc.model,
+        moving = t < stop_s
+        command = VelocityCommand(
+            spec.vx_mps if moving else 0.0, spec.vy_mps if moving else 0.0,
+            spec.wz_radps if moving else 0.0,
+        )  # fmt: skip
+        out = layer.step(m, command, known)
+        if out.recovery is not None:
+            recoveries.append(
+                {
+                    "t_s": t,
+                    "support": out.recovery.support.value,
+                    "frontal": bool(out.recovery.frontal),
+                    "feasible": bool(out.recovery.result.feasible),
+                }
             )
+        if out.updated and out.solution is not None and layer.distribution is not None:
+            foot_references = _foot_references(out.feet)
         elapsed = time.perf_counter() - start
         plan = out.plan
         if out.solution is not None:
@@ -299,6 +266,7 @@ _SERIES = (
     "zmp_yaw_rad",
     "zmp_violation_m",
     "zmp_outside_sole_m",
+    "mode",
 )
 
 
@@ -317,29 +285,19 @@ def _record(rows, t, truth, m, out, centre, yaw, violation, outside, controller,
     rows["zmp_yaw_rad"].append(yaw)
     rows["zmp_violation_m"].append(violation)
     rows["zmp_outside_sole_m"].append(outside)
+    rows["mode"].append(out.mode.value)
 
 
-def _distribute(distribution, solution, m, command, fd_state, robot, model):
-    """Sec. V-A on this update's MPC solution: per-foot references over the next Δt (None
-    in single support, where the ZMP reference goes to the support foot), and the model
-    state carried to the next update. ``model``: the IS-MPC's ZMP model (19)."""
-    zmp = planned_zmp_samples(
-        m.zmp_xy_m, command, solution.inputs_xy_m, model, robot.mpc.dt_s,
-        distribution.zmp_samples,
-    )  # fmt: skip
-    phase = ContactPhase.from_plan(solution.plan, m.t_s)
-    request = ForceDistributionInput(
-        m.t_s, phase, zmp, solution.zmp_reference_xy_m, fd_state, robot.body.mass_kg
-    )
-    result = distribution.solve(request)
-    if not result.double_support:
-        return result.next_state, None
-    left, right = result.left, result.right
-    references = FootReferences(
+def _foot_references(feet) -> FootReferences | None:
+    """The plant's per-foot references from the force distribution of this update (Sec.
+    V-A): None in single support, where the ZMP reference goes to the support foot."""
+    if feet is None:
+        return None
+    left, right = feet.left, feet.right
+    return FootReferences(
         left.cop_reference_xy_m[0], right.cop_reference_xy_m[0],
         float(left.force_reference_n[0]), float(right.force_reference_n[0]),
     )  # fmt: skip
-    return result.next_state, references
 
 
 def _known_push(spec: EpisodeSpec, t_s: float, robot) -> ExternalForce | None:
