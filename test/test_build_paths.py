@@ -24,6 +24,7 @@ from pathlib import Path
 
 import pytest
 import rclpy
+from dds_isolation import dds_settings
 from diagnostic_msgs.msg import DiagnosticArray
 from rclpy.context import Context
 from rclpy.executors import SingleThreadedExecutor
@@ -155,12 +156,7 @@ class DiagnosticsListener:
 def test_installed_mpc_node_runs_with_the_installed_params_file(
     colcon_install, tmp_path, monkeypatch
 ):
-    dds = {
-        "ROS_DOMAIN_ID": str(201 + os.getpid() % 30),
-        "FASTDDS_BUILTIN_TRANSPORTS": "UDPv4",
-        "RCUTILS_COLORIZED_OUTPUT": "0",
-        "ROS_LOG_DIR": str(tmp_path / "ros_log"),
-    }
+    dds = dds_settings(160, tmp_path / "ros_log")
     for key, value in dds.items():
         monkeypatch.setenv(key, value)
     prefix = colcon_install / PACKAGE

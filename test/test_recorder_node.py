@@ -23,6 +23,7 @@ from pathlib import Path
 
 import pytest
 import rclpy
+from dds_isolation import dds_settings
 from geometry_msgs.msg import Twist, Vector3
 from mcap.reader import make_reader
 from rclpy.duration import Duration
@@ -122,13 +123,7 @@ def publish(out_path: str) -> None:
 
 @pytest.fixture(scope="module")
 def dds_env(tmp_path_factory):
-    settings = {
-        "ROS_DOMAIN_ID": str(101 + os.getpid() % 100),
-        "FASTDDS_BUILTIN_TRANSPORTS": "UDPv4",
-        "RCUTILS_COLORIZED_OUTPUT": "0",
-        "ROS_LOG_DIR": str(tmp_path_factory.mktemp("ros_log")),
-    }
-    return {**os.environ, **settings}
+    return {**os.environ, **dds_settings(130, tmp_path_factory.mktemp("ros_log"))}
 
 
 class Started:

@@ -45,11 +45,9 @@ from dataclasses import dataclass
 from fnmatch import fnmatchcase
 from typing import Any
 
-import rclpy
 from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.clock import Clock, ClockType
 from rclpy.exceptions import ParameterException
-from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import (
@@ -62,6 +60,7 @@ from rclpy.qos import (
 from rclpy.topic_endpoint_info import TopicEndpointInfo
 
 from closedloop_walking.bag import COMPRESSIONS, BagError, BagWriter, OfferedQos, message_class
+from closedloop_walking.nodes.process import run_node
 
 NODE_NAME = "recorder_node"
 WARNING_THROTTLE_S = 5.0
@@ -279,34 +278,8 @@ class RecorderNode(Node):
 
 def main(args: list[str] | None = None) -> int:
     """Entry point of ``recorder_node``: 0 after Ctrl-C or SIGTERM, 1 on a bad parameter."""
-    rclpy.init(args=args)
-    logger = rclpy.logging.get_logger(NODE_NAME)
-    try:
-        node = RecorderNode()
-    except (BagError, ParameterException) as error:
-        logger.fatal(str(error))
-        rclpy.try_shutdown()
-        return 1
-    except (KeyboardInterrupt, ExternalShutdownException):  # Ctrl-C while starting up
-        rclpy.try_shutdown()
-        return 0
-    except Exception:
-        if rclpy.ok():
-            raise
-        return 0  # SIGTERM while starting up: the context was shut down under us
-    executor = SingleThreadedExecutor()
-    executor.add_node(node)
-    try:
-        executor.spin()
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        summary = node.close()
-        executor.shutdown()
-        node.destroy_node()  # first: /rosout is gone with the context a signal shut down
-        logger.info(summary)
-        rclpy.try_shutdown()
-    return 0
+    fatal = (BagError, ParameterException)
+    return run_node(RecorderNode, NODE_NAME, fatal, args, on_exit=RecorderNode.close)
 
 
 if __name__ == "__main__":
