@@ -133,6 +133,9 @@ def bench_wbc(robot: str | RobotModelSpec = "jvrc1", duration_s: float = 5.0) ->
         samples.append(1e3 * (time.perf_counter() - start))
     n_joints = len(model.joint_names)
     return _timings("wbc", SimpleNamespace(name=spec.name or spec.model_path), samples) | {
-        "qp_size": {"variables": model.nv, "equalities": "3 per support foot, 4 in single "
-                    "support", "inequalities": n_joints},
-    }  # fmt: skip
+        "qp_size": {
+            "variables": model.nv,
+            "equalities": {"double_support": 7, "single_support": 4},
+            "inequalities": n_joints,
+        },
+    }

@@ -3,8 +3,8 @@
 mc_rtc-style kinematic control: every whole-body period δ the QP chooses the floating-base
 and joint accelerations a of the controller's own *control robot* (its configuration q and
 velocity v, not the measured ones); they are integrated twice, v⁺ = v + a δ,
-q⁺ = q ⊕ v⁺ δ, and the joints of q⁺ are the position commands of the servos. The measured
-robot enters through the references (MPC, force distribution) and the measured wrenches of
+q⁺ = q ⊕ δ (v + ½ δ a), and the joints of q⁺ are the position commands of the servos. The
+measured robot enters through the references (MPC, force distribution) and the measured wrenches of
 the force-control tasks.
 
 QP layout, one solve per tick:
@@ -24,7 +24,7 @@ QP layout, one solve per tick:
                  unchanged): a stiff PD back to the contact pose, the foot stays put
     Inequalities joint velocities v⁺ within their limits and joint positions approaching
                  their limits at most by the fraction ρ of the distance left per tick:
-                 ρ (q_min − q) ≤ v⁺ δ ≤ ρ (q_max − q), so q⁺ never crosses a limit
+                 ρ (q_min − q) ≤ q⁺ − q ≤ ρ (q_max − q), so q⁺ never crosses a limit
 
 Contacts. A support foot lifts when the plan's :class:`SwingStep` says so (at its lift-off
 time t_ds); a swinging foot becomes a support when its measured normal force passes a
@@ -32,10 +32,16 @@ threshold once past the swing's apex (early touchdown: it stops where it touched
 after the planned touchdown t_s without contact, keeps descending slowly until then (late
 touchdown). The contact pose is the sole's pose at the switch.
 
-Where this departs from the paper: the CoP task's K_p (Table IV: 1) is a weak spring of the
-admittance components back to the contact pose; the contact components are held by a stiff
-PD (``contact_stiffness_per_s2``) rather than a zero acceleration, which would let
-integration errors accumulate; the CoP task's K_d is the damping of (11).
+Each support sole tracks a *target pose*: the contact pose at touchdown, moved every tick by
+the admittance velocity references of (13)-(15) (as mc_rtc's admittance tasks integrate
+theirs). The CoP task is (11) about it, ẍ = −K_d (V − V_r) − K_p e, with Table IV's
+K_d = 150 s⁻¹ and K_p = 1 s⁻² (a weak spring on the target pose error e); the contact
+components are held to the target by a stiff PD (``contact_stiffness_per_s2``) rather than
+a bare zero acceleration, which would let integration errors accumulate.
+
+Integration is exact for a constant acceleration over δ: q⁺ = q ⊕ δ (v + ½ δ a). (The
+semi-implicit q ⊕ δ v⁺ moves a sole held at zero task acceleration by ½ δ² J̇v per tick:
+20 µrad of roll for a 5 cm CoM shift on JVRC-1, instead of 0.2 µrad.)
 """
 
 from __future__ import annotations
@@ -193,7 +199,7 @@ class WbcOutput:
 # ---------------------------------------------------------------------------- contact states
 @dataclass(frozen=True)
 class _Support:
-    pose: pin.SE3  # contact pose of the sole in the world
+    pose: pin.SE3  # target pose of the sole in the world: the contact pose moved by (13)-(15)
 
 
 @dataclass(frozen=True)
@@ -282,13 +288,22 @@ class WholeBodyController:
         if n_eq not in self._qps:
             self._qps[n_eq] = DenseQp(m.nv, n_eq, len(self._lower_rad))
         a = self._qps[n_eq].solve(problem, "whole-body QP")
-        self.v = self.v + self.period_s * a
-        self.q = m.integrate(self.q, self.period_s * self.v)
+        self.q, self.v = self._integrated(a)
         self._feet, self._landed = feet, landed
         self.last_output = WbcOutput(
             inputs.t_s, m.joint_names, m.joint_positions(self.q), self.support, touchdown, errors
         )
         return self.last_output
+
+    def _integrated(self, a: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """q ⊕ δ (v + ½ δ a), v + δ a; joints clipped into their limits (the QP meets them
+        to its tolerance; a joint that started beyond one is kept where it was)."""
+        m, dt = self.model, self.period_s
+        q = m.integrate(self.q, dt * (self.v + 0.5 * dt * a))
+        joints, index = self.q[m.joint_q_index], m.joint_q_index
+        low, high = np.minimum(self._lower_rad, joints), np.maximum(self._upper_rad, joints)
+        q[index] = np.clip(q[index], low, high)
+        return q, self.v + dt * a
 
     # ---------------------------------------------------------------------------- contacts
     def _contact_transitions(self, inputs: WbcInput):
@@ -422,6 +437,7 @@ class WholeBodyController:
             eq_rows.append(jacobian[hard])
             eq_targets.append(hold[hard] - drift[hard])
             normals.append((jacobian[_NORMAL], hold[_NORMAL] - drift[_NORMAL]))
+            feet[foot] = _Support(_moved(feet[foot].pose, reference_velocity[foot], self.period_s))
         if double:  # FFDC moves the feet apart only: their mean height is held
             eq_rows.append(normals[0][0] + normals[1][0])
             eq_targets.append(np.array([normals[0][1] + normals[1][1]]))
@@ -456,13 +472,25 @@ class WholeBodyController:
         g = -(weighted @ targets) - self._selection.T @ posture
         joints, speeds = m.joint_positions(self.q), self.v[m.joint_v_index]
         rho, dt = c.joint_limit_approach, self.period_s
-        upper = np.minimum(self._speed_radps, rho * (self._upper_rad - joints) / dt)
-        lower = np.maximum(-self._speed_radps, rho * (self._lower_rad - joints) / dt)
+        # q⁺ − q = δ v + ½ δ² a within ρ of the distance to each limit (a joint already
+        # beyond one may stay, not go further); |v + δ a| <= speed limit
+        step_up = np.maximum(rho * (self._upper_rad - joints), 0.0)
+        step_down = np.minimum(rho * (self._lower_rad - joints), 0.0)
+        upper = np.minimum(
+            (self._speed_radps - speeds) / dt, (step_up - dt * speeds) / (0.5 * dt * dt)
+        )
+        lower = np.maximum(
+            (-self._speed_radps - speeds) / dt, (step_down - dt * speeds) / (0.5 * dt * dt)
+        )
         lower = np.minimum(lower, upper)
-        return QpProblem(
-            H, g, equalities[0], equalities[1], self._selection,
-            (lower - speeds) / dt, (upper - speeds) / dt,
-        )  # fmt: skip
+        return QpProblem(H, g, equalities[0], equalities[1], self._selection, lower, upper)
+
+
+def _moved(pose: pin.SE3, velocity_in_sole: np.ndarray, dt_s: float) -> pin.SE3:
+    """``pose`` moved for ``dt_s`` at the sole-frame velocity (linear, angular)."""
+    if not velocity_in_sole.any():
+        return pose
+    return pose * pin.exp6(pin.Motion(velocity_in_sole[:3], velocity_in_sole[3:]) * dt_s)
 
 
 def _same_step(a: SwingStep, b: SwingStep) -> bool:
@@ -531,9 +559,10 @@ def _name_bad_field(inputs: WbcInput) -> None:
     require_finite("CoM reference", inputs.com_reference_m, (3,))
     require_finite("CoM velocity reference", inputs.com_velocity_reference_mps, (3,))
     require_finite("CoM acceleration reference", inputs.com_acceleration_reference_mps2, (3,))
-    measured = _wrenches("measured", inputs.measured_wrenches)
-    if set(measured) != set(Foot):
-        raise InvalidInputError(f"measured wrenches needed for both feet, got {set(measured)}")
+    _wrenches("measured", inputs.measured_wrenches)
+    if set(inputs.measured_wrenches) != set(Foot):
+        feet = sorted(str(foot) for foot in inputs.measured_wrenches)
+        raise InvalidInputError(f"measured wrenches needed for both feet, got {feet}")
     _wrenches("reference", inputs.reference_wrenches)
     swing = inputs.swing
     if swing is not None:

@@ -1,0 +1,106 @@
+"""Swing-foot trajectory: boundary conditions, apex, derivatives against finite differences,
+peak speeds against the quintic's closed form, late-touchdown descent."""
+
+import math
+
+import numpy as np
+import pytest
+
+from closedloop_walking.core.errors import InvalidInputError
+from closedloop_walking.core.swing import SwingTrajectory, min_jerk
+
+START_M = np.array([0.1, 0.096, 0.0])
+TARGET_M = np.array([0.4, 0.12, 0.03])  # a step forward onto a 3 cm block
+T0_S, T1_S, APEX_H_M = 1.0, 1.7, 0.05
+
+
+@pytest.fixture
+def swing():
+    return SwingTrajectory(START_M, 0.1, TARGET_M, -0.2, T0_S, T1_S, APEX_H_M, 0.02)
+
+
+def _dense(swing, n=7001):
+    times = np.linspace(T0_S, T1_S, n)
+    return times, [swing.sample(t) for t in times]
+
+
+def test_boundary_conditions_are_exact(swing):
+    for t, position, yaw in ((T0_S, START_M, 0.1), (T1_S, TARGET_M, -0.2)):
+        sample = swing.sample(t)
+        np.testing.assert_array_equal(sample.position_m, position)
+        np.testing.assert_array_equal(sample.velocity_mps, 0.0)
+        np.testing.assert_array_equal(sample.acceleration_mps2, 0.0)
+        assert sample.yaw_rad == pytest.approx(yaw, abs=1e-15)
+        assert sample.yaw_rate_radps == 0.0 and sample.yaw_acceleration_radps2 == 0.0
+    before = swing.sample(T0_S - 0.3)
+    np.testing.assert_array_equal(before.position_m, START_M)
+    np.testing.assert_array_equal(before.velocity_mps, 0.0)
+
+
+def test_apex_height_is_reached_exactly_at_mid_swing(swing):
+    times, samples = _dense(swing)
+    heights = np.array([s.position_m[2] for s in samples])
+    apex = TARGET_M[2] + APEX_H_M  # above the higher end
+    assert heights.max() == pytest.approx(apex, abs=1e-12)
+    assert times[heights.argmax()] == pytest.approx(0.5 * (T0_S + T1_S), abs=1e-3)
+    mid = swing.sample(0.5 * (T0_S + T1_S))
+    assert abs(mid.velocity_mps[2]) < 1e-15 and abs(mid.acceleration_mps2[2]) < 1e-12
+
+
+def test_velocity_and_acceleration_are_the_derivatives(swing):
+    h = 1e-6
+    for t in np.linspace(T0_S + 0.01, T1_S - 0.01, 17):
+        plus, minus, now = swing.sample(t + h), swing.sample(t - h), swing.sample(t)
+        velocity = (plus.position_m - minus.position_m) / (2 * h)
+        acceleration = (plus.velocity_mps - minus.velocity_mps) / (2 * h)
+        np.testing.assert_allclose(now.velocity_mps, velocity, atol=1e-6)
+        # 1e-4: the jerk jumps at the apex, so there the central difference is off by O(h)
+        np.testing.assert_allclose(now.acceleration_mps2, acceleration, atol=1e-4)
+        assert now.yaw_rate_radps == pytest.approx((plus.yaw_rad - minus.yaw_rad) / (2 * h))
+
+
+def test_peak_speeds_match_the_quintic(swing):
+    """Min-jerk peak speed 1.875 D / T over the whole swing (horizontal) and over each half
+    (vertical): both finite, both where the closed form puts them."""
+    _times, samples = _dense(swing)
+    duration = T1_S - T0_S
+    horizontal = max(np.linalg.norm(s.velocity_mps[:2]) for s in samples)
+    distance = np.linalg.norm(TARGET_M[:2] - START_M[:2])
+    assert horizontal == pytest.approx(1.875 * distance / duration, rel=1e-6)
+    rise = TARGET_M[2] + APEX_H_M - START_M[2]
+    vertical = max(s.velocity_mps[2] for s in samples)
+    assert vertical == pytest.approx(3.75 * rise / duration, rel=1e-6)
+    assert min(s.velocity_mps[2] for s in samples) == pytest.approx(-3.75 * APEX_H_M / duration)
+
+
+def test_yaw_turns_along_the_shortest_arc():
+    swing = SwingTrajectory(START_M, 3.0, TARGET_M, -3.0, T0_S, T1_S, APEX_H_M)
+    change = 2 * math.pi - 6.0
+    assert swing.sample(T1_S).yaw_rad == pytest.approx(3.0 + change)
+    assert swing.sample(0.5 * (T0_S + T1_S)).yaw_rad == pytest.approx(3.0 + 0.5 * change)
+
+
+def test_late_touchdown_keeps_descending(swing):
+    late = swing.sample(T1_S + 0.25)
+    np.testing.assert_allclose(late.position_m, TARGET_M - [0.0, 0.0, 0.02 * 0.25])
+    np.testing.assert_allclose(late.velocity_mps, [0.0, 0.0, -0.02])
+
+
+def test_min_jerk_closed_form():
+    for tau in np.linspace(0, 1, 11):
+        s, ds, dds = min_jerk(tau)
+        assert s == pytest.approx(10 * tau**3 - 15 * tau**4 + 6 * tau**5, abs=1e-14)
+        assert ds == pytest.approx(30 * tau**2 - 60 * tau**3 + 30 * tau**4, abs=1e-12)
+        assert dds == pytest.approx(60 * tau - 180 * tau**2 + 120 * tau**3, abs=1e-12)
+
+
+@pytest.mark.parametrize(
+    "kwargs",
+    [{"end_s": T0_S}, {"apex_height_m": -0.01}, {"start_m": [0.0, math.nan, 0.0]}],
+)
+def test_bad_trajectories_are_refused(kwargs):
+    args = {"start_m": START_M, "start_yaw_rad": 0.0, "target_m": TARGET_M,
+            "target_yaw_rad": 0.0, "start_s": T0_S, "end_s": T1_S,
+            "apex_height_m": APEX_H_M} | kwargs  # fmt: skip
+    with pytest.raises(InvalidInputError):
+        SwingTrajectory(**args)
