@@ -22,7 +22,7 @@ from closedloop_walking.core.config import (
 )
 
 REPO_ROOT = Path(__file__).resolve().parents[1]
-SHIPPED_ROBOTS = ("hrp2kai", "hrp4", "hrp4cr", "hrp5p", "rhps1", "jvrc1")
+SHIPPED_ROBOTS = ("hrp2kai", "hrp4", "hrp4cr", "hrp5p", "rhps1", "jvrc1", "talos", "g1", "h1")
 
 # Table I: lambda [1/s], delta_d [s], lambda_f [1/s], lambda_c [1/s], K_z, K_a, delta [s].
 TABLE_I = {
@@ -130,7 +130,8 @@ def test_jvrc1_is_provisional_and_bound_to_its_own_model():
 def test_shipped_robot_binds_to_a_packaged_model(robot):
     model = load_robot_config(robot).model
     assert PACKAGED_MODELS[model.binds_to] == model.description
-    if robot != model.binds_to:
+    own_model = {"g1": "unitree_g1", "h1": "unitree_h1"}.get(robot, robot)
+    if model.binds_to != own_model:
         assert model.note, "a robot bound to another model must say why"
 
 
