@@ -28,13 +28,8 @@ def models():
     return RobotModel(spec), RobotModel(spec)  # the truth's, the estimator's
 
 
-def estimator(model, **params) -> StateEstimator:
-    return StateEstimator(model, IMU_BODY, OMEGA, model.mass_kg, EstimatorParams(**params))
-
-
-def imu_in_base(model) -> pin.SE3:
-    frame = model.model.frames[model.model.getFrameId(IMU_BODY)]
-    return frame.placement
+def estimator(model, imu_body=IMU_BODY, **params) -> StateEstimator:
+    return StateEstimator(model, imu_body, OMEGA, model.mass_kg, EstimatorParams(**params))
 
 
 def base_for(truth: RobotModel, joints, foot: Foot, sole_world: pin.SE3) -> np.ndarray:
@@ -49,12 +44,12 @@ def base_for(truth: RobotModel, joints, foot: Foot, sole_world: pin.SE3) -> np.n
     return q
 
 
-def sensors_at(truth: RobotModel, q, v, t_s, wrenches, imu_yaw_error=0.0) -> Sensors:
+def sensors_at(truth: RobotModel, q, v, t_s, wrenches, imu_yaw_error=0.0, imu_body=IMU_BODY):
     truth.update(q, v)
-    base = truth.placement(1)  # the root joint's frame is the base
-    world_imu = base * imu_in_base(truth)
-    drifted = pin.rpy.rpyToMatrix(0.0, 0.0, imu_yaw_error) @ world_imu.rotation
-    gyro = imu_in_base(truth).rotation.T @ v[3:6]
+    frame = truth.model.getFrameId(imu_body)
+    world_imu = truth.placement(frame).rotation.copy()
+    drifted = pin.rpy.rpyToMatrix(0.0, 0.0, imu_yaw_error) @ world_imu
+    gyro = world_imu.T @ truth.velocity(frame)[3:]  # the IMU frame's own rate, its axes
     return Sensors(
         t_s=t_s,
         joint_positions_rad=truth.joint_positions(q).copy(),
@@ -125,9 +120,11 @@ def test_single_support_pose_with_a_drifted_imu_yaw(models):
         assert estimate.contacts == {Foot.LEFT: True, Foot.RIGHT: False}
 
 
-def test_velocities_with_the_support_sole_still(models):
+@pytest.mark.parametrize("imu_yaw_error", [0.0, 0.3])
+def test_velocities_with_the_support_sole_still(models, imu_yaw_error):
     """v with the left sole's spatial velocity zero (projected on its Jacobian's null
-    space): the estimated base twist is v's, the CoM velocity is J_com v, the DCM c + ċ/ω."""
+    space): the estimated base twist is v's, the CoM velocity is J_com v, the DCM c + ċ/ω,
+    also with the IMU's heading off."""
     truth, model = models
     rng = np.random.default_rng(2)
     est = estimator(model)
@@ -140,7 +137,7 @@ def test_velocities_with_the_support_sole_still(models):
     v -= np.linalg.pinv(jacobian) @ (jacobian @ v)
     truth.update(q, v)
     assert np.allclose(truth.velocity(truth.sole_frames[Foot.LEFT]), 0.0, atol=1e-12)
-    estimate = est.update(sensors_at(truth, q, v, 0.0, loaded(1.0)))
+    estimate = est.update(sensors_at(truth, q, v, 0.0, loaded(1.0), imu_yaw_error))
     truth.update(q, v)
     np.testing.assert_allclose(estimate.v, v, atol=1e-9)
     np.testing.assert_allclose(estimate.com_velocity_mps, truth.com_jacobian @ v, atol=1e-9)
@@ -226,3 +223,26 @@ def test_mass_filter_follows_the_summed_normal_forces(models):
                                          k * dt, wrenches))  # fmt: skip
     expected = force / GRAVITY_MPS2 + (m0 - force / GRAVITY_MPS2) * math.exp(-1.0)
     assert estimate.mass_kg == pytest.approx(expected, rel=1e-9)
+
+
+def test_an_imu_above_joints_on_talos():
+    """Talos' IMU is on the torso, above two torso joints, and turned (rpy π, 0, π/2): the
+    base pose and twist still come out exact, with the torso joints bent and moving."""
+    spec = model_spec("talos")
+    truth, model = RobotModel(spec), RobotModel(spec)
+    est = estimator(model, imu_body="imu_link")
+    rng = np.random.default_rng(4)
+    joints = perturbed_joints(truth, rng, scale=0.1)
+    anchor = pin.SE3(pin.rpy.rpyToMatrix(0.02, -0.03, 0.5), np.array([0.2, 0.3, 0.0]))
+    q = base_for(truth, joints, Foot.RIGHT, anchor)
+    est.reset({Foot.RIGHT: anchor})
+    truth.update(q, np.zeros(truth.nv))
+    jacobian = truth.jacobian(truth.sole_frames[Foot.RIGHT]).copy()
+    v = rng.normal(size=truth.nv) * 0.3
+    v -= np.linalg.pinv(jacobian) @ (jacobian @ v)
+    wrenches = {Foot.RIGHT: SoleWrench.from_cop(880.0, (0.0, 0.0)),
+                Foot.LEFT: SoleWrench.from_cop(0.0, (0.0, 0.0))}  # fmt: skip
+    estimate = est.update(sensors_at(truth, q, v, 0.0, wrenches, 0.1, imu_body="imu_link"))
+    np.testing.assert_allclose(estimate.q[:3], q[:3], atol=1e-9)
+    np.testing.assert_allclose(estimate.q[3:7] * np.sign(estimate.q[6] * q[6]), q[3:7], atol=1e-9)
+    np.testing.assert_allclose(estimate.v, v, atol=1e-9)

@@ -469,6 +469,8 @@ class ModelConfig(_Section):
     """Sole centre in the right foot body frame [m]."""
     imu_body: str = ""
     """Body that carries the IMU; empty: the base body."""
+    chest_body: str = ""
+    """Body whose orientation the chest task holds (Table IV); empty: the base body."""
     imu_position_m: tuple[float, float, float] = (0.0, 0.0, 0.0)
     """IMU position in the IMU body frame [m] (same axes as the body)."""
     locked_joints: tuple[str, ...] = ()

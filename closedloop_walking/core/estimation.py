@@ -107,7 +107,8 @@ class StateEstimator:
     """Floating base, CoM, ZMP and DCM from the IMU, the joints and the foot wrenches.
 
     ``model`` is the estimator's own :class:`RobotModel` (not the controller's control
-    robot); ``imu_body`` the frame the IMU is fixed to, with the IMU's axes; ``omega_per_s``
+    robot); ``imu_body`` the frame with the IMU's axes (on the base or above joints);
+    ``omega_per_s``
     the pendulum's ω (1). :meth:`reset` anchors the estimate: the soles where the model's
     half-sitting puts them, or at given poses.
     """
@@ -124,13 +125,7 @@ class StateEstimator:
         self.params = params or EstimatorParams()
         if not model.model.existFrame(imu_body):
             raise InvalidInputError(f"no frame {imu_body!r} in the model for the IMU")
-        frame = model.model.frames[model.model.getFrameId(imu_body)]
-        if frame.parentJoint != 1:
-            raise InvalidInputError(
-                f"the IMU frame {imu_body!r} must be fixed to the floating base (it is on "
-                f"joint {model.model.names[frame.parentJoint]!r})"
-            )
-        self._imu_in_base = frame.placement.rotation.copy()  # base ← IMU
+        self._imu_frame = model.model.getFrameId(imu_body)
         self.omega = float(omega_per_s)
         self._mass = MassEstimator(mass_kg, self.params.mass_filter_period_s)
         self._anchors: dict[Foot, pin.SE3] = {}
@@ -172,11 +167,14 @@ class StateEstimator:
             support = [foot for foot in Foot if foot in self._anchors]
         weights = _support_weights(support, forces)
 
-        base_rotation = imu_rotation @ self._imu_in_base.T  # world ← base
+        # the IMU's orientation in the base at these joint angles (it may sit above joints,
+        # as on Talos' or H1's torso), hence the base's in the world
         q = self.model.half_sitting_q.copy()
         q[self.model.joint_q_index] = joints
+        q[:7] = pin.SE3ToXYZQUAT(pin.SE3.Identity())
+        self.model.update(q, np.zeros(self.model.nv))
+        base_rotation = imu_rotation @ self.model.placement(self._imu_frame).rotation.T
         q[3:7] = pin.Quaternion(base_rotation).coeffs()
-        q[:3] = 0.0
         self.model.update(q, np.zeros(self.model.nv))
         # heading from the anchor: rotate the base about z so that the support soles' yaw
         # matches the anchor's (weighted mean of the yaw errors)
@@ -184,7 +182,8 @@ class StateEstimator:
         yaw_error = sum(
             weights[f] * _yaw_of(self._anchors[f].rotation @ soles[f].rotation.T) for f in support
         )
-        base_rotation = pin.rpy.rpyToMatrix(0.0, 0.0, yaw_error) @ base_rotation
+        heading = pin.rpy.rpyToMatrix(0.0, 0.0, yaw_error)
+        base_rotation, imu_rotation = heading @ base_rotation, heading @ imu_rotation
         q[3:7] = pin.Quaternion(base_rotation).coeffs()
         self.model.update(q, np.zeros(self.model.nv))
         soles = {foot: self.model.sole_placement(foot) for foot in support}
@@ -192,16 +191,19 @@ class StateEstimator:
             weights[f] * (self._anchors[f].translation - soles[f].translation) for f in support
         )
         q[:3] = offset
-        # base velocity: the support soles still, given the gyro and the joint velocities
+        # base velocity: the IMU turning at the gyro's rate, the support soles still, given
+        # the joint velocities (the base's angular and linear rows of J are R_base)
         v = np.zeros(self.model.nv)
-        v[3:6] = self._imu_in_base @ gyro
         v[self.model.joint_v_index] = joint_velocities
+        self.model.update(q, v)
+        imu_angular = self.model.velocity(self._imu_frame)[3:]  # from the joints alone
+        v[3:6] = base_rotation.T @ (imu_rotation @ gyro - imu_angular)
         self.model.update(q, v)
         sole_velocity = sum(
             weights[foot] * self.model.jacobian(self.model.sole_frames[foot])[:3] @ v
             for foot in support
         )  # fmt: skip
-        v[:3] = -base_rotation.T @ sole_velocity  # the base's linear rows of J are R_base
+        v[:3] = -base_rotation.T @ sole_velocity
         self.model.update(q, v)
 
         com, com_velocity = self.model.com_m.copy(), self.model.com_velocity_mps.copy()

@@ -63,6 +63,7 @@
       left_sole_position_m: [0.0525, 0.0, -0.070]
       right_sole_position_m: [0.0525, 0.0, -0.070]
       imu_body: torso_link
+      chest_body: torso_link  # the torso link above the waist joints (chest task)
       imu_position_m: [-0.04452, -0.01891, 0.27756]  # the model's imu site
       # Half-sitting: knees bent, soles level (ankle = -(hip + knee)), elbows bent.
       half_sitting:

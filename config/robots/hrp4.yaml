@@ -67,6 +67,7 @@
       left_sole_position_m: [0.035, 0.0, -0.035]
       right_sole_position_m: [0.035, 0.0, -0.035]
       imu_body: pelvis
+      chest_body: torso_link  # the torso link above the waist joints (chest task)
       imu_position_m: [0.04525, 0.0, -0.08339]  # the model's imu_in_pelvis site
       # Half-sitting: knees bent, soles level (ankle = -(hip + knee)); arms as in the
       # model's "stand" keyframe.

@@ -66,6 +66,7 @@
       left_sole_position_m: [0.031, 0.0, -0.1077]
       right_sole_position_m: [0.031, 0.0, -0.1077]
       imu_body: gyrometer  # the URDF's gyro/accelerometer frames (gyrometer, gsensor) on PELVIS_S
+      chest_body: WAIST_R_S  # the torso link above the waist joints (chest task)
       # The ten finger joints mimic the thumbs: all twelve are welded at zero.
       locked_joints: [R_UTHUMB, R_LTHUMB, R_UINDEX, R_LINDEX, R_ULITTLE, R_LLITTLE,
                       L_UTHUMB, L_LTHUMB, L_UINDEX, L_LINDEX, L_ULITTLE, L_LLITTLE]

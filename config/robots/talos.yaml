@@ -62,6 +62,7 @@
       left_sole_position_m: [-0.006, 0.0, -0.107]
       right_sole_position_m: [-0.006, 0.0, -0.107]
       imu_body: imu_link  # on torso_2_link, rotated (rpy = pi, 0, pi/2) as in the URDF
+      chest_body: torso_2_link  # the torso link above the waist joints (chest task)
       # Half-sitting: the SRDF's half_sitting group state (talos.srdf).
       half_sitting:
         arm_left_1_joint: 0.25847
