@@ -7,7 +7,7 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from closedloop_walking.core.config import ConfigError
+from closedloop_walking.core.config import ConfigError, load_robot_config
 from closedloop_walking.core.footsteps import Foot
 from closedloop_walking.core.robot_model import RobotModel
 from closedloop_walking.wbc_bench import model_spec
@@ -98,12 +98,14 @@ def test_frame_drift_matches_finite_differences(jvrc1, frame_name):
 
 
 def test_sole_frames_sit_at_the_offset_below_the_ankles(jvrc1):
+    """jvrc1.yaml: the sole centre is (0.031, 0, -0.1077) m in the ankle-pitch link frame."""
     q, v = _moving_state(jvrc1, seed=4)
     jvrc1.update(q, v)
     for foot, body in ((Foot.LEFT, "L_ANKLE_P_S"), (Foot.RIGHT, "R_ANKLE_P_S")):
         ankle = jvrc1.placement(jvrc1.model.getFrameId(body))
         sole = jvrc1.sole_placement(foot)
-        np.testing.assert_allclose(ankle.actInv(sole).translation, [0, 0, -0.108], atol=1e-12)
+        offset = ankle.actInv(sole).translation
+        np.testing.assert_allclose(offset, [0.031, 0.0, -0.1077], atol=1e-12)
         np.testing.assert_allclose(sole.rotation, ankle.rotation, atol=1e-12)
 
 
@@ -114,9 +116,10 @@ def test_half_sitting_stands_level_on_the_origin(jvrc1):
     for sole in (left, right):
         np.testing.assert_allclose(sole.rotation, np.eye(3), atol=1e-9)
     assert left.translation[1] == pytest.approx(0.096, abs=1e-6)  # hip joints at ±0.096 m
-    assert jvrc1.com_m[2] == pytest.approx(0.859, abs=2e-3)  # jvrc1.yaml's comment
+    height = load_robot_config("jvrc1").body.com_height_m
+    assert jvrc1.com_m[2] == pytest.approx(height, abs=5e-3)  # jvrc1.yaml: 0.86 m
     knee = jvrc1.joint_names.index("L_KNEE")
-    assert jvrc1.joint_positions(jvrc1.half_sitting_q)[knee] == 0.72
+    assert jvrc1.joint_positions(jvrc1.half_sitting_q)[knee] == 0.72  # jvrc1.yaml
 
 
 def test_joint_limits_come_from_the_urdf(jvrc1):

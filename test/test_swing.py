@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from closedloop_walking.core.errors import InvalidInputError
-from closedloop_walking.core.swing import SwingTrajectory, min_jerk
+from closedloop_walking.core.swing import Quintic, SwingTrajectory
 
 START_M = np.array([0.1, 0.096, 0.0])
 TARGET_M = np.array([0.4, 0.12, 0.03])  # a step forward onto a 3 cm block
@@ -27,11 +27,11 @@ def _dense(swing, n=7001):
 def test_boundary_conditions_are_exact(swing):
     for t, position, yaw in ((T0_S, START_M, 0.1), (T1_S, TARGET_M, -0.2)):
         sample = swing.sample(t)
-        np.testing.assert_array_equal(sample.position_m, position)
-        np.testing.assert_array_equal(sample.velocity_mps, 0.0)
-        np.testing.assert_array_equal(sample.acceleration_mps2, 0.0)
+        np.testing.assert_allclose(sample.position_m, position, atol=1e-15)
+        np.testing.assert_allclose(sample.velocity_mps, 0.0, atol=1e-14)
+        np.testing.assert_allclose(sample.acceleration_mps2, 0.0, atol=1e-12)
         assert sample.yaw_rad == pytest.approx(yaw, abs=1e-15)
-        assert sample.yaw_rate_radps == 0.0 and sample.yaw_acceleration_radps2 == 0.0
+        assert abs(sample.yaw_rate_radps) < 1e-14 and abs(sample.yaw_acceleration_radps2) < 1e-12
     before = swing.sample(T0_S - 0.3)
     np.testing.assert_array_equal(before.position_m, START_M)
     np.testing.assert_array_equal(before.velocity_mps, 0.0)
@@ -86,12 +86,38 @@ def test_late_touchdown_keeps_descending(swing):
     np.testing.assert_allclose(late.velocity_mps, [0.0, 0.0, -0.02])
 
 
-def test_min_jerk_closed_form():
-    for tau in np.linspace(0, 1, 11):
-        s, ds, dds = min_jerk(tau)
-        assert s == pytest.approx(10 * tau**3 - 15 * tau**4 + 6 * tau**5, abs=1e-14)
-        assert ds == pytest.approx(30 * tau**2 - 60 * tau**3 + 30 * tau**4, abs=1e-12)
-        assert dds == pytest.approx(60 * tau - 180 * tau**2 + 120 * tau**3, abs=1e-12)
+def test_quintic_meets_its_boundary_conditions():
+    start, end = ([0.1, -2.0], [0.5, 1.0], [3.0, 0.0]), ([0.4, 1.0], [-0.2, 0.0], [1.0, -4.0])
+    quintic = Quintic.between(1.0, 1.6, start, end)
+    for t, expected in ((1.0, start), (1.6, end)):
+        for value, wanted in zip(quintic.sample(t), expected, strict=True):
+            np.testing.assert_allclose(value, wanted, atol=1e-12)
+    rest = Quintic.between(0.0, 1.0, (0.0, 0.0, 0.0), (1.0, 0.0, 0.0))
+    for tau in np.linspace(0, 1, 11):  # from rest to rest: the minimum-jerk polynomial
+        p, v, a = (x[0] for x in rest.sample(tau))
+        assert p == pytest.approx(10 * tau**3 - 15 * tau**4 + 6 * tau**5, abs=1e-14)
+        assert v == pytest.approx(30 * tau**2 - 60 * tau**3 + 30 * tau**4, abs=1e-12)
+        assert a == pytest.approx(60 * tau - 180 * tau**2 + 120 * tau**3, abs=1e-12)
+
+
+def test_retargeting_mid_swing_is_smooth_and_lands_on_the_new_target(swing):
+    t_r = 1.25  # before the apex
+    new_target = TARGET_M + [0.05, -0.03, 0.0]
+    moved = swing.retargeted(t_r, new_target, 0.0, 1.8)
+    before, after = swing.sample(t_r), moved.sample(t_r)
+    np.testing.assert_allclose(after.position_m, before.position_m, atol=1e-12)
+    np.testing.assert_allclose(after.velocity_mps, before.velocity_mps, atol=1e-12)
+    np.testing.assert_allclose(after.acceleration_mps2, before.acceleration_mps2, atol=1e-9)
+    assert after.yaw_rate_radps == pytest.approx(before.yaw_rate_radps, abs=1e-12)
+    landing = moved.sample(1.8)
+    np.testing.assert_allclose(landing.position_m, new_target, atol=1e-12)
+    np.testing.assert_allclose(landing.velocity_mps, 0.0, atol=1e-12)
+    assert landing.yaw_rad == pytest.approx(0.0, abs=1e-12)
+    heights = [moved.sample(t).position_m[2] for t in np.linspace(t_r, 1.8, 2001)]
+    # the new rise starts with the old upward speed: it may overshoot the apex a little
+    assert max(heights) == pytest.approx(moved.apex_m, abs=5e-4)
+    late = swing.retargeted(1.6, TARGET_M, -0.2, 1.7)  # past the apex: straight down
+    np.testing.assert_allclose(late.sample(1.7).position_m, TARGET_M, atol=1e-12)
 
 
 @pytest.mark.parametrize(

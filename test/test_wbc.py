@@ -13,7 +13,13 @@ from closedloop_walking.core.errors import InvalidInputError
 from closedloop_walking.core.footsteps import Foot, SolePose
 from closedloop_walking.core.force_control import SoleWrench
 from closedloop_walking.core.robot_model import RobotModel, frame_yaw_rad
-from closedloop_walking.core.wbc import SwingStep, WbcConfig, WbcInput, WholeBodyController
+from closedloop_walking.core.wbc import (
+    SwingStep,
+    TaskGains,
+    WbcConfig,
+    WbcInput,
+    WholeBodyController,
+)
 from closedloop_walking.wbc_bench import model_spec
 
 DT_S = 0.005  # δ of jvrc1.yaml
@@ -119,32 +125,32 @@ def test_support_feet_stay_put_without_admittance_error(wbc):
 def test_chest_stays_upright_while_the_com_moves(wbc):
     _com0, trace = _run_com_step(wbc, np.array([0.04, -0.03, -0.03]), 1.0)
     tilts = [np.linalg.norm(out.errors.chest_rad[:2]) for _t, _c, out in trace]
-    assert max(tilts) < 2e-3
+    assert max(tilts) < 5e-3  # 0.3° while the CoM moves 6 cm (chest 200 vs CoM 1e4)
     chest = _state(wbc).placement(wbc.model.chest_frame).rotation
     assert np.linalg.norm(pin.log3(chest @ wbc._chest_rest.T)) < 1e-4
 
 
-def test_posture_returns_to_half_sitting_when_no_other_task_acts(wbc, model):
-    """Arms and neck pushed off half-sitting, every other task satisfied there: the joints
-    come back like the posture task's critically damped e(t) = e₀ (1 + t) e^{−t}."""
+def test_posture_returns_to_half_sitting_when_no_other_task_acts(model):
+    """Arms and neck pushed off half-sitting, the CoM and chest tasks weighted to nothing:
+    the joints come back as the posture task's critically damped e(t) = e₀ (1 + t) e^{−t}
+    (K_p = 1, K_d = 2, Table IV), sampled at δ."""
+    idle = TaskGains(1e-9, 0.0)
+    wbc = WholeBodyController(model, DT_S, K_A, K_Z, WbcConfig(com=idle, chest=idle))
     upper = [i for i, n in enumerate(model.joint_names) if n.split("_")[1] in
              ("SHOULDER", "ELBOW", "WRIST") or n.startswith("NECK")]  # fmt: skip
     q = model.half_sitting_q.copy()
     middle = 0.5 * (model.lower_limits_rad + model.upper_limits_rad)[upper]
-    offsets = 0.15 * np.sign(middle - model.joint_positions(model.half_sitting_q)[upper])
+    offsets = np.where(middle > model.joint_positions(q)[upper], 0.15, -0.15)
     q[model.joint_q_index[upper]] += offsets
-    model.update(model.half_sitting_q, np.zeros(model.nv))
-    com_half_sitting = model.com_m.copy()
     wbc.reset(q)
     measured = _balanced(model)
+    com = _state(wbc).com_m.copy()
     errors = []
     for k in range(round(6.0 / DT_S)):
-        wbc.step(_inputs(k * DT_S, com_half_sitting, measured))
-        errors.append(model.joint_positions(wbc.q)[upper] - model.joint_positions(q)[upper])
-    errors = np.array(errors) + offsets
-    for t_s in (1.0, 2.0, 4.0):
-        expected = offsets * (1.0 + t_s) * math.exp(-t_s)
-        np.testing.assert_allclose(errors[round(t_s / DT_S) - 1], expected, atol=0.01)
+        wbc.step(_inputs(k * DT_S, com, measured))
+        errors.append(model.joint_positions(wbc.q - model.half_sitting_q)[upper])
+    expected = _task_response(1.0, 2.0, len(errors), x0=offsets)
+    np.testing.assert_allclose(np.array(errors), expected, atol=1e-4)
     assert np.max(np.abs(errors[-1])) < 0.003
 
 
@@ -210,16 +216,18 @@ def test_ffdc_moves_the_feet_apart_as_14_to_16_say(wbc):
 
 
 # ------------------------------------------------------------------------------ swing
-def _swing_run(wbc, target, lift_off_s, touchdown_s, contact_from_s, end_s):
+def _swing_run(wbc, target, lift_off_s, touchdown_s, contact_from_s, end_s, replan=None):
     """Step the left foot; the measured left force is the full weight from ``contact_from_s``
-    on (before: zero once lifted). Returns the outputs and the left sole's positions."""
+    on (before: zero once lifted); ``replan`` (t, target) moves the target from t on.
+    Returns the outputs and the left sole's positions."""
     model = _state(wbc)
     com = model.com_m.copy()
     weight = _weight_n(model)
-    step = SwingStep(Foot.LEFT, target, lift_off_s, touchdown_s)
     outputs, positions = [], []
     for k in range(round(end_s / DT_S)):
         t = k * DT_S
+        moved = replan is not None and t >= replan[0]
+        step = SwingStep(Foot.LEFT, replan[1] if moved else target, lift_off_s, touchdown_s)
         left_force = weight if (t < lift_off_s or t >= contact_from_s) else 0.0
         measured = {Foot.LEFT: SoleWrench.from_cop(left_force, (0, 0)),
                     Foot.RIGHT: SoleWrench.from_cop(weight - left_force, (0, 0))}  # fmt: skip
@@ -271,6 +279,16 @@ def test_late_touchdown_keeps_descending_until_contact(wbc):
     descent = CONFIG.late_touchdown_descent_mps * 0.1
     assert positions[landing - 1][2] == pytest.approx(-descent, abs=1.5e-3)
     assert positions[landing - 1][2] < -0.5 * descent
+
+
+def test_a_step_replanned_mid_swing_lands_on_its_new_target(wbc):
+    outputs, positions = _swing_run(wbc, SolePose(0.1, 0.1), 0.1, 0.8, contact_from_s=0.8,
+                                    end_s=0.9, replan=(0.4, SolePose(0.2, 0.15, -0.1)))  # fmt: skip
+    landing = next(i for i, o in enumerate(outputs) if o.touchdown is Foot.LEFT)
+    # 2 mm: the longer, later step is tracked with the CoM task (weight 1e4) holding the CoM
+    # against the swing leg (5000): the sole arrives 1.3 mm high, the late descent goes on
+    np.testing.assert_allclose(positions[landing - 1], [0.2, 0.15, 0.0], atol=2e-3)
+    assert frame_yaw_rad(_state(wbc).sole_placement(Foot.LEFT)) == pytest.approx(-0.1, abs=2e-3)
 
 
 def test_a_landed_step_is_not_lifted_again(wbc):

@@ -7,8 +7,9 @@ pinocchio model built from a URDF or MJCF file, with
 - named joints locked at their half-sitting value (``buildReducedModel``): JVRC-1's twelve
   finger joints, ten of which are URDF ``<mimic>`` joints pinocchio cannot load as such;
 - one operational frame per sole (``left_sole``, ``right_sole``), rigidly attached to the
-  foot body at a given offset (JVRC-1: the sole plane is 0.108 m below the ankle-pitch link
-  frame, the lowest point of its collision mesh);
+  foot body at a given offset (the robot file's ``model.*_sole_position_m``; JVRC-1: the
+  centre of the ankle-pitch collision mesh's bounding box, x in [−0.095, 0.157] m, y in
+  [−0.05, 0.05] m, bottom 0.1077 m below the link frame: (0.031, 0, −0.1077) m);
 - the chest (torso) body frame, for the chest orientation task;
 - the half-sitting configuration, base oriented so that the soles are level (their mean
   orientation is the world's) and placed so that their midpoint is at the world origin.
@@ -34,9 +35,10 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 
-from closedloop_walking.core.config import ConfigError
-from closedloop_walking.core.errors import require_finite
+from closedloop_walking.core.config import ConfigError, ModelConfig
+from closedloop_walking.core.errors import InvalidInputError, require_finite
 from closedloop_walking.core.footsteps import Foot
+from closedloop_walking.core.robot_description import resolve_model_file
 
 _LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
 SOLE_FRAME_NAMES = {Foot.LEFT: "left_sole", Foot.RIGHT: "right_sole"}
@@ -47,20 +49,38 @@ SOLE_FRAME_NAMES = {Foot.LEFT: "left_sole", Foot.RIGHT: "right_sole"}
 class RobotModelSpec:
     """Everything robot-specific the model needs, as plain values.
 
-    ``foot_bodies`` maps each foot to the body (link) the sole is attached to; the sole frame
-    is that body's frame translated by ``sole_offset_in_foot_m`` [m] (in the body frame), with
-    the body's orientation. ``half_sitting_rad`` gives joint angles [rad] by name (missing
-    joints: 0); ``locked_joints`` are removed from the model, held at their half-sitting
-    value.
+    ``foot_bodies`` maps each foot to the body (link) its sole is attached to; the sole frame
+    is that body's frame translated by ``sole_offsets_in_foot_m[foot]`` [m] (in the body
+    frame), with the body's orientation. ``half_sitting_rad`` gives joint angles [rad] by
+    name (missing joints: 0); ``locked_joints`` are removed from the model, held at their
+    half-sitting value. ``chest_body`` is the body of the chest orientation task.
     """
 
     model_path: str
     foot_bodies: Mapping[Foot, str]
-    sole_offset_in_foot_m: tuple[float, float, float]
+    sole_offsets_in_foot_m: Mapping[Foot, tuple[float, float, float]]
     chest_body: str
     half_sitting_rad: Mapping[str, float] = field(default_factory=dict)
     locked_joints: tuple[str, ...] = ()
     name: str = ""
+
+    @staticmethod
+    def from_config(
+        model: ModelConfig, chest_body: str = "", name: str = "", robot_file=None
+    ) -> RobotModelSpec:
+        """The spec of a robot file's ``model`` section (its model file found by
+        :func:`~closedloop_walking.core.robot_description.resolve_model_file`, or
+        ``robot_file``); ``chest_body`` defaults to ``model.base_body``."""
+        description = resolve_model_file(model, robot_file)
+        return RobotModelSpec(
+            str(description.path),
+            {Foot.LEFT: model.left_foot_body, Foot.RIGHT: model.right_foot_body},
+            {Foot.LEFT: model.left_sole_position_m, Foot.RIGHT: model.right_sole_position_m},
+            chest_body or model.base_body,
+            dict(model.half_sitting),
+            tuple(model.locked_joints),
+            name,
+        )
 
 
 def load_floating_base_model(model_path: str | Path) -> pin.Model:
@@ -93,10 +113,7 @@ class RobotModel:
         self.spec = spec
         full = load_floating_base_model(spec.model_path)
         self.model = self._reduced(full, spec)
-        self.sole_frames = {
-            foot: self._add_sole_frame(foot, spec.foot_bodies, spec.sole_offset_in_foot_m)
-            for foot in Foot
-        }
+        self.sole_frames = {foot: self._add_sole_frame(foot, spec) for foot in Foot}
         self.chest_frame = self._frame_id(spec.chest_body, "chest_body")
         self.data = self.model.createData()
         self.joint_names = tuple(self.model.names[2:])
@@ -127,11 +144,14 @@ class RobotModel:
             raise ConfigError(key, f"no frame {body!r} in the model")
         return self.model.getFrameId(body)
 
-    def _add_sole_frame(self, foot: Foot, bodies: Mapping[Foot, str], offset_m) -> int:
-        if foot not in bodies:
-            raise ConfigError("foot_bodies", f"no body given for the {foot.value} foot")
-        offset = require_finite("sole_offset_in_foot_m", offset_m, (3,))
-        body = self.model.frames[self._frame_id(bodies[foot], "foot_bodies")]
+    def _add_sole_frame(self, foot: Foot, spec: RobotModelSpec) -> int:
+        if foot not in spec.foot_bodies or foot not in spec.sole_offsets_in_foot_m:
+            raise ConfigError("foot_bodies", f"no body or sole offset for the {foot.value} foot")
+        try:
+            offset = require_finite("sole offset", spec.sole_offsets_in_foot_m[foot], (3,))
+        except InvalidInputError as exc:
+            raise ConfigError("sole_offsets_in_foot_m", str(exc)) from None
+        body = self.model.frames[self._frame_id(spec.foot_bodies[foot], "foot_bodies")]
         placement = body.placement * pin.SE3(np.eye(3), offset)
         frame = pin.Frame(
             SOLE_FRAME_NAMES[foot], body.parentJoint, placement, pin.FrameType.OP_FRAME

@@ -14,6 +14,11 @@ at lift-off, at the apex (vertically) and at touchdown, and the apex is exactly 
 half is monotone). The largest horizontal speed is 1.875 D / T (D the horizontal distance),
 the largest vertical one 3.75 (z_a − z_i) / T.
 
+Re-planned steps (the feasibility solver moves a step or its time while it swings):
+:meth:`SwingTrajectory.retargeted` continues from the current reference position, velocity
+and acceleration with quintics that meet the same conditions at the new target and time, so
+the reference stays twice differentiable.
+
 Late touchdown: after t_1 the foot keeps descending at ``descent_speed_mps`` (constant
 velocity, zero acceleration) until the controller detects contact.
 
@@ -24,25 +29,45 @@ plane (no roll, no pitch).
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
 from closedloop_walking.core.errors import InvalidInputError, require_finite
 
+_SHORTEST_SEGMENT_S = 1e-3
 
-def min_jerk(tau: float) -> tuple[float, float, float]:
-    """s, ds/dτ, d²s/dτ² of s(τ) = 10τ³ − 15τ⁴ + 6τ⁵, clamped to [0, 1] outside it."""
-    if tau <= 0.0:
-        return 0.0, 0.0, 0.0
-    if tau >= 1.0:
-        return 1.0, 0.0, 0.0
-    t2 = tau * tau
-    return (
-        t2 * tau * (10.0 + tau * (-15.0 + 6.0 * tau)),
-        30.0 * t2 * (1.0 - tau) ** 2,
-        60.0 * tau * (1.0 - tau) * (1.0 - 2.0 * tau),
-    )
+
+@dataclass(frozen=True)
+class Quintic:
+    """The quintic from (p₀, ṗ₀, p̈₀) at t₀ to (p₁, ṗ₁, p̈₁) at t₁ (any number of axes);
+    held at its end values outside [t₀, t₁]."""
+
+    t0_s: float
+    t1_s: float
+    coefficients: np.ndarray  # (6, axes): p(τ) = Σ c_i τ^i, τ = (t − t₀)/(t₁ − t₀)
+
+    @staticmethod
+    def between(t0_s, t1_s, start, end) -> Quintic:
+        """``start``, ``end``: (position, velocity, acceleration), each of the axes' shape."""
+        T = t1_s - t0_s
+        p0, v0, a0 = (np.atleast_1d(np.asarray(x, dtype=float)) for x in start)
+        p1, v1, a1 = (np.atleast_1d(np.asarray(x, dtype=float)) for x in end)
+        dp, v0, v1, a0, a1 = p1 - p0, v0 * T, v1 * T, a0 * T * T, a1 * T * T
+        c3 = 10.0 * dp - 6.0 * v0 - 4.0 * v1 - 1.5 * a0 + 0.5 * a1
+        c4 = -15.0 * dp + 8.0 * v0 + 7.0 * v1 + 1.5 * a0 - a1
+        c5 = 6.0 * dp - 3.0 * v0 - 3.0 * v1 - 0.5 * a0 + 0.5 * a1
+        return Quintic(t0_s, t1_s, np.array([p0, v0, 0.5 * a0, c3, c4, c5]))
+
+    def sample(self, t_s: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Position, velocity, acceleration at ``t_s`` (the end values outside [t₀, t₁])."""
+        T = self.t1_s - self.t0_s
+        tau = min(max((t_s - self.t0_s) / T, 0.0), 1.0)
+        c = self.coefficients
+        p = c[0] + tau * (c[1] + tau * (c[2] + tau * (c[3] + tau * (c[4] + tau * c[5]))))
+        v = c[1] + tau * (2.0 * c[2] + tau * (3.0 * c[3] + tau * (4.0 * c[4] + tau * 5.0 * c[5])))
+        a = 2.0 * c[2] + tau * (6.0 * c[3] + tau * (12.0 * c[4] + tau * 20.0 * c[5]))
+        return p, v / T, a / T**2
 
 
 @dataclass(frozen=True)
@@ -74,6 +99,8 @@ class SwingTrajectory:
     end_s: float
     apex_height_m: float
     descent_speed_mps: float = 0.0
+    segments: tuple[Quintic, ...] = field(default=(), repr=False, compare=False)
+    """Horizontal and yaw quintic, then the height's (built from rest at ``start_s``)."""
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "start_m", require_finite("swing start", self.start_m, (3,)))
@@ -86,6 +113,10 @@ class SwingTrajectory:
             )
         if self.apex_height_m < 0.0 or self.descent_speed_mps < 0.0:
             raise InvalidInputError("swing apex height and descent speed must be >= 0")
+        if not self.segments:
+            start = np.r_[self.start_m, self.start_yaw_rad]
+            rest = (start, np.zeros(4), np.zeros(4))
+            object.__setattr__(self, "segments", self._segments_from(self.start_s, rest))
 
     @property
     def duration_s(self) -> float:
@@ -97,34 +128,59 @@ class SwingTrajectory:
         return max(self.start_m[2], self.target_m[2]) + self.apex_height_m
 
     @property
-    def yaw_change_rad(self) -> float:
-        return math.remainder(self.target_yaw_rad - self.start_yaw_rad, 2.0 * math.pi)
+    def apex_s(self) -> float:
+        """When the sole passes the apex: mid-swing [s]."""
+        return 0.5 * (self.start_s + self.end_s)
+
+    def _segments_from(self, t_s: float, state) -> tuple[Quintic, ...]:
+        """Quintics from ``state`` = (p, ṗ, p̈) of (x, y, z, yaw) at ``t_s`` to the target at
+        rest at ``end_s``, through the apex at rest at ``apex_s`` if not yet past it."""
+        p, v, a = state
+        yaw_target = p[3] + math.remainder(self.target_yaw_rad - p[3], 2.0 * math.pi)
+        end = max(self.end_s, t_s + _SHORTEST_SEGMENT_S)
+        planar = Quintic.between(
+            t_s, end, (p[[0, 1, 3]], v[[0, 1, 3]], a[[0, 1, 3]]),
+            (np.r_[self.target_m[:2], yaw_target], np.zeros(3), np.zeros(3)),
+        )  # fmt: skip
+        landing = (self.target_m[2], 0.0, 0.0)
+        if t_s < self.apex_s - _SHORTEST_SEGMENT_S:
+            apex = (max(self.apex_m, p[2]), 0.0, 0.0)
+            rise = Quintic.between(t_s, self.apex_s, (p[2], v[2], a[2]), apex)
+            return planar, rise, Quintic.between(self.apex_s, end, apex, landing)
+        return planar, Quintic.between(t_s, end, (p[2], v[2], a[2]), landing)
+
+    def retargeted(
+        self, t_s: float, target_m: np.ndarray, target_yaw_rad: float, end_s: float
+    ) -> SwingTrajectory:
+        """The same swing, from its reference at ``t_s`` to a new target and touchdown time
+        (position, velocity and acceleration continuous at ``t_s``)."""
+        sample = self.sample(t_s)
+        state = (
+            np.r_[sample.position_m, sample.yaw_rad],
+            np.r_[sample.velocity_mps, sample.yaw_rate_radps],
+            np.r_[sample.acceleration_mps2, sample.yaw_acceleration_radps2],
+        )
+        moved = replace(
+            self, target_m=np.asarray(target_m, dtype=float), target_yaw_rad=target_yaw_rad,
+            end_s=max(end_s, t_s + _SHORTEST_SEGMENT_S), segments=(None,),
+        )  # fmt: skip
+        object.__setattr__(moved, "segments", moved._segments_from(t_s, state))
+        return moved
 
     def sample(self, t_s: float) -> SwingSample:
-        """Position, velocity and acceleration at ``t_s`` (clamped before the start)."""
-        T = self.duration_s
-        s, ds, dds = min_jerk((t_s - self.start_s) / T)
-        delta = self.target_m - self.start_m
-        position = self.start_m + s * delta
-        velocity = (ds / T) * delta
-        acceleration = (dds / T**2) * delta
-        position[2], velocity[2], acceleration[2] = self._height(t_s)
-        dyaw = self.yaw_change_rad
+        """Position, velocity and acceleration at ``t_s`` (clamped before the start; the
+        late-touchdown descent after the end)."""
+        planar = self.segments[0].sample(t_s)
+        height = next(s for s in self.segments[1:] if t_s < s.t1_s or s is self.segments[-1])
+        z = height.sample(t_s)
+        position = np.array([planar[0][0], planar[0][1], z[0][0]])
+        velocity = np.array([planar[1][0], planar[1][1], z[1][0]])
+        acceleration = np.array([planar[2][0], planar[2][1], z[2][0]])
+        if t_s > self.end_s:
+            position[2] -= self.descent_speed_mps * (t_s - self.end_s)
+            velocity[:], acceleration[:] = 0.0, 0.0
+            velocity[2] = -self.descent_speed_mps
         return SwingSample(
             position, velocity, acceleration,
-            self.start_yaw_rad + s * dyaw, ds / T * dyaw, dds / T**2 * dyaw,
+            float(planar[0][2]), float(planar[1][2]), float(planar[2][2]),
         )  # fmt: skip
-
-    def _height(self, t_s: float) -> tuple[float, float, float]:
-        """z, ż, z̈: two min-jerk halves through the apex, then the late-touchdown descent."""
-        z0, z1, za = self.start_m[2], self.target_m[2], self.apex_m
-        if t_s > self.end_s:
-            return z1 - self.descent_speed_mps * (t_s - self.end_s), -self.descent_speed_mps, 0.0
-        half = 0.5 * self.duration_s
-        rising = t_s < self.start_s + half
-        low, t_from = (z0, self.start_s) if rising else (z1, self.end_s)
-        # the falling half is the rising one run backwards from touchdown
-        tau = (t_s - t_from) / half if rising else (t_from - t_s) / half
-        s, ds, dds = min_jerk(tau)
-        direction = 1.0 if rising else -1.0
-        return low + s * (za - low), direction * ds / half * (za - low), dds / half**2 * (za - low)

@@ -47,17 +47,15 @@ semi-implicit q ⊕ δ v⁺ moves a sole held at zero task acceleration by ½ δ
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 import pinocchio as pin
 
 from closedloop_walking.core.config import GRAVITY_MPS2
-from closedloop_walking.core.errors import InvalidInputError, require_finite
-from closedloop_walking.core.footsteps import Foot, SolePose, mean_angle
+from closedloop_walking.core.errors import require_finite
+from closedloop_walking.core.footsteps import Foot, mean_angle
 from closedloop_walking.core.force_control import (
-    SoleWrench,
     admittance_angular_velocity,
     ffdc_velocity_difference,
     ffdc_vertical_velocities,
@@ -66,6 +64,16 @@ from closedloop_walking.core.force_control import (
 from closedloop_walking.core.qp import DenseQp, QpProblem
 from closedloop_walking.core.robot_model import RobotModel, frame_yaw_rad
 from closedloop_walking.core.swing import SwingTrajectory
+from closedloop_walking.core.wbc_io import (
+    SwingStep,
+    TaskErrors,
+    WbcInput,
+    WbcOutput,
+    validated,
+)
+
+__all__ = ["SwingStep", "TaskErrors", "TaskGains", "WbcConfig", "WbcInput", "WbcOutput",
+           "WholeBodyController"]  # fmt: skip
 
 # sole-frame components in pinocchio's order: linear x, y, z, angular x, y, z
 _NORMAL, _ROLL, _PITCH = 2, 3, 4
@@ -122,78 +130,6 @@ class WbcConfig:
             raise ValueError("contact stiffness, touchdown ratio > 0 and 0 < ρ <= 1 required")
         if self.swing_apex_height_m < 0.0 or self.late_touchdown_descent_mps < 0.0:
             raise ValueError("swing apex height and descent speed must be >= 0")
-
-
-# ---------------------------------------------------------------------------- inputs, outputs
-@dataclass(frozen=True)
-class SwingStep:
-    """The plan's current step: ``foot`` lifts at ``lift_off_s`` (t_ds) and lands at
-    ``target`` (world x, y [m], yaw [rad]) at height ``target_height_m`` at ``touchdown_s``
-    (t_s)."""
-
-    foot: Foot
-    target: SolePose
-    lift_off_s: float
-    touchdown_s: float
-    target_height_m: float = 0.0
-
-
-@dataclass(frozen=True)
-class WbcInput:
-    """One tick's references and measurements, at time ``t_s`` [s].
-
-    CoM references are world-frame (3,) vectors [m], [m/s], [m/s²] (the MPC's, at the
-    pendulum height). Wrenches are per foot (:class:`SoleWrench`: ground on sole, sole
-    frame): ``measured_wrenches`` for both feet, ``reference_wrenches`` (the force
-    distribution's) for the feet in support; a support foot without a reference has no
-    admittance. ``swing`` is the plan's current or next step, or None (standing).
-    """
-
-    t_s: float
-    com_reference_m: np.ndarray
-    com_velocity_reference_mps: np.ndarray
-    com_acceleration_reference_mps2: np.ndarray
-    measured_wrenches: Mapping[Foot, SoleWrench]
-    reference_wrenches: Mapping[Foot, SoleWrench]
-    swing: SwingStep | None = None
-
-
-@dataclass(frozen=True)
-class TaskErrors:
-    """Diagnostics of one tick, at the control robot's state before the update.
-
-    ``com_m``: CoM reference − CoM [m]; ``chest_rad``: rotation vector from the chest to its
-    target (world) [rad]; ``posture_rad``: largest |half-sitting − joint| [rad];
-    ``swing_m``: swing reference − swing sole position [m] (None without swing);
-    ``moment_error_nm``: measured − reference sole moments (τ_x, τ_y) [N m] per admittance
-    foot; ``admittance_velocity``: (ω_x,r, ω_y,r, v_z,r) [rad/s, m/s] of (13)-(15) per
-    support foot; ``ffdc_velocity_difference_mps``: v_δf of (16) (0 outside double support).
-    """
-
-    com_m: np.ndarray
-    chest_rad: np.ndarray
-    posture_rad: float
-    swing_m: np.ndarray | None
-    moment_error_nm: dict[Foot, np.ndarray]
-    admittance_velocity: dict[Foot, np.ndarray]
-    ffdc_velocity_difference_mps: float
-
-
-@dataclass(frozen=True)
-class WbcOutput:
-    """Joint position commands [rad] for ``t_s + δ`` in ``joint_names`` order, the feet in
-    support after this tick, the foot that touched down this tick (if any), the errors."""
-
-    t_s: float
-    joint_names: tuple[str, ...]
-    joint_positions_rad: np.ndarray
-    support: frozenset[Foot]
-    touchdown: Foot | None
-    errors: TaskErrors | None = field(default=None, repr=False)
-
-    def commands(self) -> dict[str, float]:
-        """Joint position commands by joint name [rad]."""
-        return dict(zip(self.joint_names, self.joint_positions_rad.tolist(), strict=True))
 
 
 # ---------------------------------------------------------------------------- contact states
@@ -278,12 +214,12 @@ class WholeBodyController:
         """One whole-body update. Raises :class:`InvalidInputError` on bad input and
         :class:`~closedloop_walking.core.qp.InfeasibleQpError` on a failed QP; in both cases
         nothing changes and :attr:`last_output` still holds the last valid command."""
-        inputs = _validated(inputs)
+        inputs = validated(inputs)
         m = self.model
         m.update(self.q, self.v)
         feet, landed, touchdown = self._contact_transitions(inputs)
-        rows, equalities, errors = self._tasks(inputs, feet)
-        problem = self._problem(rows, equalities)
+        rows, posture_acc, equalities, errors = self._tasks(inputs, feet)
+        problem = self._problem(rows, posture_acc, equalities)
         n_eq = len(equalities[1])
         if n_eq not in self._qps:
             self._qps[n_eq] = DenseQp(m.nv, n_eq, len(self._lower_rad))
@@ -315,13 +251,16 @@ class WholeBodyController:
             if not isinstance(state, _Swing):
                 continue
             if step is not None and _same_step(step, state.step) and step != state.step:
-                feet[foot] = state = self._swing(step, state.trajectory)  # re-planned
+                moved = state.trajectory.retargeted(
+                    inputs.t_s, _target_m(step), step.target.yaw_rad, step.touchdown_s
+                )  # the step was re-planned mid-swing
+                feet[foot] = state = _Swing(step, moved)
             if self._touches_down(foot, state, inputs):
                 feet[foot] = _Support(self.model.sole_placement(foot).copy())
                 landed[foot] = state.step.lift_off_s
                 touchdown = foot
         if step is not None and touchdown is None and _may_lift(step, feet, landed, inputs.t_s):
-            feet[step.foot] = self._swing(step, None)
+            feet[step.foot] = self._lifted(step)
         return feet, landed, touchdown
 
     def _touches_down(self, foot: Foot, state: _Swing, inputs: WbcInput) -> bool:
@@ -330,24 +269,20 @@ class WholeBodyController:
         force = inputs.measured_wrenches[foot].normal_force_n
         return past_apex and force >= self._touchdown_force_n
 
-    def _swing(self, step: SwingStep, previous: SwingTrajectory | None) -> _Swing:
-        """The trajectory of ``step``: from the sole's current pose at lift-off, or, for a
-        step re-planned mid-swing, from the previous trajectory's start."""
-        if previous is None:
-            sole = self.model.sole_placement(step.foot)
-            start_m, start_yaw = sole.translation.copy(), frame_yaw_rad(sole)
-        else:
-            start_m, start_yaw = previous.start_m, previous.start_yaw_rad
-        target = np.array([step.target.x_m, step.target.y_m, step.target_height_m])
+    def _lifted(self, step: SwingStep) -> _Swing:
+        """The swing of ``step`` from the sole's current pose."""
+        sole = self.model.sole_placement(step.foot)
         trajectory = SwingTrajectory(
-            start_m, start_yaw, target, step.target.yaw_rad, step.lift_off_s, step.touchdown_s,
-            self.config.swing_apex_height_m, self.config.late_touchdown_descent_mps,
+            sole.translation.copy(), frame_yaw_rad(sole), _target_m(step), step.target.yaw_rad,
+            step.lift_off_s, step.touchdown_s, self.config.swing_apex_height_m,
+            self.config.late_touchdown_descent_mps,
         )  # fmt: skip
         return _Swing(step, trajectory)
 
     # ---------------------------------------------------------------------------- tasks
     def _tasks(self, inputs: WbcInput, feet: dict):
-        """Weighted rows (J, ẍ − J̇v, √w) of every task, the equality rows, the errors."""
+        """Rows (J, ẍ − J̇v, w) of every task but the posture, the posture's desired joint
+        accelerations (its rows are constant), the equality rows, the errors."""
         m, c = self.model, self.config
         rows = []
         com_error = inputs.com_reference_m - m.com_m
@@ -364,13 +299,13 @@ class WholeBodyController:
         equalities, moment_errors, velocities, v_df = self._contact_rows(inputs, feet, rows)
         joints = m.joint_positions(self.q)
         posture_error = m.joint_positions(m.half_sitting_q) - joints
-        self._posture_acc = c.posture.stiffness_per_s2 * posture_error
-        self._posture_acc -= c.posture.damping_per_s * self.v[m.joint_v_index]
+        posture_acc = c.posture.stiffness_per_s2 * posture_error
+        posture_acc -= c.posture.damping_per_s * self.v[m.joint_v_index]
         errors = TaskErrors(
             com_error, chest_error, float(np.max(np.abs(posture_error))), swing_error,
             moment_errors, velocities, v_df,
         )  # fmt: skip
-        return rows, equalities, errors
+        return rows, posture_acc, equalities, errors
 
     def _chest_error(self) -> np.ndarray:
         m = self.model
@@ -460,7 +395,7 @@ class WholeBodyController:
         return in_sole[:, :-2], in_sole[:, -2], in_sole[:, -1], error
 
     # ---------------------------------------------------------------------------- QP
-    def _problem(self, rows: list, equalities: tuple) -> QpProblem:
+    def _problem(self, rows: list, posture_acc: np.ndarray, equalities: tuple) -> QpProblem:
         """H = Σ w JᵀJ + posture + ε I, g = −Σ w Jᵀ b; joint bounds on a (see module doc)."""
         m, c = self.model, self.config
         jacobians = np.vstack([r[0] for r in rows])
@@ -468,7 +403,7 @@ class WholeBodyController:
         weights = np.concatenate([np.full(len(r[1]), r[2]) for r in rows]) * self._cost_scale
         weighted = jacobians.T * weights
         H = weighted @ jacobians + self._hessian_constant
-        posture = (c.posture.weight * self._cost_scale) * self._posture_acc
+        posture = (c.posture.weight * self._cost_scale) * posture_acc
         g = -(weighted @ targets) - self._selection.T @ posture
         joints, speeds = m.joint_positions(self.q), self.v[m.joint_v_index]
         rho, dt = c.joint_limit_approach, self.period_s
@@ -493,6 +428,10 @@ def _moved(pose: pin.SE3, velocity_in_sole: np.ndarray, dt_s: float) -> pin.SE3:
     return pose * pin.exp6(pin.Motion(velocity_in_sole[:3], velocity_in_sole[3:]) * dt_s)
 
 
+def _target_m(step: SwingStep) -> np.ndarray:
+    return np.array([step.target.x_m, step.target.y_m, step.target_height_m])
+
+
 def _same_step(a: SwingStep, b: SwingStep) -> bool:
     """The same step of the plan (its lift-off time, already past, does not move)."""
     return a.foot is b.foot and abs(a.lift_off_s - b.lift_off_s) <= _SAME_TIME_S
@@ -506,77 +445,3 @@ def _may_lift(step: SwingStep, feet: dict, landed: dict, t_s: float) -> bool:
         and all(isinstance(s, _Support) for s in feet.values())
         and (already is None or abs(already - step.lift_off_s) > _SAME_TIME_S)
     )
-
-
-def _validated(inputs: WbcInput) -> WbcInput:
-    """``inputs`` with float arrays, or InvalidInputError naming the first bad field."""
-    try:  # fast path: every value finite and well shaped, checked at once
-        checked = _as_arrays(inputs)
-        if math.isfinite(float(np.sum(np.concatenate(checked[1]))) + checked[2]):
-            return checked[0]
-    except (TypeError, ValueError, AttributeError):
-        pass
-    _name_bad_field(inputs)
-    raise InvalidInputError(f"whole-body input not usable: {inputs!r}")
-
-
-def _as_arrays(inputs: WbcInput) -> tuple[WbcInput, list[np.ndarray], float]:
-    """The input with float arrays, its arrays and its scalars' sum; ValueError if a shape or
-    a key is wrong."""
-    com = [
-        np.asarray(x, dtype=float)
-        for x in (
-            inputs.com_reference_m,
-            inputs.com_velocity_reference_mps,
-            inputs.com_acceleration_reference_mps2,
-        )
-    ]
-    wrenches = [
-        {foot: SoleWrench(np.asarray(w.force_n, float), np.asarray(w.torque_nm, float))
-         for foot, w in group.items()}
-        for group in (inputs.measured_wrenches, inputs.reference_wrenches)
-    ]  # fmt: skip
-    arrays = com + [
-        a for group in wrenches for w in group.values() for a in (w.force_n, w.torque_nm)
-    ]
-    if any(a.shape != (3,) for a in arrays) or set(wrenches[0]) != set(Foot):
-        raise ValueError("shape or feet")
-    if not all(isinstance(foot, Foot) for foot in wrenches[1]):
-        raise ValueError("unknown foot")
-    scalars = float(inputs.t_s)
-    swing = inputs.swing
-    if swing is not None:
-        if not isinstance(swing.foot, Foot) or not swing.touchdown_s > swing.lift_off_s:
-            raise ValueError("swing")
-        scalars += swing.target.x_m + swing.target.y_m + swing.target.yaw_rad
-        scalars += swing.target_height_m + swing.lift_off_s + swing.touchdown_s
-    return WbcInput(inputs.t_s, *com, *wrenches, swing), arrays, scalars
-
-
-def _name_bad_field(inputs: WbcInput) -> None:
-    """Raise InvalidInputError naming the first field of ``inputs`` that is not usable."""
-    require_finite("WBC time", inputs.t_s, ())
-    require_finite("CoM reference", inputs.com_reference_m, (3,))
-    require_finite("CoM velocity reference", inputs.com_velocity_reference_mps, (3,))
-    require_finite("CoM acceleration reference", inputs.com_acceleration_reference_mps2, (3,))
-    _wrenches("measured", inputs.measured_wrenches)
-    if set(inputs.measured_wrenches) != set(Foot):
-        feet = sorted(str(foot) for foot in inputs.measured_wrenches)
-        raise InvalidInputError(f"measured wrenches needed for both feet, got {feet}")
-    _wrenches("reference", inputs.reference_wrenches)
-    swing = inputs.swing
-    if swing is not None:
-        if not isinstance(swing.foot, Foot):
-            raise InvalidInputError(f"swing foot must be a Foot, got {swing.foot!r}")
-        target = (swing.target.x_m, swing.target.y_m, swing.target.yaw_rad)
-        require_finite("swing target", target + (swing.target_height_m,))
-        require_finite("swing times", (swing.lift_off_s, swing.touchdown_s))
-        if not swing.touchdown_s > swing.lift_off_s:
-            raise InvalidInputError("swing touchdown must come after its lift-off")
-
-
-def _wrenches(kind: str, wrenches: Mapping) -> None:
-    for foot, wrench in wrenches.items():
-        if not isinstance(foot, Foot):
-            raise InvalidInputError(f"{kind} wrench for an unknown foot {foot!r}")
-        wrench.validated(f"{foot.value} {kind}")
