@@ -265,7 +265,7 @@ class WholeBodyController:
 
     def _touches_down(self, foot: Foot, state: _Swing, inputs: WbcInput) -> bool:
         """Measured normal force above the threshold, past the swing's apex."""
-        past_apex = inputs.t_s >= 0.5 * (state.step.lift_off_s + state.step.touchdown_s)
+        past_apex = inputs.t_s >= state.trajectory.apex_s
         force = inputs.measured_wrenches[foot].normal_force_n
         return past_apex and force >= self._touchdown_force_n
 
