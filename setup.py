@@ -26,6 +26,7 @@ setup(
             "closedloop-walking = closedloop_walking.cli:main",
             "mpc_node = closedloop_walking.nodes.mpc_node:main",
             "recorder_node = closedloop_walking.nodes.recorder_node:main",
+            "sim_bridge_node = sim_bridge.sim_bridge_node:main",
         ],
     },
 )
