@@ -5,6 +5,8 @@ started), replayed on the inputs recorded from a closed-loop pendulum walk.
 ``force_distribution``: one double-support update of (57)-(59) on the same walk.
 ``feasibility``: one update of the Sec. IV solver on the same walk with the DCM moved 3-6 cm
 in a random direction (timed when the four QPs run); the feasible fast path apart.
+``physics``: one MuJoCo step of the robot standing, and the Simulator's own rate.
+``wbc``: one whole-body QP tick while stepping in place (:mod:`closedloop_walking.wbc_bench`).
 """
 
 from __future__ import annotations
@@ -21,7 +23,7 @@ from closedloop_walking.core.schemes import PendulumController
 from closedloop_walking.core.zmp_dynamics import ZmpModel
 from closedloop_walking.pendulum.episode import EpisodeSpec, run_episode
 
-COMPONENTS = ("mpc", "force_distribution", "feasibility", "physics")
+COMPONENTS = ("mpc", "force_distribution", "feasibility", "physics", "wbc")
 
 
 def record_mpc_inputs(robot, duration_s: float = 20.0) -> list[tuple]:
@@ -53,7 +55,7 @@ def bench_mpc(robot, repeat: int = 3) -> dict:
             start = time.perf_counter()
             mpc.solve(state, plan)
             samples.append(1e3 * (time.perf_counter() - start))
-    return _timings("mpc", robot, samples) | {
+    return timings("mpc", robot, samples) | {
         "qp_size": {"variables": mpc.n_var, "equalities": 2, "inequalities": 2 * mpc.n + 2 * mpc.m},
     }
 
@@ -95,7 +97,7 @@ def bench_force_distribution(robot, repeat: int = 3) -> dict:
             if result.double_support:
                 samples.append(elapsed_ms)
     n = distribution.n
-    return _timings("force_distribution", robot, samples) | {
+    return timings("force_distribution", robot, samples) | {
         "qp_size": {"variables": 4 * n, "equalities": 0, "inequalities": 4 * n},
     }
 
@@ -125,7 +127,7 @@ def bench_feasibility(robot, repeat: int = 3, push_m: tuple[float, float] = (0.0
                 elapsed_ms = 1e3 * (time.perf_counter() - start)
                 if result.changed == changes:
                     samples.append(elapsed_ms)
-    return _timings("feasibility", robot, pushed_ms) | {
+    return timings("feasibility", robot, pushed_ms) | {
         "feasible_input_median_ms": float(np.median(feasible_ms)),
         "feasible_input_samples": len(feasible_ms),
     }
@@ -153,7 +155,7 @@ def bench_physics(robot, seconds: float = 10.0, block: int = 100) -> dict:
         sim.step()
     simulator_steps_per_s = ticks * sim.steps_per_control / (time.perf_counter() - start)
     steps_per_s = 1e3 / float(np.median(samples))
-    return _timings("physics", robot, samples) | {
+    return timings("physics", robot, samples) | {
         "physics_dt_s": 0.001,
         "physics_steps_per_s": steps_per_s,
         "real_time_factor": steps_per_s * 0.001,
@@ -163,7 +165,7 @@ def bench_physics(robot, seconds: float = 10.0, block: int = 100) -> dict:
     }
 
 
-def _timings(component: str, robot, samples_ms: list[float]) -> dict:
+def timings(component: str, robot, samples_ms: list[float]) -> dict:
     a = np.array(samples_ms)
     return {
         "component": component,
@@ -176,6 +178,12 @@ def _timings(component: str, robot, samples_ms: list[float]) -> dict:
     }
 
 
+def _bench_wbc(robot) -> dict:
+    from closedloop_walking.wbc_bench import bench_wbc
+
+    return bench_wbc(robot)
+
+
 def run_bench(component: str, robot, out_dir: Path) -> dict:
     if component not in COMPONENTS:
         raise ValueError(f"unknown component {component!r}; expected one of {COMPONENTS}")
@@ -184,6 +192,7 @@ def run_bench(component: str, robot, out_dir: Path) -> dict:
         "force_distribution": bench_force_distribution,
         "feasibility": bench_feasibility,
         "physics": bench_physics,
+        "wbc": _bench_wbc,
     }[component]
     result = bench(robot)
     out_dir.mkdir(parents=True, exist_ok=True)

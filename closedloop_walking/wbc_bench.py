@@ -1,13 +1,10 @@
-"""Whole-body controller benchmark, and the model arguments of the packaged humanoids.
+"""Whole-body controller benchmark.
 
 ``bench_wbc`` times one whole-body tick (model update, task assembly, QP, integration) over a
 few seconds of stepping in place on the kinematic control robot: double support with the
 CoM swaying onto the support foot, then swings that touch down at their planned time, with
 measured wrenches a few newton-metres off their references so that admittance and FFDC act.
 The fields are those of :mod:`closedloop_walking.bench`.
-
-:func:`model_spec` gives the :class:`~closedloop_walking.core.robot_model.RobotModelSpec` of
-a robot from its robot file's ``model`` section, plus the chest body (not in the file yet).
 """
 
 from __future__ import annotations
@@ -20,24 +17,8 @@ import numpy as np
 from closedloop_walking.core.config import GRAVITY_MPS2, RobotConfig, load_robot_config
 from closedloop_walking.core.footsteps import Foot, SolePose
 from closedloop_walking.core.force_control import SoleWrench
-from closedloop_walking.core.robot_model import RobotModel, RobotModelSpec
+from closedloop_walking.core.robot_model import RobotModel, model_spec
 from closedloop_walking.core.wbc import SwingStep, WbcInput, WholeBodyController
-
-CHEST_BODIES = {
-    "jvrc1": "WAIST_R_S",
-    "talos": "torso_2_link",
-    "unitree_g1": "torso_link",
-    "unitree_h1": "torso_link",
-}
-"""Chest (torso) body of each packaged model, by ``model.binds_to``; the robot file has no
-key for it yet (the chest task falls back on ``model.base_body``)."""
-
-
-def model_spec(robot: str | RobotConfig, robot_file=None) -> RobotModelSpec:
-    """The whole-body model arguments of a robot (name or loaded robot file)."""
-    config = load_robot_config(robot) if isinstance(robot, str) else robot
-    chest = CHEST_BODIES.get(config.model.binds_to, "")
-    return RobotModelSpec.from_config(config.model, chest, config.name, robot_file)
 
 
 # ------------------------------------------------------------------------------ benchmark
@@ -77,7 +58,7 @@ def stepping_inputs(model: RobotModel, duration_s: float, period_s: float):
 def bench_wbc(robot: str | RobotConfig = "jvrc1", duration_s: float = 5.0) -> dict:
     """Median and p95 time of one whole-body tick [ms] over ``duration_s`` of stepping in
     place, with the robot file's force-control gains and period (Table I)."""
-    from closedloop_walking.bench import _timings
+    from closedloop_walking.bench import timings
 
     config = load_robot_config(robot) if isinstance(robot, str) else robot
     model = RobotModel(model_spec(config))
@@ -90,7 +71,7 @@ def bench_wbc(robot: str | RobotConfig = "jvrc1", duration_s: float = 5.0) -> di
         wbc.step(inputs)
         samples.append(1e3 * (time.perf_counter() - start))
     n_joints = len(model.joint_names)
-    return _timings("wbc", SimpleNamespace(name=config.name), samples) | {
+    return timings("wbc", SimpleNamespace(name=config.name), samples) | {
         "qp_size": {
             "variables": model.nv,
             "equalities": {"double_support": 7, "single_support": 4},

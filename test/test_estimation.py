@@ -15,8 +15,7 @@ from closedloop_walking.core.errors import InvalidInputError
 from closedloop_walking.core.estimation import EstimatorParams, Sensors, StateEstimator
 from closedloop_walking.core.footsteps import Foot
 from closedloop_walking.core.force_control import SoleWrench
-from closedloop_walking.core.robot_model import RobotModel
-from closedloop_walking.wbc_bench import model_spec
+from closedloop_walking.core.robot_model import RobotModel, model_spec
 
 IMU_BODY = "gyrometer"  # on the pelvis, JVRC-1's IMU frame
 OMEGA = math.sqrt(GRAVITY_MPS2 / 0.86)

@@ -9,8 +9,7 @@ import pytest
 
 from closedloop_walking.core.config import ConfigError, load_robot_config
 from closedloop_walking.core.footsteps import Foot
-from closedloop_walking.core.robot_model import RobotModel
-from closedloop_walking.wbc_bench import model_spec
+from closedloop_walking.core.robot_model import RobotModel, model_spec
 
 H = 1e-6  # finite-difference step [s] along a constant velocity
 

@@ -12,7 +12,7 @@ from closedloop_walking.core.config import GRAVITY_MPS2
 from closedloop_walking.core.errors import InvalidInputError
 from closedloop_walking.core.footsteps import Foot, SolePose
 from closedloop_walking.core.force_control import SoleWrench
-from closedloop_walking.core.robot_model import RobotModel, frame_yaw_rad
+from closedloop_walking.core.robot_model import RobotModel, frame_yaw_rad, model_spec
 from closedloop_walking.core.wbc import (
     SwingStep,
     TaskGains,
@@ -20,7 +20,6 @@ from closedloop_walking.core.wbc import (
     WbcInput,
     WholeBodyController,
 )
-from closedloop_walking.wbc_bench import model_spec
 
 DT_S = 0.005  # δ of jvrc1.yaml
 K_A = 0.01  # jvrc1.yaml (Table I starting value)

@@ -35,7 +35,7 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 
-from closedloop_walking.core.config import ConfigError, ModelConfig
+from closedloop_walking.core.config import ConfigError, ModelConfig, RobotConfig, load_robot_config
 from closedloop_walking.core.errors import InvalidInputError, require_finite
 from closedloop_walking.core.footsteps import Foot
 from closedloop_walking.core.robot_description import resolve_model_file
@@ -65,22 +65,26 @@ class RobotModelSpec:
     name: str = ""
 
     @staticmethod
-    def from_config(
-        model: ModelConfig, chest_body: str = "", name: str = "", robot_file=None
-    ) -> RobotModelSpec:
+    def from_config(model: ModelConfig, name: str = "", robot_file=None) -> RobotModelSpec:
         """The spec of a robot file's ``model`` section (its model file found by
         :func:`~closedloop_walking.core.robot_description.resolve_model_file`, or
-        ``robot_file``); ``chest_body`` defaults to ``model.base_body``."""
+        ``robot_file``); the chest is ``model.chest_body``, else ``model.base_body``."""
         description = resolve_model_file(model, robot_file)
         return RobotModelSpec(
             str(description.path),
             {Foot.LEFT: model.left_foot_body, Foot.RIGHT: model.right_foot_body},
             {Foot.LEFT: model.left_sole_position_m, Foot.RIGHT: model.right_sole_position_m},
-            chest_body or model.base_body,
+            model.chest_body or model.base_body,
             dict(model.half_sitting),
             tuple(model.locked_joints),
             name,
         )
+
+
+def model_spec(robot: str | RobotConfig, robot_file=None) -> RobotModelSpec:
+    """The model arguments of a robot: a name of ``config/robots/`` or a loaded robot file."""
+    config = load_robot_config(robot) if isinstance(robot, str) else robot
+    return RobotModelSpec.from_config(config.model, config.name, robot_file)
 
 
 def load_floating_base_model(model_path: str | Path) -> pin.Model:
