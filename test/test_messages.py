@@ -436,3 +436,158 @@ def test_parameters_read_by_rclpy_give_back_the_robot_file(robot, ros_args_node)
     nested = m.robot_parameters(flat)
     assert nested == shipped_parameters(robot)
     assert config_from_dict(nested, path) == load_robot_config(robot)
+
+
+def test_robot_config_from_parameters_leaves_out_the_node_parameters(ros_args_node):
+    path = str(robot_config_path("jvrc1"))
+    node = ros_args_node(["--ros-args", "--params-file", path, "-p", "seed:=3", "-p", "x.y:=1.0"])
+    flat = {name: p.value for name, p in node.get_parameters_by_prefix("").items()}
+    robot = m.robot_config_from_parameters(flat, path, {"seed", "x.y"})
+    assert robot == load_robot_config("jvrc1")
+    with pytest.raises(ConfigError, match=r"jvrc1.yaml: seed: unknown key"):
+        m.robot_config_from_parameters(flat, path, {"x.y"})
+    with pytest.raises(ConfigError, match=r"use_sim_time: expected a bool, got str"):
+        m.robot_config_from_parameters({**flat, "use_sim_time": "yes"}, path, {"seed", "x.y"})
+
+
+# --- simulation -----------------------------------------------------------------------------
+
+
+@pytest.fixture(scope="module")
+def simulated():
+    """A JVRC-1 simulator 0.3 s after a sideways and twisting push: every field is non-zero."""
+    import mujoco
+
+    from sim_bridge.disturbances import Push
+    from sim_bridge.simulator import Simulator
+
+    sim = Simulator(ROBOT)
+    sim.schedule_push(Push("PELVIS_S", 0.1, 0.05, (30.0, 60.0, 0.0), (0.0, 0.0, 15.0)))
+    for _ in range(60):
+        observation = sim.step()
+    local = np.empty(6)  # MuJoCo's own twist of the base frame in its axes, for the odometry
+    body = sim.built.base_body_id
+    mujoco.mj_objectVelocity(sim.model, sim.data, mujoco.mjtObj.mjOBJ_XBODY, body, local, 1)
+    return sim, observation, (local, sim.data.xmat[body].reshape(3, 3).copy())
+
+
+def test_clock_round_trip_is_exact():
+    for ns in NS_VALUES:
+        if ns >= 0:
+            assert m.clock_from_msg(over_the_wire(m.clock_to_msg(ns))) == ns
+
+
+def test_joint_state_round_trip_is_exact(simulated):
+    sim, obs, _ = simulated
+    msg = over_the_wire(m.joint_state_to_msg(obs, sim.joint_names))
+    sample = m.joint_state_from_msg(msg)
+    assert sample.stamp_ns == obs.time_ns == 300_000_000
+    assert sample.names == sim.joint_names and len(sample.names) == 32
+    assert np.array_equal(sample.positions_rad, obs.joint_positions_rad)
+    assert np.array_equal(sample.velocities_radps, obs.joint_velocities_radps)
+    assert np.array_equal(sample.efforts_nm, obs.joint_torques_nm)
+    assert np.abs(obs.joint_velocities_radps).max() > 1e-3  # the push moved the joints
+    msg.effort = msg.effort[:-1]
+    with pytest.raises(m.MessageError, match="32 names but 32 positions, 32 velocities and 31"):
+        m.joint_state_from_msg(msg)
+
+
+def test_foot_wrench_round_trip_is_exact_and_carries_the_weight(simulated):
+    sim, obs, _ = simulated
+    total_fz = 0.0
+    for foot, frame in zip(obs.feet, m.SOLE_FRAMES, strict=True):
+        msg = over_the_wire(m.wrench_to_msg(foot.force_n, foot.torque_nm, obs.time_ns, frame))
+        wrench = m.wrench_from_msg(msg)
+        assert (wrench.stamp_ns, wrench.frame_id) == (obs.time_ns, frame)
+        assert np.array_equal(wrench.force_n, foot.force_n)
+        assert np.array_equal(wrench.torque_nm, foot.torque_nm)
+        total_fz += msg.wrench.force.z
+    assert m.SOLE_FRAMES == ("left_sole", "right_sole")
+    assert total_fz == pytest.approx(sim.mass_kg * 9.81, rel=0.3)  # +Fz up, both feet loaded
+
+
+def test_imu_round_trip_is_exact_and_orders_the_quaternion_xyzw(simulated):
+    _, obs, _ = simulated
+    msg = over_the_wire(m.imu_to_msg(obs.imu, obs.time_ns, "gyrometer"))
+    w, x, y, z = obs.imu.orientation_wxyz
+    q = msg.orientation
+    assert (q.x, q.y, q.z, q.w) == (x, y, z, w) and abs(w) > 0.9  # nearly upright
+    assert msg.header.frame_id == "gyrometer"
+    stamp_ns, imu = m.imu_from_msg(msg)
+    assert stamp_ns == obs.time_ns
+    for name in ("orientation_wxyz", "angular_velocity_radps", "linear_acceleration_mps2"):
+        assert np.array_equal(getattr(imu, name), getattr(obs.imu, name)), name
+
+
+def test_odometry_twist_is_in_the_base_frame_and_round_trips(simulated):
+    _, obs, (local, world_from_base) = simulated
+    msg = over_the_wire(m.odometry_to_msg(obs.base, obs.time_ns))
+    assert (msg.header.frame_id, msg.child_frame_id) == ("world", "base_link")
+    twist = msg.twist.twist
+    angular = [twist.angular.x, twist.angular.y, twist.angular.z]
+    linear = [twist.linear.x, twist.linear.y, twist.linear.z]
+    np.testing.assert_allclose(angular, local[:3], rtol=0, atol=1e-12)  # MuJoCo, local frame
+    expected = world_from_base.T @ obs.base.linear_velocity_mps  # MuJoCo's rotation matrix
+    np.testing.assert_allclose(linear, expected, rtol=0, atol=1e-12)
+    assert np.linalg.norm(obs.base.angular_velocity_radps) > 0.01  # a real rotation to test
+    stamp_ns, base = m.odometry_from_msg(msg)
+    assert stamp_ns == obs.time_ns
+    assert np.array_equal(base.position_m, obs.base.position_m)
+    assert np.array_equal(base.quat_wxyz, obs.base.quat_wxyz)
+    np.testing.assert_allclose(base.linear_velocity_mps, obs.base.linear_velocity_mps, atol=1e-15)
+    np.testing.assert_allclose(
+        base.angular_velocity_radps, obs.base.angular_velocity_radps, atol=1e-15
+    )
+    msg.child_frame_id = "pelvis"
+    with pytest.raises(m.MessageError, match="child_frame_id"):
+        m.odometry_from_msg(msg)
+
+
+def test_rotation_of_a_quaternion_matches_mujoco():
+    import mujoco
+
+    rng = np.random.default_rng(0)
+    for _ in range(20):
+        q = rng.normal(size=4)
+        q /= np.linalg.norm(q)
+        expected = np.empty(9)
+        mujoco.mju_quat2Mat(expected, q)
+        np.testing.assert_allclose(m.rotation_from_wxyz(q), expected.reshape(3, 3), atol=1e-15)
+
+
+def test_joint_command_round_trip_is_exact_and_checks_counts(simulated):
+    sim, _, _ = simulated
+    names = list(reversed(sim.joint_names))
+    positions = np.random.default_rng(1).normal(size=len(names))
+    positions[3] = math.nan  # passes: refusing it is the simulator's job
+    command = m.joint_command_from_msg(over_the_wire(m.joint_command_to_msg(names, positions, 7)))
+    assert command.stamp_ns == 7 and command.names == tuple(names)
+    assert np.array_equal(command.positions_rad, positions, equal_nan=True)
+    msg = m.joint_command_to_msg(names, positions[:-1])
+    with pytest.raises(m.MessageError, match="32 names but 31 positions"):
+        m.joint_command_from_msg(msg)
+
+
+def test_push_round_trip_is_exact_and_refuses_nan_or_no_body():
+    from closedloop_walking.core.errors import InvalidInputError
+    from sim_bridge.disturbances import Push
+
+    push = Push("PELVIS_S", 1.25, 0.1, (40.0, -3.5, 0.0), (0.0, 1e-3, 2.0))
+    msg = over_the_wire(m.push_to_msg(push))
+    assert (msg.header.frame_id, m.time_from_msg(msg.header.stamp)) == ("PELVIS_S", 1_250_000_000)
+    assert m.push_from_msg(msg, 0.1) == push
+    msg.wrench.force.y = math.nan
+    with pytest.raises(InvalidInputError, match="not finite"):
+        m.push_from_msg(msg, 0.1)
+    msg.wrench.force.y, msg.header.frame_id = 0.0, ""
+    with pytest.raises(InvalidInputError, match="body name is empty"):
+        m.push_from_msg(msg, 0.1)
+
+
+def test_odometry_twist_of_a_base_turned_left_by_90_degrees():
+    from sim_bridge.simulator import BaseState
+
+    half = math.sqrt(0.5)  # yaw +90 deg: base x = world y, base y = world -x
+    base = BaseState(np.zeros(3), np.array([half, 0, 0, half]), np.array([1.0, 2, 3]), np.zeros(3))
+    twist = m.odometry_to_msg(base, 0).twist.twist.linear
+    np.testing.assert_allclose([twist.x, twist.y, twist.z], [2.0, -1.0, 3.0], atol=1e-15)

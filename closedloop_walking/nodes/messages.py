@@ -47,6 +47,36 @@ OUTPUT_QOS::
 ``/diagnostics`` — diagnostic_msgs/DiagnosticArray, OUTPUT_QOS: one DiagnosticStatus per
 node, its counters as KeyValue strings.
 
+Simulation topics (``sim_bridge_node``), all OUTPUT_QOS, stamped in sim time [ns]; frames:
+``world`` as above, ``base_link`` the robot's base body (``model.base_body``), ``left_sole`` /
+``right_sole`` the sole frames (sole centre on the sole surface, x forward, z up out of the
+sole, :mod:`sim_bridge.robot_builder`), the IMU frame named after ``model.imu_body``::
+
+    /clock               rosgraph_msgs/Clock         clock = sim time
+    /joint_states        sensor_msgs/JointState      name = Simulator.joint_names, position [rad],
+                                                     velocity [rad/s], effort = servo torque [N m];
+                                                     frame_id ''
+    /left_foot/wrench    geometry_msgs/WrenchStamped ground reaction on the sole at the sole
+    /right_foot/wrench                               centre [N], [N m], frame left_sole/right_sole
+    /imu                 sensor_msgs/Imu             orientation (x, y, z, w) of the IMU frame in
+                                                     world, gyro [rad/s] and proper acceleration
+                                                     [m/s²] in the IMU frame; covariances 0
+                                                     (unknown; the readings are noise-free)
+    /ground_truth/odom   nav_msgs/Odometry           frame world, child base_link: base pose in
+                                                     world, twist of the base origin in
+                                                     base_link axes (REP-105); covariances 0
+    /joint_commands      sensor_msgs/JointState      positions [rad] by name, every joint once,
+                                                     any order; velocity and effort ignored;
+                                                     header.stamp = the tick it answers (or 0)
+    /push                geometry_msgs/WrenchStamped frame_id = the body pushed; force [N] and
+                                                     torque [N m] in world axes at the body's
+                                                     CoM; header.stamp = start (0: now); the
+                                                     duration is the receiver's parameter
+
+The robot state types are the simulator's (:class:`~sim_bridge.simulator.ImuReading`,
+:class:`~sim_bridge.simulator.BaseState`, :class:`~sim_bridge.disturbances.Push`); quaternions
+are (w, x, y, z) in them and (x, y, z, w) in the messages.
+
 Why these types (common_interfaces has no pendulum or footstep message, and custom .msg
 packages are fragile with the wheels): JointState is the one stamped message with named
 float64 channels and a velocity array, so the whole pendulum snapshot is one message with
@@ -69,19 +99,32 @@ is where every stamp of the graph lies. ``builtin_interfaces/Time`` and ``Durati
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping, Sequence
+from collections.abc import Collection, Mapping, Sequence
 from dataclasses import dataclass
 from fractions import Fraction
 
 import numpy as np
 from builtin_interfaces.msg import Duration, Time
-from geometry_msgs.msg import Point, PointStamped
+from geometry_msgs.msg import (
+    Point,
+    PointStamped,
+    Pose,
+    PoseWithCovariance,
+    Quaternion,
+    Twist,
+    TwistWithCovariance,
+    Vector3,
+    Wrench,
+    WrenchStamped,
+)
+from nav_msgs.msg import Odometry
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
-from sensor_msgs.msg import JointState
+from rosgraph_msgs.msg import Clock
+from sensor_msgs.msg import Imu, JointState
 from std_msgs.msg import Header
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
-from closedloop_walking.core.config import ConfigError
+from closedloop_walking.core.config import ConfigError, RobotConfig, config_from_dict
 from closedloop_walking.core.footsteps import (
     Foot,
     Footstep,
@@ -91,6 +134,8 @@ from closedloop_walking.core.footsteps import (
     Stance,
 )
 from closedloop_walking.core.ismpc import MpcSolution, MpcState
+from sim_bridge.disturbances import Push
+from sim_bridge.simulator import BaseState, ImuReading, Observation
 
 # --- topics and QoS -------------------------------------------------------------------------
 
@@ -101,6 +146,17 @@ OPTIMIZED_FOOTSTEPS_TOPIC = "/footsteps/optimized"
 ZMP_REFERENCE_TOPIC = "/mpc/zmp_reference"
 PREDICTION_TOPIC = "/mpc/prediction"
 DIAGNOSTICS_TOPIC = "/diagnostics"
+CLOCK_TOPIC = "/clock"
+JOINT_STATES_TOPIC = "/joint_states"
+JOINT_COMMANDS_TOPIC = "/joint_commands"
+FOOT_WRENCH_TOPICS = ("/left_foot/wrench", "/right_foot/wrench")
+"""Per foot, in the order of ``sim_bridge.robot_builder.FEET`` (left, right)."""
+IMU_TOPIC = "/imu"
+ODOM_TOPIC = "/ground_truth/odom"
+PUSH_TOPIC = "/push"
+BASE_FRAME = "base_link"
+SOLE_FRAMES = ("left_sole", "right_sole")
+"""Frame ids of the foot wrenches, in the order of :data:`FOOT_WRENCH_TOPICS`."""
 
 STATE_QOS = QoSProfile(
     history=HistoryPolicy.KEEP_LAST,
@@ -183,8 +239,12 @@ def duration_from_msg(msg: Duration) -> int:
     return msg.sec * _NS_PER_S + msg.nanosec
 
 
+def _stamped(stamp_ns: int, frame_id: str) -> Header:
+    return Header(stamp=time_to_msg(stamp_ns), frame_id=frame_id)
+
+
 def _header(stamp_ns: int) -> Header:
-    return Header(stamp=time_to_msg(stamp_ns), frame_id=WORLD_FRAME)
+    return _stamped(stamp_ns, WORLD_FRAME)
 
 
 def _check_frame(header: Header, what: str) -> None:
@@ -429,6 +489,234 @@ def prediction_from_msg(msg: JointTrajectory) -> MpcPrediction:
     )
 
 
+# --- simulation -----------------------------------------------------------------------------
+
+
+def clock_to_msg(time_ns: int) -> Clock:
+    """``/clock`` at sim time ``time_ns`` [ns]."""
+    return Clock(clock=time_to_msg(time_ns))
+
+
+def clock_from_msg(msg: Clock) -> int:
+    """Sim time [ns] of a ``/clock`` message."""
+    return time_from_msg(msg.clock)
+
+
+def _vector3(values: Sequence[float] | np.ndarray, kind: type = Vector3) -> Vector3 | Point:
+    x, y, z = _floats(np.reshape(values, 3))
+    return kind(x=x, y=y, z=z)
+
+
+def _array3(vector: Vector3 | Point) -> np.ndarray:
+    return np.array([vector.x, vector.y, vector.z])
+
+
+def _quaternion(wxyz: Sequence[float] | np.ndarray) -> Quaternion:
+    """ROS quaternion (x, y, z, w) of MuJoCo's (w, x, y, z)."""
+    w, x, y, z = _floats(np.reshape(wxyz, 4))
+    return Quaternion(x=x, y=y, z=z, w=w)
+
+
+def _wxyz(q: Quaternion) -> np.ndarray:
+    return np.array([q.w, q.x, q.y, q.z])
+
+
+def rotation_from_wxyz(wxyz: Sequence[float] | np.ndarray) -> np.ndarray:
+    """Rotation matrix (3, 3) of a unit quaternion (w, x, y, z): child axes in the parent."""
+    w, x, y, z = np.reshape(np.asarray(wxyz, dtype=float), 4)
+    return np.array(
+        [
+            [1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
+            [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
+            [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)],
+        ]
+    )
+
+
+@dataclass(frozen=True, eq=False)
+class JointSample:
+    """The content of a ``/joint_states`` message."""
+
+    stamp_ns: int
+    names: tuple[str, ...]
+    positions_rad: np.ndarray
+    velocities_radps: np.ndarray
+    efforts_nm: np.ndarray
+
+
+def joint_state_to_msg(observation: Observation, joint_names: Sequence[str]) -> JointState:
+    """``/joint_states`` of an observation; ``joint_names`` is ``Simulator.joint_names``."""
+    msg = JointState(header=_stamped(observation.time_ns, ""), name=list(joint_names))
+    msg.position = _floats(observation.joint_positions_rad)
+    msg.velocity = _floats(observation.joint_velocities_radps)
+    msg.effort = _floats(observation.joint_torques_nm)
+    return msg
+
+
+def joint_state_from_msg(msg: JointState) -> JointSample:
+    """:class:`JointSample` of a ``/joint_states`` message; raises :class:`MessageError` if
+    the position, velocity and effort arrays do not have one value per name."""
+    n = len(msg.name)
+    if not len(msg.position) == len(msg.velocity) == len(msg.effort) == n:
+        raise MessageError(
+            f"{JOINT_STATES_TOPIC}: {n} names but {len(msg.position)} positions, "
+            f"{len(msg.velocity)} velocities and {len(msg.effort)} efforts"
+        )
+    return JointSample(
+        stamp_ns=time_from_msg(msg.header.stamp),
+        names=tuple(msg.name),
+        positions_rad=np.array(msg.position, dtype=float),
+        velocities_radps=np.array(msg.velocity, dtype=float),
+        efforts_nm=np.array(msg.effort, dtype=float),
+    )
+
+
+@dataclass(frozen=True, eq=False)
+class JointCommand:
+    """The content of a ``/joint_commands`` message: joint angles [rad] by name."""
+
+    stamp_ns: int
+    names: tuple[str, ...]
+    positions_rad: np.ndarray
+
+
+def joint_command_to_msg(
+    joint_names: Sequence[str], positions_rad: Sequence[float] | np.ndarray, stamp_ns: int = 0
+) -> JointState:
+    """``/joint_commands``: ``positions_rad[i]`` for ``joint_names[i]``, stamped with the tick
+    it answers (0: unstamped)."""
+    msg = JointState(header=_stamped(stamp_ns, ""), name=list(joint_names))
+    msg.position = _floats(positions_rad)
+    return msg
+
+
+def joint_command_from_msg(msg: JointState) -> JointCommand:
+    """:class:`JointCommand` of a ``/joint_commands`` message; raises :class:`MessageError`
+    when names and positions differ in number. Names and values are not checked against a
+    robot here (``Simulator.command_from_names`` and ``validate_command`` do it); NaN passes."""
+    if len(msg.name) != len(msg.position):
+        raise MessageError(
+            f"{JOINT_COMMANDS_TOPIC}: {len(msg.name)} names but {len(msg.position)} positions"
+        )
+    return JointCommand(
+        stamp_ns=time_from_msg(msg.header.stamp),
+        names=tuple(msg.name),
+        positions_rad=np.array(msg.position, dtype=float),
+    )
+
+
+@dataclass(frozen=True, eq=False)
+class StampedWrench:
+    """The content of a WrenchStamped: force [N] and torque [N m] in ``frame_id``."""
+
+    stamp_ns: int
+    frame_id: str
+    force_n: np.ndarray
+    torque_nm: np.ndarray
+
+
+def wrench_to_msg(
+    force_n: np.ndarray, torque_nm: np.ndarray, stamp_ns: int, frame_id: str
+) -> WrenchStamped:
+    """A WrenchStamped (a foot's ground reaction: ``FootState.force_n``, ``torque_nm`` in
+    :data:`SOLE_FRAMES`)."""
+    return WrenchStamped(
+        header=_stamped(stamp_ns, frame_id),
+        wrench=Wrench(force=_vector3(force_n), torque=_vector3(torque_nm)),
+    )
+
+
+def wrench_from_msg(msg: WrenchStamped) -> StampedWrench:
+    """:class:`StampedWrench` of a WrenchStamped."""
+    return StampedWrench(
+        stamp_ns=time_from_msg(msg.header.stamp),
+        frame_id=msg.header.frame_id,
+        force_n=_array3(msg.wrench.force),
+        torque_nm=_array3(msg.wrench.torque),
+    )
+
+
+def push_to_msg(push: Push) -> WrenchStamped:
+    """``/push`` of a :class:`Push`: body in frame_id, start in the stamp (rounded to the
+    nanosecond); its duration is not in the message (the receiver's ``push_duration_s``)."""
+    start_ns = nanoseconds_from_seconds(push.start_s)
+    return wrench_to_msg(np.array(push.force_n), np.array(push.torque_nm), start_ns, push.body)
+
+
+def push_from_msg(msg: WrenchStamped, duration_s: float) -> Push:
+    """The :class:`Push` of a ``/push`` message lasting ``duration_s`` [s] from its stamp.
+
+    Raises :class:`~closedloop_walking.core.errors.InvalidInputError` (empty body name, NaN
+    force or torque, non-positive duration).
+    """
+    wrench = wrench_from_msg(msg)
+    return Push(
+        body=wrench.frame_id,
+        start_s=seconds_from_nanoseconds(wrench.stamp_ns),
+        duration_s=duration_s,
+        force_n=tuple(wrench.force_n),
+        torque_nm=tuple(wrench.torque_nm),
+    )
+
+
+def imu_to_msg(imu: ImuReading, stamp_ns: int, frame_id: str) -> Imu:
+    """``/imu`` of an :class:`ImuReading` (``frame_id``: the IMU frame)."""
+    return Imu(
+        header=_stamped(stamp_ns, frame_id),
+        orientation=_quaternion(imu.orientation_wxyz),
+        angular_velocity=_vector3(imu.angular_velocity_radps),
+        linear_acceleration=_vector3(imu.linear_acceleration_mps2),
+    )
+
+
+def imu_from_msg(msg: Imu) -> tuple[int, ImuReading]:
+    """``(stamp [ns], reading)`` of an ``/imu`` message."""
+    return time_from_msg(msg.header.stamp), ImuReading(
+        orientation_wxyz=_wxyz(msg.orientation),
+        angular_velocity_radps=_array3(msg.angular_velocity),
+        linear_acceleration_mps2=_array3(msg.linear_acceleration),
+    )
+
+
+def odometry_to_msg(base: BaseState, stamp_ns: int) -> Odometry:
+    """``/ground_truth/odom`` of a :class:`BaseState`: pose in ``world``, twist rotated from
+    world axes into ``base_link`` axes (``R(q)ᵀ v``), as nav_msgs/Odometry wants it."""
+    world_from_base = rotation_from_wxyz(base.quat_wxyz)
+    twist = Twist(
+        linear=_vector3(world_from_base.T @ base.linear_velocity_mps),
+        angular=_vector3(world_from_base.T @ base.angular_velocity_radps),
+    )
+    return Odometry(
+        header=_stamped(stamp_ns, WORLD_FRAME),
+        child_frame_id=BASE_FRAME,
+        pose=PoseWithCovariance(
+            pose=Pose(
+                position=_vector3(base.position_m, Point), orientation=_quaternion(base.quat_wxyz)
+            )
+        ),
+        twist=TwistWithCovariance(twist=twist),
+    )
+
+
+def odometry_from_msg(msg: Odometry) -> tuple[int, BaseState]:
+    """``(stamp [ns], base state)`` of a ``/ground_truth/odom`` message, the twist rotated
+    back into world axes (exact up to the two rotations' rounding, ~1e-16 relative)."""
+    _check_frame(msg.header, ODOM_TOPIC)
+    if msg.child_frame_id != BASE_FRAME:
+        raise MessageError(
+            f"{ODOM_TOPIC}: child_frame_id must be {BASE_FRAME!r}, got {msg.child_frame_id!r}"
+        )
+    pose, twist = msg.pose.pose, msg.twist.twist
+    quat_wxyz = _wxyz(pose.orientation)
+    world_from_base = rotation_from_wxyz(quat_wxyz)
+    return time_from_msg(msg.header.stamp), BaseState(
+        position_m=_array3(pose.position),
+        quat_wxyz=quat_wxyz,
+        linear_velocity_mps=world_from_base @ _array3(twist.linear),
+        angular_velocity_radps=world_from_base @ _array3(twist.angular),
+    )
+
+
 # --- robot parameters -----------------------------------------------------------------------
 
 NODE_PARAMETERS = ("use_sim_time", "start_type_description_service")
@@ -481,3 +769,19 @@ def robot_parameters(flat: Mapping[str, object]) -> dict[str, object]:
             if name not in NODE_PARAMETERS and not name.startswith(_NODE_PARAMETER_PREFIXES)
         }
     )
+
+
+def robot_config_from_parameters(
+    flat: Mapping[str, object], source_name: str, node_parameters: Collection[str] = ()
+) -> RobotConfig:
+    """The validated robot configuration among a node's parameters (``name: value``, as
+    ``Node.get_parameters_by_prefix("")`` gives them); ``node_parameters`` are the node's own
+    parameters, left out. Raises :class:`ConfigError` naming ``source_name`` and the key."""
+    try:
+        use_sim_time = flat.get("use_sim_time", False)
+        if not isinstance(use_sim_time, bool):  # rclpy only logs it and goes on
+            raise ConfigError("use_sim_time", f"expected a bool, got {type(use_sim_time).__name__}")
+        robot = {name: v for name, v in flat.items() if name not in set(node_parameters)}
+        return config_from_dict(robot_parameters(robot), source_name)
+    except ConfigError as error:
+        raise error.in_file(source_name) from None
