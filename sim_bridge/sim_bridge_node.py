@@ -1,0 +1,479 @@
+"""``sim_bridge_node``: the MuJoCo :class:`~sim_bridge.simulator.Simulator` as a ROS 2 node.
+
+The plant of the graph (issue 4, item 5). It publishes the simulated robot's sensors and the
+sim clock, takes joint position commands and pushes, and is the only clock of the graph:
+every other node runs with ``use_sim_time``. Field layouts and frames of every message:
+:mod:`closedloop_walking.nodes.messages` (one conversion function each way).
+
+Topics (all reliable, volatile, depth 10; stamped in sim time; δ = the control period)::
+
+    /clock               rosgraph_msgs/Clock           out  every clock_period_s (δ)
+    /left_foot/wrench    geometry_msgs/WrenchStamped   out  every wrench_period_s (δ), left_sole
+    /right_foot/wrench   geometry_msgs/WrenchStamped   out  every wrench_period_s (δ), right_sole
+    /imu                 sensor_msgs/Imu               out  every imu_period_s (δ), IMU frame
+    /ground_truth/odom   nav_msgs/Odometry             out  every odom_period_s (δ), world/base_link
+    /joint_states        sensor_msgs/JointState        out  every joint_states_period_s (δ)
+    /diagnostics         diagnostic_msgs/DiagnosticArray out every diagnostics_period_s (wall
+                                                            time) and on each rejected message
+    /joint_commands      sensor_msgs/JointState        in   positions by name
+    /push                geometry_msgs/WrenchStamped   in   frame_id = body name
+
+After each tick the topics due go out in the order above, ``/joint_states`` last, so a
+controller that answers ``/joint_states`` has the tick's other sensors on their way already.
+
+**Lockstep** (``lockstep: true``, the default). After publishing the observation of tick
+t_k the node does not step until a valid ``/joint_commands`` message *answers* t_k: its
+``header.stamp`` is t_k or later, or it is unstamped (stamp 0: "any new command" releases
+one tick). Each answering command advances exactly one control period, in its subscription
+callback (so a fast controller sets the pace; one step of JVRC-1 is about 2 ms). A valid
+command stamped before t_k (late, e.g. the answer to a tick the timeout already passed) is
+taken as the command in force but releases nothing (counted as ``late_commands``). If no
+answer comes within ``command_timeout_s`` of wall time, the node holds the last valid
+command, advances one tick, logs it (throttled) and counts it (``timeouts``); it goes on
+doing so every ``command_timeout_s`` while no controller answers. A slow machine therefore
+gives a slower run, never a different one, as long as no timeout fires.
+
+**Free running** (``lockstep: false``): a wall-clock timer steps every δ /
+``real_time_factor`` (0: as fast as the executor can) with the latest valid command.
+
+**Pushes.** A ``/push`` message is a :class:`~sim_bridge.disturbances.Push` on the body named
+in ``frame_id``: force [N] and torque [N·m] in *world* axes at the body's CoM, constant for
+``push_duration_s`` (a parameter, 0.1 s by default; the message has no duration field). It
+starts at ``header.stamp`` if that lies ahead, else at the current sim time, rounded up to the
+physics step; so a push stamped ahead of time is applied at the same instant in every run.
+
+**Bad input.** A command with NaN/inf, unknown or repeated names, a wrong count (names vs
+positions, or not every joint exactly once) or a value outside the joint's control range is
+refused: one log line (throttled to one per second), the last valid command held, its kind
+counted on ``/diagnostics`` (``wrong_count``, ``bad_names``, ``non_finite``,
+``out_of_range``). A push on an unknown body or with NaN is refused the same way. No message
+can end the node.
+
+Parameters: the robot's file (``--ros-args --params-file config/robots/jvrc1.yaml``), built
+into a :class:`~closedloop_walking.core.config.RobotConfig` as ``mpc_node`` does, plus the
+node's own, all read-only, with the defaults of :data:`NODE_PARAMETERS`: ``terrain.*`` (the
+fields of :class:`~sim_bridge.terrain.Terrain`: ``terrain.kind`` flat/uneven/slope/soft,
+...), ``seed``, ``physics_dt_s``, ``control_period_s`` (0: the robot's
+``force_control.wbc_period_s``), ``robot_file`` (a model file replacing the packaged one),
+``lockstep``, ``command_timeout_s``, ``real_time_factor``, ``push_duration_s``,
+``diagnostics_period_s`` and the five publication periods (0: every tick; else a whole
+number of control periods). A bad value ends the process with one line and exit code 1;
+Ctrl-C or SIGTERM with exit code 0. All timers run on the steady clock, never on sim time.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import sys
+from dataclasses import dataclass
+
+import numpy as np
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from geometry_msgs.msg import WrenchStamped
+from nav_msgs.msg import Odometry
+from rcl_interfaces.msg import ParameterDescriptor
+from rclpy.clock import Clock, ClockType
+from rclpy.exceptions import ParameterException
+from rclpy.node import Node
+from rosgraph_msgs.msg import Clock as ClockMsg
+from sensor_msgs.msg import Imu, JointState
+
+from closedloop_walking.core.config import ConfigError, RobotConfig
+from closedloop_walking.core.errors import InvalidInputError
+from closedloop_walking.nodes import messages as m
+from closedloop_walking.nodes.mpc_node import _unreadable_file_error, params_files
+from closedloop_walking.nodes.process import run_node
+from sim_bridge.robot_builder import ModelBuildError
+from sim_bridge.simulator import InvalidCommandError, Observation, Simulator
+from sim_bridge.terrain import Terrain
+
+NODE_NAME = "sim_bridge_node"
+WARNING_THROTTLE_S = 1.0
+REJECTION_KINDS = ("wrong_count", "bad_names", "non_finite", "out_of_range")
+PUBLISHED = ("clock", "wrench", "imu", "odom", "joint_states")
+"""Publication groups, in publication order (each has a ``<group>_period_s`` parameter)."""
+
+_TERRAIN_DEFAULTS = {f"terrain.{f.name}": f.default for f in dataclasses.fields(Terrain)}
+NODE_PARAMETERS: dict[str, tuple[object, str]] = {
+    **{
+        name: (default, f"{name.split('.')[1]} of sim_bridge.terrain.Terrain")
+        for name, default in _TERRAIN_DEFAULTS.items()
+    },
+    "seed": (0, "seed of the terrain (uneven ground)"),
+    "physics_dt_s": (0.001, "physics step [s]"),
+    "control_period_s": (0.0, "control period [s]; 0: force_control.wbc_period_s"),
+    "robot_file": ("", "model file replacing the packaged one ('' = packaged)"),
+    "lockstep": (True, "step only when the tick's command came (else free running)"),
+    "command_timeout_s": (0.5, "lockstep: wall time to wait for a tick's command [s]"),
+    "real_time_factor": (1.0, "free running: sim seconds per wall second (0: no limit)"),
+    "push_duration_s": (0.1, "duration of a /push [s]"),
+    "diagnostics_period_s": (1.0, "wall-time period of /diagnostics [s]"),
+    **{
+        f"{group}_period_s": (0.0, f"sim-time period of {group} [s]; 0: every tick")
+        for group in PUBLISHED
+    },
+}
+"""The node's own parameters: name → (default, description); the rest is the robot file."""
+
+
+class RejectedCommandError(InvalidInputError):
+    """A ``/joint_commands`` message the node refused, with its kind (REJECTION_KINDS)."""
+
+    def __init__(self, kind: str, reason: str) -> None:
+        super().__init__(reason)
+        self.kind = kind
+
+
+@dataclass(frozen=True)
+class BridgeSettings:
+    """The node's own parameters, validated (see :data:`NODE_PARAMETERS`)."""
+
+    terrain: Terrain
+    seed: int
+    physics_dt_s: float
+    control_period_s: float | None
+    robot_file: str | None
+    lockstep: bool
+    command_timeout_s: float
+    real_time_factor: float
+    push_duration_s: float
+    diagnostics_period_s: float
+    periods_s: dict[str, float]
+
+
+def _typed(name: str, default: object, value: object) -> object:
+    """``value`` with the type of ``default`` (an integer is accepted for a float)."""
+    kind = type(default)
+    if kind is float and isinstance(value, int) and not isinstance(value, bool):
+        return float(value)
+    if type(value) is not kind:
+        raise ConfigError(name, f"expected a {kind.__name__}, got {value!r}")
+    return value
+
+
+def settings_from_parameters(values: dict[str, object]) -> BridgeSettings:
+    """:class:`BridgeSettings` of the node's parameter values; ConfigError naming the key."""
+    v = {
+        name: _typed(name, default, values[name]) for name, (default, _) in NODE_PARAMETERS.items()
+    }
+    for name in ("physics_dt_s", "command_timeout_s", "push_duration_s", "diagnostics_period_s"):
+        if not v[name] > 0.0:
+            raise ConfigError(name, f"must be > 0, got {v[name]}")
+    for name in ("control_period_s", "real_time_factor", *(f"{g}_period_s" for g in PUBLISHED)):
+        if not v[name] >= 0.0:
+            raise ConfigError(name, f"must be >= 0, got {v[name]}")
+    try:
+        terrain = Terrain(**{name.split(".")[1]: v[name] for name in _TERRAIN_DEFAULTS})
+    except InvalidInputError as error:
+        raise ConfigError("terrain", str(error)) from None
+    return BridgeSettings(
+        terrain=terrain,
+        seed=v["seed"],
+        physics_dt_s=v["physics_dt_s"],
+        control_period_s=v["control_period_s"] or None,
+        robot_file=v["robot_file"] or None,
+        lockstep=v["lockstep"],
+        command_timeout_s=v["command_timeout_s"],
+        real_time_factor=v["real_time_factor"],
+        push_duration_s=v["push_duration_s"],
+        diagnostics_period_s=v["diagnostics_period_s"],
+        periods_s={group: v[f"{group}_period_s"] for group in PUBLISHED},
+    )
+
+
+def every_ticks(name: str, period_s: float, control_period_ns: int) -> int:
+    """A publication period as a whole number of control ticks (0 s: every tick)."""
+    if period_s == 0.0:
+        return 1
+    ticks = round(period_s * 1e9 / control_period_ns)
+    if ticks < 1 or abs(ticks * control_period_ns - period_s * 1e9) > 1e-3 * control_period_ns:
+        raise ConfigError(
+            name,
+            f"{period_s:g} s is not a whole number of control periods ({control_period_ns} ns)",
+        )
+    return ticks
+
+
+class SimBridgeNode(Node):
+    """``sim_bridge_node``: a :class:`Simulator` behind the topics of the module docstring.
+
+    ``source_name`` names the parameter file(s) in configuration errors; other keyword
+    arguments go to :class:`rclpy.node.Node` (``context``, ``parameter_overrides``, ...).
+    """
+
+    def __init__(self, source_name: str = "", **kwargs) -> None:
+        super().__init__(NODE_NAME, automatically_declare_parameters_from_overrides=True, **kwargs)
+        source_name = source_name or self.get_fully_qualified_name()
+        try:
+            self.settings = self._settings(source_name)
+            self.robot = self._robot_config(source_name)
+            s = self.settings
+            self.sim = Simulator(
+                self.robot,
+                terrain=s.terrain,
+                seed=s.seed,
+                physics_dt_s=s.physics_dt_s,
+                control_period_s=s.control_period_s,
+                robot_file=s.robot_file,
+            )
+            self.every = {
+                group: every_ticks(f"{group}_period_s", period, self.sim.control_period_ns)
+                for group, period in s.periods_s.items()
+            }
+        except (ConfigError, InvalidInputError, ModelBuildError) as error:
+            self.destroy_node()
+            if isinstance(error, ConfigError) and not error.source:
+                raise error.in_file(source_name) from None
+            raise
+        self._command = self.sim.half_sitting
+        self._joint_names = set(self.sim.joint_names)
+        self.counters = dict.fromkeys(
+            ("ticks", "commands", "late_commands", "timeouts", "pushes", "rejected_pushes"), 0
+        )
+        self.rejected = dict.fromkeys(REJECTION_KINDS, 0)
+        self.last_problem = ""
+        self._problem_now = False
+        imu_frame = self.robot.model.imu_body or self.robot.model.base_body
+        self._imu_frame = imu_frame or m.BASE_FRAME
+
+        qos = m.OUTPUT_QOS
+        self.clock_pub = self.create_publisher(ClockMsg, m.CLOCK_TOPIC, qos)
+        self.wrench_pubs = [
+            self.create_publisher(WrenchStamped, t, qos) for t in m.FOOT_WRENCH_TOPICS
+        ]
+        self.imu_pub = self.create_publisher(Imu, m.IMU_TOPIC, qos)
+        self.odom_pub = self.create_publisher(Odometry, m.ODOM_TOPIC, qos)
+        self.joint_states_pub = self.create_publisher(JointState, m.JOINT_STATES_TOPIC, qos)
+        self.diagnostics_pub = self.create_publisher(DiagnosticArray, m.DIAGNOSTICS_TOPIC, qos)
+        self.create_subscription(JointState, m.JOINT_COMMANDS_TOPIC, self._on_command, qos)
+        self.create_subscription(WrenchStamped, m.PUSH_TOPIC, self._on_push, qos)
+
+        steady = Clock(clock_type=ClockType.STEADY_TIME)
+        self.create_timer(s.diagnostics_period_s, self._publish_diagnostics, clock=steady)
+        period_s = self.sim.control_period_ns / 1e9
+        if s.lockstep:
+            self._timeout_timer = self.create_timer(
+                s.command_timeout_s, self._on_timeout, clock=steady
+            )
+            mode = f"lockstep (command timeout {s.command_timeout_s:g} s)"
+        else:
+            self._timeout_timer = None
+            wall_period_s = period_s / s.real_time_factor if s.real_time_factor > 0.0 else 0.0
+            self.create_timer(wall_period_s, self._advance, clock=steady)
+            mode = (
+                f"free running ({s.real_time_factor:g}x real time)"
+                if s.real_time_factor
+                else "free running (no limit)"
+            )
+        self._publish(self.sim.observe())
+        self.get_logger().info(
+            f"MuJoCo {self.robot.name} ready: {len(self.sim.joint_names)} joints, "
+            f"{self.sim.mass_kg:.1f} kg, {s.terrain.kind} terrain, control period "
+            f"{period_s * 1e3:g} ms ({self.sim.steps_per_control} physics steps), {mode}"
+        )
+
+    # ------------------------------------------------------------------ parameters
+    def _declare(self, name: str, default: object, description: str) -> object:
+        """Declare one node parameter (read-only), or take the value the overrides gave."""
+        if not self.has_parameter(name):
+            descriptor = ParameterDescriptor(description=description, read_only=True)
+            return self.declare_parameter(name, default, descriptor).value
+        self._make_read_only(name, description)
+        return self.get_parameter(name).value
+
+    def _make_read_only(self, name: str, description: str) -> None:
+        """Describe an already declared parameter and make it read-only (keeping its type)."""
+        descriptor = ParameterDescriptor(
+            description=description, type=self.get_parameter(name).type_.value, read_only=True
+        )
+        self.set_descriptor(name, descriptor)
+
+    def _settings(self, source_name: str) -> BridgeSettings:
+        values = {
+            name: self._declare(name, default, description)
+            for name, (default, description) in NODE_PARAMETERS.items()
+        }
+        try:
+            return settings_from_parameters(values)
+        except ConfigError as error:
+            raise error.in_file(source_name) from None
+
+    def _robot_config(self, source_name: str) -> RobotConfig:
+        """The robot configuration from the other parameters, which become read-only."""
+        flat = {name: p.value for name, p in self.get_parameters_by_prefix("").items()}
+        robot = m.robot_config_from_parameters(flat, source_name, NODE_PARAMETERS)
+        robot_flat = {name: v for name, v in flat.items() if name not in NODE_PARAMETERS}
+        for name in m.flatten_parameters(m.robot_parameters(robot_flat)):
+            self._make_read_only(name, f"robot configuration {name}, read at start-up")
+        return robot
+
+    # ------------------------------------------------------------------ stepping
+    def _advance(self) -> None:
+        """One control period with the command in force, then publish what is due."""
+        observation = self.sim.step(self._command)
+        self.counters["ticks"] += 1
+        self._publish(observation)
+        if self._timeout_timer is not None:
+            self._timeout_timer.reset()
+
+    def _on_timeout(self) -> None:
+        self.counters["timeouts"] += 1
+        self._note_problem(
+            f"no command for t = {self.sim.time_ns / 1e9:.3f} s within "
+            f"{self.settings.command_timeout_s:g} s"
+        )
+        self.get_logger().warning(
+            f"{self.last_problem}: holding the last command and advancing "
+            f"({self.counters['timeouts']} timeouts so far)",
+            throttle_duration_sec=WARNING_THROTTLE_S,
+        )
+        self._advance()
+
+    def _publish(self, observation: Observation) -> None:
+        """The topics due at this tick, ``/joint_states`` last (module docstring)."""
+        stamp_ns = observation.time_ns
+        tick = stamp_ns // self.sim.control_period_ns
+        due = {group for group, every in self.every.items() if tick % every == 0}
+        if "clock" in due:
+            self.clock_pub.publish(m.clock_to_msg(stamp_ns))
+        if "wrench" in due:
+            for pub, foot, frame in zip(
+                self.wrench_pubs, observation.feet, m.SOLE_FRAMES, strict=True
+            ):
+                pub.publish(m.wrench_to_msg(foot.force_n, foot.torque_nm, stamp_ns, frame))
+        if "imu" in due:
+            self.imu_pub.publish(m.imu_to_msg(observation.imu, stamp_ns, self._imu_frame))
+        if "odom" in due:
+            self.odom_pub.publish(m.odometry_to_msg(observation.base, stamp_ns))
+        if "joint_states" in due:
+            self.joint_states_pub.publish(m.joint_state_to_msg(observation, self.sim.joint_names))
+
+    # ------------------------------------------------------------------ commands
+    def command_from_msg(self, msg: JointState) -> np.ndarray:
+        """The full, valid command vector of a message, or :class:`RejectedCommandError`."""
+        try:
+            command = m.joint_command_from_msg(msg)
+        except m.MessageError as error:
+            raise RejectedCommandError("wrong_count", str(error)) from None
+        names = command.names
+        try:
+            vector = self.sim.command_from_names(names, command.positions_rad)
+        except InvalidCommandError as error:
+            good_names = set(names) <= self._joint_names and len(set(names)) == len(names)
+            raise RejectedCommandError(
+                "wrong_count" if good_names else "bad_names", str(error)
+            ) from None
+        if not np.all(np.isfinite(vector)):
+            bad = [self.sim.joint_names[i] for i in np.flatnonzero(~np.isfinite(vector))]
+            raise RejectedCommandError(
+                "non_finite", f"{len(bad)} non-finite position(s): {bad[:5]}"
+            )
+        try:
+            return self.sim.validate_command(vector)
+        except InvalidCommandError as error:
+            raise RejectedCommandError("out_of_range", str(error)) from None
+
+    def _on_command(self, msg: JointState) -> None:
+        try:
+            self._command = self.command_from_msg(msg)
+        except RejectedCommandError as error:
+            self.rejected[error.kind] += 1
+            self._note_problem(f"{m.JOINT_COMMANDS_TOPIC} rejected ({error.kind}): {error}")
+            self.get_logger().warning(
+                f"{self.last_problem}; holding the last valid command",
+                throttle_duration_sec=WARNING_THROTTLE_S,
+            )
+            self._publish_diagnostics()
+            return
+        self.counters["commands"] += 1
+        self._problem_now = False
+        if not self.settings.lockstep:
+            return
+        stamp_ns = m.time_from_msg(msg.header.stamp)
+        if stamp_ns == 0 or stamp_ns >= self.sim.time_ns:
+            self._advance()
+        else:
+            self.counters["late_commands"] += 1
+
+    # ------------------------------------------------------------------ pushes
+    def _on_push(self, msg: WrenchStamped) -> None:
+        try:
+            push = m.push_from_msg(msg, self.settings.push_duration_s)
+            dt_ns = self.sim.physics_dt_ns
+            start_ns = max(m.nanoseconds_from_seconds(push.start_s), self.sim.time_ns)
+            start_ns = -(-start_ns // dt_ns) * dt_ns  # up to the physics step
+            push = dataclasses.replace(push, start_s=m.seconds_from_nanoseconds(start_ns))
+            self.sim.schedule_push(push)
+        except InvalidInputError as error:
+            self.counters["rejected_pushes"] += 1
+            self._note_problem(f"{m.PUSH_TOPIC} rejected: {error}")
+            self.get_logger().warning(self.last_problem, throttle_duration_sec=WARNING_THROTTLE_S)
+            self._publish_diagnostics()
+            return
+        self.counters["pushes"] += 1
+        self.get_logger().info(
+            f"push on {push.body}: {push.force_n} N, {push.torque_nm} N m from "
+            f"t = {push.start_s:.3f} s for {push.duration_s:g} s"
+        )
+
+    # ------------------------------------------------------------------ diagnostics
+    def _note_problem(self, text: str) -> None:
+        self.last_problem = text
+        self._problem_now = True
+
+    def _publish_diagnostics(self) -> None:
+        """WARN while the latest command was refused or the latest tick timed out, or MuJoCo
+        warned; OK otherwise."""
+        warnings = self.sim.warnings()
+        warn = self._problem_now or bool(warnings)
+        values = {
+            "sim_time_s": f"{self.sim.time_ns / 1e9:.9f}",
+            "mode": "lockstep" if self.settings.lockstep else "free_running",
+            **self.counters,
+            "rejected_commands": sum(self.rejected.values()),
+            **self.rejected,
+            "last_problem": self.last_problem,
+            "mujoco_warnings": ", ".join(f"{k}: {n}" for k, n in warnings.items()),
+        }
+        status = DiagnosticStatus(
+            level=DiagnosticStatus.WARN if warn else DiagnosticStatus.OK,
+            name=f"{NODE_NAME}: MuJoCo simulation",
+            message=(self.last_problem if self._problem_now else str(warnings)) if warn else "ok",
+            hardware_id=self.robot.name,
+            values=[KeyValue(key=key, value=str(value)) for key, value in values.items()],
+        )
+        array = DiagnosticArray(status=[status])
+        array.header.stamp = m.time_to_msg(self.sim.time_ns)
+        self.diagnostics_pub.publish(array)
+
+    def close(self) -> str:
+        """Close the simulator; one line summing up the run."""
+        self.sim.close()
+        c = self.counters
+        return (
+            f"{NODE_NAME} stopped at t = {self.sim.time_ns / 1e9:.3f} s after {c['ticks']} ticks "
+            f"({c['commands']} commands, {sum(self.rejected.values())} rejected, "
+            f"{c['timeouts']} timeouts, {c['pushes']} pushes)"
+        )
+
+
+def main(args: list[str] | None = None) -> int:
+    """Entry point of ``sim_bridge_node``: 0 after Ctrl-C or SIGTERM, 1 on bad parameters."""
+    files = params_files(sys.argv if args is None else args)
+    source_name = ", ".join(files) if files else f"{NODE_NAME} (no --params-file given)"
+    unreadable = _unreadable_file_error(files)
+    if unreadable is not None:
+        print(f"[FATAL] [{NODE_NAME}]: {unreadable}", file=sys.stderr)
+        return 1
+    fatal = (ConfigError, ParameterException, InvalidInputError, ModelBuildError)
+    return run_node(
+        lambda: SimBridgeNode(source_name=source_name),
+        NODE_NAME,
+        fatal,
+        args,
+        on_exit=SimBridgeNode.close,
+    )
+
+
+if __name__ == "__main__":
+    sys.exit(main())
