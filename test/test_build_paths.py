@@ -64,8 +64,9 @@ def bare_env(**extra: str) -> dict[str, str]:
     return {**env, **extra}
 
 
-def shipped_robot_files() -> dict[str, bytes]:
-    return {p.name: p.read_bytes() for p in sorted((REPO_ROOT / "config" / "robots").glob("*"))}
+def robot_files(config: Path) -> dict[str, bytes]:
+    """``{name: bytes}`` of ``config/robots`` (of the copy: others may edit the work tree)."""
+    return {p.name: p.read_bytes() for p in sorted((config / "robots").glob("*"))}
 
 
 @pytest.fixture(scope="module")
@@ -96,9 +97,10 @@ def test_colcon_puts_executables_in_lib_and_configs_in_share(colcon_install):
     assert {p.name for p in lib.iterdir()} >= EXECUTABLES
     assert all(os.access(lib / name, os.X_OK) for name in EXECUTABLES)
     share = prefix / "share" / PACKAGE
-    robots = share / "config" / "robots"
-    assert {p.name: p.read_bytes() for p in sorted(robots.glob("*"))} == shipped_robot_files()
-    assert (share / "package.xml").read_bytes() == (REPO_ROOT / "package.xml").read_bytes()
+    source = colcon_install.parent / "src" / PACKAGE
+    assert robot_files(share / "config") == robot_files(source / "config")
+    assert set(robot_files(share / "config")) >= {"jvrc1.yaml", "rhps1.yaml"}
+    assert (share / "package.xml").read_bytes() == (source / "package.xml").read_bytes()
     assert (prefix / "share" / "ament_index" / "resource_index" / "packages" / PACKAGE).is_file()
 
 
@@ -220,8 +222,9 @@ def test_pip_install_puts_scripts_in_bin_and_configs_in_share(tmp_path):
     pip = [sys.executable, "-m", "pip", "--disable-pip-version-check", "-q", "--python", python]
     run([*pip, "install", "--no-deps", "--no-build-isolation", "--no-index", source])
     assert {p.name for p in (venv / "bin").iterdir()} >= EXECUTABLES
-    robots = venv / "share" / PACKAGE / "config" / "robots"
-    assert {p.name: p.read_bytes() for p in sorted(robots.glob("*"))} == shipped_robot_files()
+    config = venv / "share" / PACKAGE / "config"
+    assert robot_files(config) == robot_files(source / "config")
+    assert "jvrc1.yaml" in robot_files(config)
     probe = (
         "from closedloop_walking.core.config import config_dir; import closedloop_walking; "
         "print(closedloop_walking.__file__); print(config_dir())"
