@@ -33,8 +33,11 @@ command, advances one tick, logs it (throttled) and counts it (``timeouts``); it
 doing so every ``command_timeout_s`` while no controller answers. A slow machine therefore
 gives a slower run, never a different one, as long as no timeout fires.
 
-**Free running** (``lockstep: false``): a wall-clock timer steps every δ /
-``real_time_factor`` (0: as fast as the executor can) with the latest valid command.
+**Free running** (``lockstep: false``): a wall-clock timer every δ / ``real_time_factor``
+steps, with the latest valid command, the ticks that sim time owes the wall clock (so
+that timer jitter does not slow the run down); when more than ``MAX_CATCH_UP_TICKS`` are
+owed, the machine is too slow: it counts an ``overrun`` and runs on from there, without a
+burst. ``real_time_factor: 0.0``: one tick per timer call, as fast as the executor can.
 
 **Pushes.** A ``/push`` message is a :class:`~sim_bridge.disturbances.Push` on the body named
 in ``frame_id``: force [N] and torque [N·m] in *world* axes at the body's CoM, constant for
@@ -65,6 +68,7 @@ from __future__ import annotations
 
 import dataclasses
 import sys
+import time
 from dataclasses import dataclass
 
 import numpy as np
@@ -90,6 +94,8 @@ from sim_bridge.terrain import Terrain
 NODE_NAME = "sim_bridge_node"
 WARNING_THROTTLE_S = 1.0
 REJECTION_KINDS = ("wrong_count", "bad_names", "non_finite", "out_of_range")
+MAX_CATCH_UP_TICKS = 10
+"""Free running: most ticks stepped in one timer callback to catch up with the wall clock."""
 PUBLISHED = ("clock", "wrench", "imu", "odom", "joint_states")
 """Publication groups, in publication order (each has a ``<group>_period_s`` parameter)."""
 
@@ -228,7 +234,16 @@ class SimBridgeNode(Node):
         self._command = self.sim.half_sitting
         self._joint_names = set(self.sim.joint_names)
         self.counters = dict.fromkeys(
-            ("ticks", "commands", "late_commands", "timeouts", "pushes", "rejected_pushes"), 0
+            (
+                "ticks",
+                "commands",
+                "late_commands",
+                "timeouts",
+                "overruns",
+                "pushes",
+                "rejected_pushes",
+            ),
+            0,
         )
         self.rejected = dict.fromkeys(REJECTION_KINDS, 0)
         self.last_problem = ""
@@ -259,7 +274,8 @@ class SimBridgeNode(Node):
         else:
             self._timeout_timer = None
             wall_period_s = period_s / s.real_time_factor if s.real_time_factor > 0.0 else 0.0
-            self.create_timer(wall_period_s, self._advance, clock=steady)
+            self._anchor: tuple[int, int] | None = None  # (wall, sim) [ns], at the first call
+            self.create_timer(wall_period_s, self._on_free_running_timer, clock=steady)
             mode = (
                 f"free running ({s.real_time_factor:g}x real time)"
                 if s.real_time_factor
@@ -315,6 +331,24 @@ class SimBridgeNode(Node):
         self._publish(observation)
         if self._timeout_timer is not None:
             self._timeout_timer.reset()
+
+    def _on_free_running_timer(self) -> None:
+        """Step the ticks due at ``real_time_factor`` (one with no limit), at most
+        :data:`MAX_CATCH_UP_TICKS`; further behind, start counting from now (no burst)."""
+        factor = self.settings.real_time_factor
+        if factor == 0.0:
+            self._advance()
+            return
+        if self._anchor is None:
+            self._anchor = (time.monotonic_ns(), self.sim.time_ns)
+        wall_ns, sim_ns = self._anchor
+        due_ns = sim_ns + (time.monotonic_ns() - wall_ns) * factor
+        for _ in range(MAX_CATCH_UP_TICKS):
+            if self.sim.time_ns + self.sim.control_period_ns > due_ns:
+                return
+            self._advance()
+        self.counters["overruns"] += 1
+        self._anchor = (time.monotonic_ns(), self.sim.time_ns)
 
     def _on_timeout(self) -> None:
         self.counters["timeouts"] += 1
