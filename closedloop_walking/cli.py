@@ -241,6 +241,37 @@ def cmd_sim_check(args) -> int:
     return 0
 
 
+# ----------------------------------------------------------------------------- simulate
+def cmd_simulate(args) -> int:
+    """The humanoid closed loop in MuJoCo, in one process; summary, series and plots."""
+    from closedloop_walking.core.errors import InvalidInputError
+    from closedloop_walking.core.walking_controller import ControllerOptions
+    from closedloop_walking.humanoid.report import summary_line, write_run
+    from closedloop_walking.humanoid.simulate import SimPush, SimulationSpec, run_simulation
+    from sim_bridge.robot_builder import ModelBuildError
+    from sim_bridge.terrain import Terrain
+
+    robot = _robot(args)
+    try:
+        spec = SimulationSpec(
+            robot=robot, scheme=args.scheme, vx_mps=args.vx, vy_mps=args.vy, wz_radps=args.wz,
+            duration_s=args.duration, stop_s=args.stop,
+            pushes=tuple(SimPush.parse(text) for text in args.push or []),
+            terrain=Terrain.parse(args.terrain), seed=args.seed,
+            options=ControllerOptions(adapt=args.adapt, recovery=args.recovery,
+                                      force_distribution=args.force_distribution),
+            robot_file=args.robot_file, step_in_place=args.step_in_place,
+        )  # fmt: skip
+        result = run_simulation(spec, progress=True)
+    except (ModelBuildError, InvalidInputError) as error:
+        print(f"closedloop-walking simulate: {error}", file=sys.stderr)
+        return 2
+    paths = write_run(result, robot, Path(args.out))
+    print(summary_line(result.summary))
+    print(f"wrote {', '.join(str(p) for p in paths.values())}")
+    return 0
+
+
 # --------------------------------------------------------------------------------- demo
 def cmd_demo(args) -> int:
     """The toy example of Sec. III-A and the scheme comparison of Sec. VI-B."""
@@ -371,6 +402,39 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--impulse", action="append", help="BODY:T:JX,JY,JZ[,...]:DUR [N s, s]")
     p.add_argument("--out", required=True)
     p.set_defaults(func=cmd_sim_check)
+
+    p = sub.add_parser("simulate", help="humanoid walking in MuJoCo, in one process (no DDS)")
+    _add_robot(p)
+    _add_robot_file(p)
+    p.add_argument("--scheme", choices=SCHEMES, default="closed-loop")
+    p.add_argument("--vx", type=float, default=0.2, help="forward velocity command [m/s]")
+    p.add_argument("--vy", type=float, default=0.0, help="lateral velocity command [m/s]")
+    p.add_argument("--wz", type=float, default=0.0, help="yaw rate command [rad/s]")
+    p.add_argument("--duration", type=float, default=10.0, help="run length [s]")
+    p.add_argument("--stop", type=float, help="command zero from this time [s] (default: 3 s "
+                   "before the end)")  # fmt: skip
+    p.add_argument(
+        "--push",
+        action="append",
+        help="T:FX,FY,FZ:DUR[:BODY] force [N] at the body's CoM (default: base)",
+    )
+    p.add_argument("--terrain", default="flat",
+                   help="flat, uneven[:H_m], slope[:DEG] or soft[:K[,B]]")  # fmt: skip
+    p.add_argument("--seed", type=int, default=0, help="terrain seed")
+    p.add_argument(
+        "--step-in-place",
+        action="store_true",
+        help="keep stepping while the command holds, even at zero velocity",
+    )
+    for name, default, text in (
+        ("adapt", True, "step position/timing adaptation (Sec. IV)"),
+        ("recovery", True, "standing step recovery (Sec. IV-E)"),
+        ("force-distribution", True, "force distribution (Sec. V-A)"),
+    ):
+        p.add_argument(f"--{name}", action=argparse.BooleanOptionalAction, default=default,
+                       help=text)  # fmt: skip
+    p.add_argument("--out", required=True)
+    p.set_defaults(func=cmd_simulate)
 
     p = sub.add_parser("demo", help="what `make run` runs: toy example + pendulum comparison")
     p.add_argument("--robot", default="rhps1", help="robot YAML for the comparison")

@@ -56,11 +56,24 @@ def plot_footsteps(
     path: Path,
 ) -> Path:
     """Fig. 16 style: the soles where the plan put them, with the CoM, DCM and ZMP paths."""
-    fig = Figure(figsize=(9, 5), layout="constrained")
-    ax = fig.subplots()
     soles = [(plan.stance.left, "left"), (plan.stance.right, "right")] + [
         (s.pose, s.foot.value) for s in plan.steps
     ]
+    return plot_soles(series, soles, sole_length_m, sole_width_m, title, path)
+
+
+def plot_soles(
+    series: dict[str, np.ndarray],
+    soles: list[tuple],
+    sole_length_m: float,
+    sole_width_m: float,
+    title: str,
+    path: Path,
+) -> Path:
+    """Fig. 16 style: the soles (``(SolePose, "left"|"right")`` pairs), with the CoM, DCM and
+    ZMP paths of ``series`` (top view)."""
+    fig = Figure(figsize=(9, 5), layout="constrained")
+    ax = fig.subplots()
     for pose, foot in soles:
         corners = rectangle_corners(pose.xy, pose.yaw_rad, sole_length_m, sole_width_m)
         colour = "tab:orange" if foot == "left" else "tab:purple"

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
 
 from closedloop_walking.core.config import load_robot_config
@@ -43,11 +45,19 @@ def test_no_recovery_while_the_dcm_is_inside_the_standing_region():
     assert triggered.plan.steps[1].pose.x_m > 0.05  # the recovery step goes forward
 
 
-def test_a_forward_push_while_standing_is_caught_by_recovery_steps():
-    """Standing JVRC-1, a 20 N s forward push: without recovery the pendulum falls; with it,
-    recovery steps are taken and the pendulum comes to rest with its DCM inside the new
-    support, ahead of where it started."""
+def slow_zmp_jvrc1():
+    """JVRC-1 with a 10 1/s ZMP response (model and plant), the pendulum setting these checks
+    were measured in; the humanoid's 40 1/s (jvrc1.yaml) gives the ankle alone enough
+    authority to absorb 20 N s without stepping."""
     robot = load_robot_config("jvrc1")
+    return replace(robot, zmp_model=replace(robot.zmp_model, lambda_per_s=10.0))
+
+
+def test_a_forward_push_while_standing_is_caught_by_recovery_steps():
+    """Standing JVRC-1 (slow ZMP), a 20 N s forward push: without recovery the pendulum
+    falls; with it, recovery steps are taken and the pendulum comes to rest with its DCM
+    inside the new support, ahead of where it started."""
+    robot = slow_zmp_jvrc1()
     push = (Push(start_s=1.0, duration_s=0.1, force_x_n=200.0, force_y_n=0.0),)
     without = run_episode(EpisodeSpec(robot=robot, duration_s=6.0, pushes=push))
     assert without.summary["fell"]

@@ -284,9 +284,11 @@ def test_a_step_replanned_mid_swing_lands_on_its_new_target(wbc):
     outputs, positions = _swing_run(wbc, SolePose(0.1, 0.1), 0.1, 0.8, contact_from_s=0.8,
                                     end_s=0.9, replan=(0.4, SolePose(0.2, 0.15, -0.1)))  # fmt: skip
     landing = next(i for i, o in enumerate(outputs) if o.touchdown is Foot.LEFT)
-    # 2 mm: the longer, later step is tracked with the CoM task (weight 1e4) holding the CoM
-    # against the swing leg (5000): the sole arrives 1.3 mm high, the late descent goes on
-    np.testing.assert_allclose(positions[landing - 1], [0.2, 0.15, 0.0], atol=2e-3)
+    # the longer, later step is tracked with the CoM task (weight 1e4) holding the CoM
+    # between the feet against the swing leg (5000), and the pelvis held upright (50): the
+    # sole arrives 3.0 mm high (1.3 mm without the pelvis task), the late descent goes on
+    np.testing.assert_allclose(positions[landing - 1][:2], [0.2, 0.15], atol=2e-3)
+    assert 0.0 <= positions[landing - 1][2] < 3.5e-3
     assert frame_yaw_rad(_state(wbc).sole_placement(Foot.LEFT)) == pytest.approx(-0.1, abs=2e-3)
 
 

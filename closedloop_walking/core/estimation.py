@@ -213,7 +213,7 @@ class StateEstimator:
             blend = 1.0 - math.exp(-dt / tau)
             com_velocity = self._com_velocity + blend * (com_velocity - self._com_velocity)
         poses = {foot: pin.SE3(self.model.sole_placement(foot)) for foot in Foot}
-        zmp = _zmp_xy(poses, wrenches, [f for f in Foot if on_ground[f]])
+        zmp = zmp_of_wrenches(poses, wrenches, [f for f in Foot if on_ground[f]])
         total = sum(forces[f] for f in Foot if on_ground[f])
         mass = self._mass.update(total, dt) if dt > 0.0 else self._mass.mass_kg
 
@@ -255,8 +255,10 @@ def _yaw_of(rotation: np.ndarray) -> float:
     return float(math.atan2(rotation[1, 0], rotation[0, 0]))
 
 
-def _zmp_xy(poses, wrenches, contacts: list[Foot]) -> np.ndarray | None:
-    """ZMP of the soles in contact on the plane at their mean height [m], world frame."""
+def zmp_of_wrenches(poses, wrenches, contacts: list[Foot]) -> np.ndarray | None:
+    """ZMP of the soles in ``contacts`` on the plane at their mean height [m], world frame:
+    ``poses`` the soles' world poses (SE3), ``wrenches`` their SoleWrenches; None without
+    normal force."""
     if not contacts:
         return None
     force, moment = np.zeros(3), np.zeros(3)

@@ -74,10 +74,14 @@ class VelocityCommand:
     vx_mps: float = 0.0
     vy_mps: float = 0.0
     wz_radps: float = 0.0
+    step_in_place: bool = False
+    """Keep stepping at zero velocity (otherwise a zero command stops and stands)."""
 
     @property
     def is_zero(self) -> bool:
-        return self.vx_mps == 0.0 and self.vy_mps == 0.0 and self.wz_radps == 0.0
+        """Zero velocity and no stepping in place: the command to stop and stand."""
+        still = self.vx_mps == 0.0 and self.vy_mps == 0.0 and self.wz_radps == 0.0
+        return still and not self.step_in_place
 
 
 @dataclass(frozen=True)
@@ -164,7 +168,7 @@ class FootstepPlanner:
         turn_rad = abs(wz) * self.step_s
         vx = self._clamp("vx_mps", command.vx_mps, self._forward_limits(turn_rad), reasons)
         vy = self._clamp("vy_mps", command.vy_mps, self._lateral_limits(turn_rad), reasons)
-        return VelocityCommand(vx, vy, wz), tuple(reasons)
+        return VelocityCommand(vx, vy, wz, command.step_in_place), tuple(reasons)
 
     def _yaw_rate_limits(self) -> dict[str, float]:
         """Limits of |ω_z| [rad/s]: the robot's range, the yaw change per step, and the turn at

@@ -53,7 +53,8 @@ class RobotModelSpec:
     is that body's frame translated by ``sole_offsets_in_foot_m[foot]`` [m] (in the body
     frame), with the body's orientation. ``half_sitting_rad`` gives joint angles [rad] by
     name (missing joints: 0); ``locked_joints`` are removed from the model, held at their
-    half-sitting value. ``chest_body`` is the body of the chest orientation task.
+    half-sitting value. ``chest_body`` is the body of the chest orientation task,
+    ``base_body`` the floating base's (the pelvis; empty: the root joint's frame).
     """
 
     model_path: str
@@ -63,6 +64,7 @@ class RobotModelSpec:
     half_sitting_rad: Mapping[str, float] = field(default_factory=dict)
     locked_joints: tuple[str, ...] = ()
     name: str = ""
+    base_body: str = ""
 
     @staticmethod
     def from_config(model: ModelConfig, name: str = "", robot_file=None) -> RobotModelSpec:
@@ -78,6 +80,7 @@ class RobotModelSpec:
             dict(model.half_sitting),
             tuple(model.locked_joints),
             name,
+            model.base_body,
         )
 
 
@@ -119,6 +122,9 @@ class RobotModel:
         self.model = self._reduced(full, spec)
         self.sole_frames = {foot: self._add_sole_frame(foot, spec) for foot in Foot}
         self.chest_frame = self._frame_id(spec.chest_body, "chest_body")
+        self.base_frame = (
+            self._frame_id(spec.base_body, "base_body") if spec.base_body else self._root_frame()
+        )
         self.data = self.model.createData()
         self.joint_names = tuple(self.model.names[2:])
         self._check_joints()
@@ -147,6 +153,10 @@ class RobotModel:
         if not self.model.existFrame(body):
             raise ConfigError(key, f"no frame {body!r} in the model")
         return self.model.getFrameId(body)
+
+    def _root_frame(self) -> int:
+        """The first frame on the floating base (its joint frame)."""
+        return next(i for i, f in enumerate(self.model.frames) if f.parentJoint == 1)
 
     def _add_sole_frame(self, foot: Foot, spec: RobotModelSpec) -> int:
         if foot not in spec.foot_bodies or foot not in spec.sole_offsets_in_foot_m:

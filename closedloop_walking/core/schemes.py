@@ -16,6 +16,7 @@ the update interval alternates between the two nearest multiples of δ).
 from __future__ import annotations
 
 import math
+import time
 from dataclasses import dataclass, replace
 
 import numpy as np
@@ -86,6 +87,7 @@ class PendulumController:
             FeasibilitySolver(robot.omega_per_s, robot.feet, steps) if adapt else None
         )
         self.last_feasibility: FeasibilityResult | None = None
+        self.timings_ms: dict[str, float] = {}  # this tick's feasibility and MPC updates [ms]
 
     def _mpc_state(self, m: PendulumMeasurement) -> MpcState:
         """The state each scheme gives its MPC."""
@@ -124,6 +126,7 @@ class PendulumController:
             if m is None:
                 raise InvalidInputError(f"first measurement unusable: {error}")
             self.command = m.zmp_xy_m.copy()
+        self.timings_ms = {}
         if m is not None and m.t_s >= self.next_update_s - 1e-9:
             self.next_update_s = (
                 m.t_s if math.isinf(self.next_update_s) else self.next_update_s
@@ -133,8 +136,12 @@ class PendulumController:
                 state = self._mpc_state(m)
                 base = self._rebased(plan, m.t_s)
                 if self.feasibility is not None:
+                    start = time.perf_counter()
                     base = self._adapt(base, state)
+                    self.timings_ms["feasibility"] = 1e3 * (time.perf_counter() - start)
+                start = time.perf_counter()
                 solution = self.mpc.solve(state, base, known)
+                self.timings_ms["mpc"] = 1e3 * (time.perf_counter() - start)
             except (InfeasibleQpError, InvalidInputError) as exc:
                 error = str(exc)
                 self.failures += 1

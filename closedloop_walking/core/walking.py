@@ -18,6 +18,7 @@ command is zero and the planner closes the gait with the feet side by side) and
 from __future__ import annotations
 
 import enum
+import time
 from dataclasses import dataclass
 
 import numpy as np
@@ -55,6 +56,8 @@ class LayerOutput:
     last command is held). ``feet``: the force distribution of the last update while it is in
     double support (None in single support, where the ZMP reference goes to the support
     foot). ``recovery``: the standing recovery triggered at this tick, if any.
+    ``timings_ms``: the components that ran this tick (``feasibility``, ``mpc``,
+    ``force_distribution``) [ms].
     """
 
     t_s: float
@@ -67,6 +70,7 @@ class LayerOutput:
     error: str | None
     feet: ForceDistributionSolution | None
     recovery: Recovery | None
+    timings_ms: dict[str, float]
 
 
 class WalkingLayer:
@@ -150,9 +154,12 @@ class WalkingLayer:
             measurement.zmp_xy_m if controller.command is None else controller.command
         )
         out = controller.step(measurement, self.reference, external_force)
+        timings = dict(controller.timings_ms)
         self.plan = out.plan
         if self.distribution is not None and out.solution is not None:
+            start = time.perf_counter()
             self.feet = self._distribute(out.solution, measurement, previous_command)
+            timings["force_distribution"] = 1e3 * (time.perf_counter() - start)
         self.mode = self._mode(t, moving)
         return LayerOutput(
             t_s=t,
@@ -165,6 +172,7 @@ class WalkingLayer:
             error=out.error,
             feet=self.feet,
             recovery=triggered,
+            timings_ms=timings,
         )
 
     def _mode(self, t_s: float, moving: bool) -> Mode:

@@ -18,6 +18,7 @@ QP layout, one solve per tick:
                                     pitch; in double support FFDC (14)-(16) on its normal
                  swing foot (6)     :class:`~closedloop_walking.core.swing.SwingTrajectory`
                  chest (3)          upright, heading = mean yaw of the two soles
+                 pelvis (3)         the same for the floating base (not in Table IV)
                  posture (nj)       half-sitting, low gain
     Equalities   each support sole's remaining components (x, y, yaw; and normal in single
                  support; in double support the sum of the two normals, which FFDC leaves
@@ -111,6 +112,10 @@ class WbcConfig:
     swing_foot: TaskGains = TaskGains(5000.0, 200.0)
     chest: TaskGains = TaskGains(200.0, 50.0)
     posture: TaskGains = TaskGains(10.0, 1.0)
+    pelvis: TaskGains = TaskGains(50.0, 50.0)
+    """Not in Table IV: the pelvis upright too. With the chest task alone, on a robot whose
+    chest sits above waist joints (JVRC-1), the pelvis pitched 27° forward within 4 s of
+    walking, the waist bending back under the posture task's weak hold."""
     contact_stiffness_per_s2: float = 2500.0
     """K_p [1/s²] holding a support sole's x, y, yaw (and normal in single support)."""
     swing_apex_height_m: float = 0.05
@@ -178,7 +183,8 @@ class WholeBodyController:
         self._selection = np.zeros((len(joints_v), nv))
         self._selection[np.arange(len(joints_v)), joints_v] = 1.0
         # the cost is divided by the largest weight: the same minimiser, better scaled
-        weights = (c.com.weight, c.cop.weight, c.swing_foot.weight, c.chest.weight)
+        weights = (c.com.weight, c.cop.weight, c.swing_foot.weight, c.chest.weight,
+                   c.pelvis.weight)  # fmt: skip
         self._cost_scale = 1.0 / max(weights + (c.posture.weight,))
         self._hessian_constant = c.posture.weight * self._selection.T @ self._selection
         self._hessian_constant += c.regularization * np.eye(nv)
@@ -187,6 +193,7 @@ class WholeBodyController:
         self._speed_radps = m.velocity_limits_radps
         m.update(m.half_sitting_q, np.zeros(nv))
         self._chest_rest = m.placement(m.chest_frame).rotation.copy()  # soles' yaw: 0
+        self._pelvis_rest = m.placement(m.base_frame).rotation.copy()
 
     def reset(self, q: np.ndarray | None = None) -> WbcOutput:
         """Start from ``q`` (default: half-sitting) at rest, both feet in support."""
@@ -289,8 +296,10 @@ class WholeBodyController:
         com_acc = inputs.com_acceleration_reference_mps2 + c.com.stiffness_per_s2 * com_error
         com_acc += c.com.damping_per_s * (inputs.com_velocity_reference_mps - m.com_velocity_mps)
         rows.append((m.com_jacobian, com_acc - m.com_drift_mps2, c.com.weight))
-        chest_error = self._chest_error()
+        chest_error = self._upright_error(m.chest_frame, self._chest_rest)
         rows.append(self._orientation_row(m.chest_frame, chest_error, c.chest))
+        pelvis_error = self._upright_error(m.base_frame, self._pelvis_rest)
+        rows.append(self._orientation_row(m.base_frame, pelvis_error, c.pelvis))
         swing_error = None
         for foot, state in feet.items():
             if isinstance(state, _Swing):
@@ -307,11 +316,13 @@ class WholeBodyController:
         )  # fmt: skip
         return rows, posture_acc, equalities, errors
 
-    def _chest_error(self) -> np.ndarray:
+    def _upright_error(self, frame: int, rest: np.ndarray) -> np.ndarray:
+        """Rotation vector from ``frame`` to its half-sitting orientation ``rest`` turned to
+        the soles' mean heading [rad], world frame."""
         m = self.model
         yaws = [frame_yaw_rad(m.sole_placement(f)) for f in (Foot.LEFT, Foot.RIGHT)]
         heading = pin.rpy.rpyToMatrix(0.0, 0.0, mean_angle(*yaws))
-        return pin.log3(heading @ self._chest_rest @ m.placement(m.chest_frame).rotation.T)
+        return pin.log3(heading @ rest @ m.placement(frame).rotation.T)
 
     def _orientation_row(self, frame: int, error_rad: np.ndarray, gains: TaskGains):
         m = self.model

@@ -9,10 +9,11 @@
 # 0.881 m with straight legs.
 #
 # Table I-style parameters (zmp_model, force_distribution, force_control): provisional, not
-# yet identified in simulation (Sec. VII-A procedure, later issue). K_a and K_z are the
-# starting values of the tuning guideline (Sec. VII-A, step 1); lambda = lambda_f =
-# lambda_c = 10 1/s and delta_d = 0.025 s are guesses inside the range of Table I (the
-# guideline starts its step-in-place tuning from 40 1/s); delta = 5 ms as for most robots.
+# yet identified in simulation (Sec. VII-A procedure). K_a and K_z are the starting values of
+# the tuning guideline (Sec. VII-A, step 1), and so are lambda = lambda_f = lambda_c =
+# 40 1/s: in MuJoCo (rigid ground, stiff servos) the measured ZMP follows the admittance
+# references within 10-20 ms, and with a 10 1/s model the closed loop chattered between the
+# sole's edges while standing. delta_d = 0.025 s as for most robots of Table I; delta = 5 ms.
 /**:
   ros__parameters:
     name: jvrc1
@@ -43,11 +44,11 @@
       max_vy_mps: 0.08
       max_wz_radps: 0.4
     zmp_model:
-      lambda_per_s: 10.0
+      lambda_per_s: 40.0
       delay_s: 0.025
     force_distribution:
-      force_lambda_per_s: 10.0
-      cop_lambda_per_s: 10.0
+      force_lambda_per_s: 40.0
+      cop_lambda_per_s: 40.0
     force_control:
       ffdc_gain: 0.0001
       admittance_gain: 0.01

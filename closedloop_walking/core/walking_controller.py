@@ -1,0 +1,297 @@
+"""The humanoid walking controller: sensors in, joint position commands out (Sec. III-VII).
+
+One :meth:`WalkingController.step` per whole-body period δ:
+
+1. the state estimator (:mod:`~closedloop_walking.core.estimation`) turns the IMU, joint
+   and foot wrench readings into the measured CoM, CoM velocity and ZMP;
+2. the pendulum layer (:mod:`~closedloop_walking.core.walking`) runs, every Δt, the
+   velocity-command planner, the standing recovery, the feasibility solver and the IS-MPC of
+   the scheme on that measured state, and the force distribution in double support;
+3. the CoM reference of the whole-body QP is the IS-MPC's own model (20) — the CoM, its
+   velocity and the delayed first-order ZMP — restarted from the state the MPC was given at
+   each update and integrated every δ with the ZMP command sent δ_d earlier; its
+   acceleration is ω² (c − z) (1). The CoM height is held above the support soles;
+4. the reference wrenches of the support soles: the force distribution's per-foot vertical
+   force and CoP in double support (Sec. V-A); in single support the whole weight at the ZMP
+   command (clamped into the sole's ZMP rectangle);
+5. the swing step is the plan's next touchdown; the whole-body QP
+   (:mod:`~closedloop_walking.core.wbc`) turns all of it into joint position commands.
+
+A bad sensor sample or a failed QP holds the last command and says why (``error``).
+The three schemes of Sec. VI-B drive the same robot: only the pendulum layer differs.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections import deque
+from dataclasses import dataclass
+
+import numpy as np
+import pinocchio as pin
+
+from closedloop_walking.core.config import GRAVITY_MPS2
+from closedloop_walking.core.errors import InvalidInputError
+from closedloop_walking.core.estimation import Estimate, EstimatorParams, Sensors, StateEstimator
+from closedloop_walking.core.footstep_planner import VelocityCommand
+from closedloop_walking.core.footsteps import Foot, FootstepPlan, SolePose, Stance
+from closedloop_walking.core.force_control import SoleWrench
+from closedloop_walking.core.lipm import delayed_zmp_lipm_transition
+from closedloop_walking.core.qp import InfeasibleQpError
+from closedloop_walking.core.robot_model import RobotModel, frame_yaw_rad, model_spec
+from closedloop_walking.core.schemes import PendulumMeasurement
+from closedloop_walking.core.walking import LayerOutput, Mode, WalkingLayer
+from closedloop_walking.core.wbc import WholeBodyController
+from closedloop_walking.core.wbc_io import SwingStep, WbcInput, WbcOutput
+
+
+@dataclass(frozen=True)
+class ControllerOptions:
+    """What the pendulum layer runs: step adaptation (Sec. IV), standing recovery (Sec.
+    IV-E), force distribution (Sec. V-A); the estimator's filter constants."""
+
+    adapt: bool = True
+    recovery: bool = True
+    force_distribution: bool = True
+    recovery_margin_m: float = 0.0
+    estimator: EstimatorParams = EstimatorParams()
+
+
+@dataclass(frozen=True)
+class ControllerOutput:
+    """One tick: the joint position commands [rad] (model joint order, ``joint_names``) and
+    what they came from. ``timings_ms``: this tick's components (``estimator``,
+    ``pendulum`` — feasibility, MPC and force distribution when they ran —, ``wbc``)."""
+
+    t_s: float
+    joint_names: tuple[str, ...]
+    joint_positions_rad: np.ndarray
+    mode: Mode
+    estimate: Estimate | None
+    layer: LayerOutput | None
+    wbc: WbcOutput | None
+    com_reference_m: np.ndarray
+    zmp_command_xy_m: np.ndarray
+    reference_wrenches: dict[Foot, SoleWrench]
+    error: str | None
+    timings_ms: dict[str, float]
+
+
+class WalkingController:
+    """The controller of the module docstring for one robot (a RobotConfig)."""
+
+    def __init__(
+        self,
+        robot,
+        scheme: str = "closed-loop",
+        options: ControllerOptions | None = None,
+        robot_file=None,
+    ):
+        self.robot = robot
+        self.scheme = scheme
+        self.options = options or ControllerOptions()
+        spec = model_spec(robot, robot_file)
+        imu_body = robot.model.imu_body or robot.model.base_body
+        self.estimator = StateEstimator(
+            RobotModel(spec), imu_body, robot.omega_per_s, robot.body.mass_kg,
+            self.options.estimator,
+        )  # fmt: skip
+        control = robot.force_control
+        self.wbc = WholeBodyController(
+            RobotModel(spec), control.wbc_period_s, control.admittance_gain, control.ffdc_gain
+        )
+        self.joint_names = self.wbc.model.joint_names
+        self.period_s = control.wbc_period_s
+        self.layer: WalkingLayer | None = None
+        self.last: ControllerOutput | None = None
+
+    # ------------------------------------------------------------------ start
+    def reset(self, sensors: Sensors, sole_poses: dict[Foot, pin.SE3]) -> Estimate:
+        """Start standing on both soles at ``sole_poses`` (world): the estimator is anchored
+        there, the control robot starts at the estimated configuration, the plan is standing
+        on the soles' planar poses."""
+        self.estimator.reset(sole_poses)
+        estimate = self.estimator.update(sensors)
+        self.wbc.reset(estimate.q)
+        planar = {foot: _planar(pose) for foot, pose in sole_poses.items()}
+        plan = FootstepPlan.standing(Stance(left=planar[Foot.LEFT], right=planar[Foot.RIGHT]))
+        o = self.options
+        self.layer = WalkingLayer(
+            self.robot, plan, self.scheme, adapt=o.adapt, recovery=o.recovery,
+            recovery_margin_m=o.recovery_margin_m, force_distribution=o.force_distribution,
+            planner=True,
+        )  # fmt: skip
+        ground = float(np.mean([pose.translation[2] for pose in sole_poses.values()]))
+        self.com_height_m = float(estimate.com_m[2]) - ground
+        self._ground_m = ground
+        model = self.layer.controller.mpc.model
+        self._lambda, self._delay_s = model.lambda_per_s, model.delay_s
+        self._transition = delayed_zmp_lipm_transition(
+            self.robot.omega_per_s, self._lambda, self.period_s
+        )
+        delay_ticks = round(self._delay_s / self.period_s)
+        zmp = estimate.zmp_xy_m if estimate.zmp_xy_m is not None else estimate.com_m[:2]
+        self._sent = deque([zmp.copy()] * (delay_ticks + 1), maxlen=delay_ticks + 1)
+        self._reference = np.stack([estimate.com_m[:2], estimate.com_velocity_mps[:2], zmp])
+        self.last = None
+        return estimate
+
+    # ------------------------------------------------------------------ one tick
+    def step(self, sensors: Sensors, command: VelocityCommand | None = None) -> ControllerOutput:
+        """One whole-body period: the joint commands for ``sensors.t_s + δ``."""
+        if self.layer is None:
+            raise RuntimeError("call reset() with the first sensor sample before step()")
+        timings: dict[str, float] = {}
+        start = time.perf_counter()
+        try:
+            estimate = self.estimator.update(sensors)
+        except InvalidInputError as exc:
+            return self._hold(sensors.t_s, f"sensors refused: {exc}", timings)
+        timings["estimator"] = 1e3 * (time.perf_counter() - start)
+
+        start = time.perf_counter()
+        zmp = estimate.zmp_xy_m if estimate.zmp_xy_m is not None else estimate.com_m[:2]
+        measurement = PendulumMeasurement(
+            estimate.t_s, estimate.com_m[:2], estimate.com_velocity_mps[:2], zmp
+        )
+        layer = self.layer.step(measurement, command)
+        timings["pendulum"] = 1e3 * (time.perf_counter() - start)
+        if layer.solution is not None:  # restart the model from the state the MPC saw
+            self._reference = self._mpc_state(measurement, layer)
+        com = self._com_reference(layer.zmp_command_xy_m)
+        references = self._reference_wrenches(layer, estimate)
+        swing = _swing_step(layer.plan, estimate.t_s, self._ground_m)
+
+        start = time.perf_counter()
+        try:
+            output = self.wbc.step(
+                WbcInput(
+                    estimate.t_s,
+                    com[0],
+                    com[1],
+                    com[2],
+                    {f: sensors.wrenches[f] for f in Foot},
+                    references,
+                    swing,
+                )  # fmt: skip
+            )
+        except (InvalidInputError, InfeasibleQpError) as exc:
+            return self._hold(estimate.t_s, f"whole-body QP: {exc}", timings, estimate, layer)
+        timings["wbc"] = 1e3 * (time.perf_counter() - start)
+        self._update_ground(output)
+        self.last = ControllerOutput(
+            estimate.t_s, self.joint_names, output.joint_positions_rad.copy(), layer.mode,
+            estimate, layer, output, com[0], layer.zmp_command_xy_m.copy(), references,
+            layer.error, timings,
+        )  # fmt: skip
+        return self.last
+
+    def _hold(self, t_s, error, timings, estimate=None, layer=None) -> ControllerOutput:
+        """The last valid command again, with the reason."""
+        last = self.wbc.last_output
+        mode = self.layer.mode
+        return ControllerOutput(
+            float(t_s), self.joint_names, last.joint_positions_rad.copy(), mode, estimate,
+            layer, None, self._reference_com(), self._sent[-1].copy(), {}, error, timings,
+        )  # fmt: skip
+
+    # ------------------------------------------------------------------ CoM reference
+    def _mpc_state(self, m: PendulumMeasurement, layer: LayerOutput) -> np.ndarray:
+        """(c, ċ, z) the IS-MPC started from: measured for the closed loop, its own model
+        otherwise (Sec. VI-B)."""
+        controller = self.layer.controller
+        if self.scheme == "closed-loop":
+            return np.stack([m.com_xy_m, m.com_velocity_xy_mps, m.zmp_xy_m])
+        previous = controller.solution
+        if self.scheme == "dcm-closed-loop-stabilizer":
+            return np.stack([m.com_xy_m, m.com_velocity_xy_mps, self._reference[2]])
+        return previous.next_state.copy() if previous is not None else self._reference
+
+    def _com_reference(self, zmp_command: np.ndarray) -> np.ndarray:
+        """(3, 3): CoM position, velocity, acceleration references (world) for this tick, then
+        the model advanced by δ under the command sent δ_d ago (19)-(20)."""
+        omega_sq = self.robot.omega_per_s**2
+        c, cd, z = self._reference
+        height = self._ground_m + self.com_height_m
+        reference = np.array([[*c, height], [*cd, 0.0], [*(omega_sq * (c - z)), 0.0]])
+        self._sent.append(np.asarray(zmp_command, dtype=float).copy())
+        a, b = self._transition
+        self._reference = a @ self._reference + np.outer(b, self._sent[0])
+        return reference
+
+    def _reference_com(self) -> np.ndarray:
+        c = self._reference[0]
+        return np.array([*c, self._ground_m + self.com_height_m])
+
+    def _update_ground(self, output: WbcOutput) -> None:
+        """Ground height under the support soles of the control robot (the CoM height is held
+        above it; a low-pass of 0.5 s spreads a touchdown on a bump)."""
+        model = self.wbc.model
+        heights = [model.sole_placement(foot).translation[2] for foot in output.support]
+        if heights:
+            blend = 1.0 - math.exp(-self.period_s / 0.5)
+            self._ground_m += blend * (float(np.mean(heights)) - self._ground_m)
+
+    # ------------------------------------------------------------------ wrenches
+    def _reference_wrenches(self, layer: LayerOutput, estimate: Estimate) -> dict[Foot, SoleWrench]:
+        """Per support foot: the force distribution's vertical force and CoP in double
+        support; the whole weight at the ZMP command in single support."""
+        contacts = layer.plan.contacts_at(layer.t_s)
+        weight = estimate.mass_kg * GRAVITY_MPS2
+        feet = layer.feet
+        if len(contacts) == 2 and feet is not None:
+            k = max(int(np.searchsorted(feet.reference_times_s, layer.t_s, "right")) - 1, 0)
+            k = min(k, len(feet.left.force_reference_n) - 1)
+            return {
+                foot: SoleWrench.from_cop(
+                    float(feet.foot(foot).force_reference_n[k]),
+                    feet.foot(foot).cop_reference_in_sole_xy_m[k],
+                )
+                for foot in Foot
+            }
+        if len(contacts) == 2:  # no force distribution: split by the ZMP's position
+            return _split(layer.zmp_command_xy_m, estimate, weight, self.robot.feet)
+        support = contacts[0].foot
+        cop = _in_sole(layer.zmp_command_xy_m, estimate.sole_poses[support], self.robot.feet)
+        return {support: SoleWrench.from_cop(weight, cop)}
+
+
+def _planar(pose: pin.SE3) -> SolePose:
+    return SolePose(float(pose.translation[0]), float(pose.translation[1]), frame_yaw_rad(pose))
+
+
+def _in_sole(point_xy: np.ndarray, sole: pin.SE3, feet) -> np.ndarray:
+    """A world point in a sole's frame (x, y), clamped into its ZMP rectangle [m]."""
+    yaw = frame_yaw_rad(sole)
+    c, s = math.cos(yaw), math.sin(yaw)
+    d = np.asarray(point_xy) - sole.translation[:2]
+    local = np.array([c * d[0] + s * d[1], -s * d[0] + c * d[1]])
+    half = 0.5 * np.array([feet.zmp_rect_x_m, feet.zmp_rect_y_m])
+    return np.clip(local, -half, half)
+
+
+def _split(zmp_xy, estimate: Estimate, weight: float, feet) -> dict[Foot, SoleWrench]:
+    """Double support without force distribution: each sole's share of the weight by where
+    the ZMP lies between them (its projection on the segment), CoPs under the ZMP."""
+    left = estimate.sole_poses[Foot.LEFT].translation[:2]
+    right = estimate.sole_poses[Foot.RIGHT].translation[:2]
+    span = right - left
+    share_right = float(np.clip(np.dot(np.asarray(zmp_xy) - left, span) / (span @ span), 0, 1))
+    shares = {Foot.LEFT: 1.0 - share_right, Foot.RIGHT: share_right}
+    return {
+        foot: SoleWrench.from_cop(
+            shares[foot] * weight, _in_sole(zmp_xy, estimate.sole_poses[foot], feet)
+        )  # fmt: skip
+        for foot in Foot
+    }
+
+
+def _swing_step(plan: FootstepPlan, t_s: float, ground_m: float) -> SwingStep | None:
+    """The plan's next touchdown: contact j lands at t_s^{j−1}, its foot lifting at t_ds^{j−1}
+    (the end of the double support onto contact j−1); None when no step is left."""
+    j = plan.next_step_index(t_s)
+    if j is None:
+        return None
+    step, before = plan.steps[j], plan.steps[j - 1]
+    return SwingStep(step.foot, step.pose, before.t_ds_s, before.t_s_s, ground_m)

@@ -1,0 +1,1 @@
+"""The humanoid closed loop: MuJoCo robots driven by the walking controller."""

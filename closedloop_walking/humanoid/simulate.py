@@ -1,0 +1,314 @@
+"""The humanoid closed loop in one process: MuJoCo robot + walking controller, no DDS.
+
+Every control period δ: the simulator's observation becomes the controller's sensor sample
+(joint angles and rates, IMU orientation and gyro, both soles' F/T wrenches — nothing from
+the simulator's ground truth), the controller answers joint position commands, the
+simulator advances one period. Ground truth (base pose, CoM, contacts) is only recorded, for
+the summary and the checks. Same spec and seed ⇒ the same run bit for bit.
+
+A run *falls* when the base drops below 60 % of its starting height or tilts more than 30°;
+the run then stops.
+"""
+
+from __future__ import annotations
+
+import math
+import sys
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+import pinocchio as pin
+
+from closedloop_walking.core.errors import InvalidInputError
+from closedloop_walking.core.estimation import Sensors, zmp_of_wrenches
+from closedloop_walking.core.footstep_planner import VelocityCommand
+from closedloop_walking.core.footsteps import Foot, SolePose
+from closedloop_walking.core.force_control import SoleWrench
+from closedloop_walking.core.support_polygon import distance_outside_polygon, support_polygon
+from closedloop_walking.core.walking_controller import ControllerOptions, WalkingController
+from sim_bridge.disturbances import Push
+from sim_bridge.simulator import Observation, Simulator
+from sim_bridge.terrain import Terrain
+
+FALL_HEIGHT_RATIO = 0.6
+FALL_TILT_DEG = 30.0
+
+
+@dataclass(frozen=True)
+class SimPush:
+    """A push of ``force_n`` (world, at the body's CoM) on ``body`` from ``start_s`` for
+    ``duration_s``; ``body`` empty: the robot's base body."""
+
+    start_s: float
+    force_n: tuple[float, float, float]
+    duration_s: float
+    body: str = ""
+
+    @property
+    def impulse_n_s(self) -> float:
+        return float(np.linalg.norm(self.force_n)) * self.duration_s
+
+    @staticmethod
+    def parse(text: str) -> SimPush:
+        """``T:FX,FY,FZ:DUR[:BODY]`` [s, N, s]."""
+        parts = text.split(":")
+        if len(parts) not in (3, 4):
+            raise InvalidInputError(f"push {text!r}: expected T:FX,FY,FZ:DUR[:BODY]")
+        try:
+            force = tuple(float(v) for v in parts[1].split(","))
+            start, duration = float(parts[0]), float(parts[2])
+        except ValueError as exc:
+            raise InvalidInputError(f"push {text!r}: {exc}") from exc
+        if len(force) != 3:
+            raise InvalidInputError(f"push {text!r}: the force needs three components")
+        return SimPush(start, force, duration, parts[3] if len(parts) == 4 else "")
+
+
+@dataclass(frozen=True)
+class SimulationSpec:
+    """What to run. The velocity command holds from t = 0 until ``stop_s`` (default: 3 s
+    before the end), then is zero."""
+
+    robot: object  # RobotConfig
+    scheme: str = "closed-loop"
+    vx_mps: float = 0.0
+    vy_mps: float = 0.0
+    wz_radps: float = 0.0
+    duration_s: float = 10.0
+    stop_s: float | None = None
+    pushes: tuple[SimPush, ...] = ()
+    terrain: Terrain = field(default_factory=Terrain)
+    seed: int = 0
+    options: ControllerOptions = field(default_factory=ControllerOptions)
+    robot_file: str | None = None
+    step_in_place: bool = False  # keep stepping while the command holds, even at zero speed
+
+    @property
+    def command_end_s(self) -> float:
+        return self.duration_s - 3.0 if self.stop_s is None else self.stop_s
+
+    def command_at(self, t_s: float) -> VelocityCommand:
+        if t_s < self.command_end_s:
+            return VelocityCommand(self.vx_mps, self.vy_mps, self.wz_radps, self.step_in_place)
+        return VelocityCommand()
+
+
+@dataclass
+class SimulationResult:
+    summary: dict
+    series: dict[str, np.ndarray]
+    soles: list[tuple[SolePose, str]]  # where the soles touched down (ground truth)
+
+
+class SensorMap:
+    """Simulator observation → controller sensor sample, and commands back, by joint name."""
+
+    def __init__(self, sim_joints: tuple[str, ...], model_joints: tuple[str, ...]):
+        missing = sorted(set(model_joints) - set(sim_joints))
+        if missing:
+            raise InvalidInputError(f"joints of the controller's model not simulated: {missing}")
+        index = {name: i for i, name in enumerate(sim_joints)}
+        self.to_model = np.array([index[name] for name in model_joints])
+        self.sim_joints = sim_joints
+        self._template = None
+
+    def sensors(self, obs: Observation) -> Sensors:
+        imu = obs.imu
+        return Sensors(
+            t_s=obs.time_ns * 1e-9,
+            joint_positions_rad=obs.joint_positions_rad[self.to_model],
+            joint_velocities_radps=obs.joint_velocities_radps[self.to_model],
+            imu_rotation=_rotation(imu.orientation_wxyz),
+            imu_angular_velocity_radps=np.array(imu.angular_velocity_radps),
+            wrenches={
+                foot: SoleWrench(np.array(state.force_n), np.array(state.torque_nm))
+                for foot, state in _feet(obs).items()
+            },
+        )
+
+    def command(self, obs: Observation, model_positions: np.ndarray) -> np.ndarray:
+        """The full simulator command: the model's joints set, any other joint held."""
+        command = np.array(obs.command_rad, dtype=float)
+        command[self.to_model] = model_positions
+        return command
+
+
+def _feet(obs: Observation) -> dict[Foot, object]:
+    return {Foot.LEFT: obs.left_foot, Foot.RIGHT: obs.right_foot}
+
+
+def _rotation(quat_wxyz) -> np.ndarray:
+    w, x, y, z = (float(v) for v in quat_wxyz)
+    return pin.Quaternion(w, x, y, z).normalized().matrix()
+
+
+def _sole_pose(state) -> pin.SE3:
+    return pin.SE3(_rotation(state.sole_quat_wxyz), np.array(state.sole_position_m, dtype=float))
+
+
+def _tilt_deg(quat_wxyz) -> float:
+    z_axis = _rotation(quat_wxyz)[:, 2]
+    return math.degrees(math.acos(float(np.clip(z_axis[2], -1.0, 1.0))))
+
+
+def commanded_final_xy(spec: SimulationSpec, start_xy: np.ndarray, start_yaw: float) -> np.ndarray:
+    """Where the velocity command leads from the start (unicycle integration of the command,
+    clamped to the robot's limits, over [0, command end])."""
+    steps = spec.robot.steps
+    vx = float(np.clip(spec.vx_mps, -steps.max_vx_mps, steps.max_vx_mps))
+    vy = float(np.clip(spec.vy_mps, -steps.max_vy_mps, steps.max_vy_mps))
+    wz = float(np.clip(spec.wz_radps, -steps.max_wz_radps, steps.max_wz_radps))
+    xy, yaw, dt = np.array(start_xy, dtype=float), start_yaw, 0.001
+    for _ in range(round(max(min(spec.command_end_s, spec.duration_s), 0.0) / dt)):
+        c, s = math.cos(yaw), math.sin(yaw)
+        xy += dt * np.array([c * vx - s * vy, s * vx + c * vy])
+        yaw += dt * wz
+    return xy
+
+
+def run_simulation(spec: SimulationSpec, progress: bool = False) -> SimulationResult:
+    """Run the spec; see the module docstring."""
+    robot = spec.robot
+    sim = Simulator(robot, terrain=spec.terrain, seed=spec.seed, robot_file=spec.robot_file)
+    controller = WalkingController(robot, spec.scheme, spec.options, spec.robot_file)
+    mapping = SensorMap(sim.joint_names, controller.joint_names)
+    obs = sim.reset(seed=spec.seed)
+    for push in spec.pushes:
+        body = push.body or robot.model.base_body
+        sim.schedule_push(Push(body, push.start_s, push.duration_s, force_n=push.force_n))
+    controller.reset(mapping.sensors(obs), {f: _sole_pose(s) for f, s in _feet(obs).items()})
+    start_z = float(obs.base.position_m[2])
+    start_xy = np.array(obs.base.position_m[:2])
+    start_yaw = float(pin.rpy.matrixToRpy(_rotation(obs.base.quat_wxyz))[2])
+    rows: dict[str, list] = {key: [] for key in _SERIES}
+    timings: dict[str, list[float]] = {k: [] for k in ("feasibility", "mpc", "force_distribution",
+                                                        "wbc", "estimator")}  # fmt: skip
+    soles = [(_planar(_sole_pose(s)), f.value) for f, s in _feet(obs).items()]
+    errors: list[str] = []
+    fell, touchdowns, max_tilt, max_outside = False, 0, 0.0, 0.0
+    n_ticks = round(spec.duration_s / controller.period_s)
+    wall_start, next_report = time.perf_counter(), 5.0
+    for _ in range(n_ticks):
+        sensors = mapping.sensors(obs)
+        out = controller.step(sensors, spec.command_at(sensors.t_s))
+        if out.error is not None and (not errors or errors[-1] != out.error):
+            errors.append(f"t={sensors.t_s:.3f} s: {out.error}")
+        for key, value in out.timings_ms.items():
+            timings.setdefault(key, []).append(value)
+        if out.layer is not None:
+            for key, value in out.layer.timings_ms.items():
+                timings[key].append(value)
+        if out.wbc is not None and out.wbc.touchdown is not None:
+            touchdowns += 1
+        obs = sim.step(mapping.command(obs, out.joint_positions_rad))
+        contacts = [f for f, s in _feet(obs).items() if s.in_contact]
+        for foot in contacts:
+            if out.wbc is not None and out.wbc.touchdown is foot:
+                soles.append((_planar(_sole_pose(_feet(obs)[foot])), foot.value))
+        tilt = _tilt_deg(obs.base.quat_wxyz)
+        max_tilt = max(max_tilt, tilt)
+        zmp_true, outside = _true_zmp(obs, contacts, robot.feet)
+        max_outside = max(max_outside, outside)
+        _record(rows, obs, out, sim, zmp_true, tilt)
+        if obs.base.position_m[2] < FALL_HEIGHT_RATIO * start_z or tilt > FALL_TILT_DEG:
+            fell = True
+            break
+        if progress and time.perf_counter() - wall_start > next_report:
+            now = obs.time_ns * 1e-9
+            print(f"  {robot.name} {spec.scheme}: t={now:.1f}/{spec.duration_s:.1f} s",
+                  file=sys.stderr)  # fmt: skip
+            next_report += 5.0
+    wall = time.perf_counter() - wall_start
+    series = {key: np.array(value) for key, value in rows.items()}
+    final_xy = np.array(obs.base.position_m[:2])
+    commanded = commanded_final_xy(spec, start_xy, start_yaw)
+    summary = {
+        "robot": robot.name,
+        "scheme": spec.scheme,
+        "fell": fell,
+        "duration_s": obs.time_ns * 1e-9,
+        "distance_m": float(np.linalg.norm(final_xy - start_xy)),
+        "final_base_xy": final_xy.tolist(),
+        "commanded_final_xy": commanded.tolist(),
+        "final_error_m": float(np.linalg.norm(final_xy - commanded)),
+        "max_base_tilt_deg": max_tilt,
+        "steps_completed": touchdowns,
+        "max_zmp_outside_support_m": max_outside,
+        "timings_ms": {key: _stats(value) for key, value in timings.items()},
+        "real_time_factor": obs.time_ns * 1e-9 / wall if wall > 0 else math.inf,
+        "command": {
+            "vx_mps": spec.vx_mps,
+            "vy_mps": spec.vy_mps,
+            "wz_radps": spec.wz_radps,
+            "until_s": spec.command_end_s,
+        },  # fmt: skip
+        "pushes": [p.__dict__ | {"impulse_n_s": p.impulse_n_s} for p in spec.pushes],
+        "terrain": spec.terrain.__dict__,
+        "seed": spec.seed,
+        "controller_errors": errors[:20],
+        "mujoco_warnings": sim.warnings(),
+    }
+    sim.close()
+    return SimulationResult(summary, series, soles)
+
+
+_SERIES = (
+    "t_s", "base_xyz_m", "base_tilt_deg", "com_xyz_m", "com_truth_xyz_m", "com_xy_m",
+    "dcm_xy_m", "zmp_xy_m", "zmp_estimated_xy_m", "zmp_command_xy_m", "zmp_centre_xy_m",
+    "com_reference_m", "mode", "support",
+)  # fmt: skip
+
+
+def _record(rows, obs: Observation, out, sim: Simulator, zmp_true, tilt) -> None:
+    est = out.estimate
+    com = est.com_m if est is not None else np.full(3, np.nan)
+    dcm = est.dcm_xy_m if est is not None else np.full(2, np.nan)
+    zmp_est = est.zmp_xy_m if est is not None and est.zmp_xy_m is not None else np.full(2, np.nan)
+    plan = out.layer.plan if out.layer is not None else None
+    centre = np.full(2, np.nan)
+    if plan is not None:
+        w, _, _ = plan.zmp_rectangles(np.array([out.t_s]))
+        centre = (w @ plan.points_xy())[0]
+    rows["t_s"].append(obs.time_ns * 1e-9)
+    rows["base_xyz_m"].append(np.array(obs.base.position_m))
+    rows["base_tilt_deg"].append(tilt)
+    rows["com_xyz_m"].append(com)
+    rows["com_truth_xyz_m"].append(np.array(sim.data.subtree_com[0]))
+    rows["com_xy_m"].append(com[:2])
+    rows["dcm_xy_m"].append(dcm)
+    rows["zmp_xy_m"].append(zmp_true if zmp_true is not None else np.full(2, np.nan))
+    rows["zmp_estimated_xy_m"].append(zmp_est)
+    rows["zmp_command_xy_m"].append(out.zmp_command_xy_m)
+    rows["zmp_centre_xy_m"].append(centre)
+    rows["com_reference_m"].append(out.com_reference_m)
+    rows["mode"].append(out.mode.value)
+    rows["support"].append(len(out.wbc.support) if out.wbc is not None else -1)
+
+
+def _true_zmp(obs: Observation, contacts: list[Foot], feet) -> tuple[np.ndarray | None, float]:
+    """ZMP from the soles' F/T wrenches at their true poses, and how far it lies outside the
+    soles in contact [m]."""
+    poses = {f: _sole_pose(s) for f, s in _feet(obs).items()}
+    wrenches = {f: SoleWrench(np.array(s.force_n), np.array(s.torque_nm))
+                for f, s in _feet(obs).items()}  # fmt: skip
+    loaded = [f for f in contacts if wrenches[f].normal_force_n > 1.0]
+    zmp = zmp_of_wrenches(poses, wrenches, loaded)
+    if zmp is None:
+        return None, 0.0
+    polygon = support_polygon([_planar(poses[f]) for f in loaded], feet.sole_length_m,
+                              feet.sole_width_m)  # fmt: skip
+    return zmp, float(distance_outside_polygon(zmp, polygon))
+
+
+def _planar(pose: pin.SE3) -> SolePose:
+    rotation = pose.rotation
+    return SolePose(float(pose.translation[0]), float(pose.translation[1]),
+                    float(math.atan2(rotation[1, 0], rotation[0, 0])))  # fmt: skip
+
+
+def _stats(samples: list[float]) -> dict:
+    if not samples:
+        return {"median": None, "p95": None, "samples": 0}
+    a = np.array(samples)
+    return {"median": float(np.median(a)), "p95": float(np.percentile(a, 95)), "samples": len(a)}
