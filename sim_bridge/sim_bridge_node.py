@@ -37,7 +37,9 @@ gives a slower run, never a different one, as long as no timeout fires.
 steps, with the latest valid command, the ticks that sim time owes the wall clock (so
 that timer jitter does not slow the run down); when more than ``MAX_CATCH_UP_TICKS`` are
 owed, the machine is too slow: it counts an ``overrun`` and runs on from there, without a
-burst. ``real_time_factor: 0.0``: one tick per timer call, as fast as the executor can.
+burst. ``real_time_factor: 0.0``: one tick per timer call, as fast as the executor can
+(JVRC-1: about 900 ticks/s here). A subscriber that falls 10 messages behind then loses the
+oldest (KEEP_LAST 10); in lockstep the controller sets the pace and nothing is lost.
 
 **Pushes.** A ``/push`` message is a :class:`~sim_bridge.disturbances.Push` on the body named
 in ``frame_id``: force [N] and torque [N·m] in *world* axes at the body's CoM, constant for
@@ -94,6 +96,16 @@ from sim_bridge.terrain import Terrain
 NODE_NAME = "sim_bridge_node"
 WARNING_THROTTLE_S = 1.0
 REJECTION_KINDS = ("wrong_count", "bad_names", "non_finite", "out_of_range")
+COUNTERS = (
+    "ticks",
+    "commands",
+    "late_commands",
+    "timeouts",
+    "overruns",
+    "pushes",
+    "rejected_pushes",
+)
+"""Counters on ``/diagnostics`` (besides one per rejection kind and their sum)."""
 MAX_CATCH_UP_TICKS = 10
 """Free running: most ticks stepped in one timer callback to catch up with the wall clock."""
 PUBLISHED = ("clock", "wrench", "imu", "odom", "joint_states")
@@ -233,24 +245,22 @@ class SimBridgeNode(Node):
             raise
         self._command = self.sim.half_sitting
         self._joint_names = set(self.sim.joint_names)
-        self.counters = dict.fromkeys(
-            (
-                "ticks",
-                "commands",
-                "late_commands",
-                "timeouts",
-                "overruns",
-                "pushes",
-                "rejected_pushes",
-            ),
-            0,
-        )
+        self.counters = dict.fromkeys(COUNTERS, 0)
         self.rejected = dict.fromkeys(REJECTION_KINDS, 0)
         self.last_problem = ""
         self._problem_now = False
-        imu_frame = self.robot.model.imu_body or self.robot.model.base_body
-        self._imu_frame = imu_frame or m.BASE_FRAME
+        self._imu_frame = self.robot.model.imu_body or self.robot.model.base_body or m.BASE_FRAME
+        self._create_endpoints()
+        mode = self._create_timers()
+        self._publish(self.sim.observe())
+        self.get_logger().info(
+            f"MuJoCo {self.robot.name} ready: {len(self.sim.joint_names)} joints, "
+            f"{self.sim.mass_kg:.1f} kg, {s.terrain.kind} terrain, control period "
+            f"{self.sim.control_period_ns / 1e6:g} ms ({self.sim.steps_per_control} physics "
+            f"steps), {mode}"
+        )
 
+    def _create_endpoints(self) -> None:
         qos = m.OUTPUT_QOS
         self.clock_pub = self.create_publisher(ClockMsg, m.CLOCK_TOPIC, qos)
         self.wrench_pubs = [
@@ -263,30 +273,23 @@ class SimBridgeNode(Node):
         self.create_subscription(JointState, m.JOINT_COMMANDS_TOPIC, self._on_command, qos)
         self.create_subscription(WrenchStamped, m.PUSH_TOPIC, self._on_push, qos)
 
+    def _create_timers(self) -> str:
+        """Diagnostics and the lockstep timeout or the free-running step, on the steady
+        clock; the mode, in words."""
+        s = self.settings
         steady = Clock(clock_type=ClockType.STEADY_TIME)
         self.create_timer(s.diagnostics_period_s, self._publish_diagnostics, clock=steady)
-        period_s = self.sim.control_period_ns / 1e9
+        self._timeout_timer = None
         if s.lockstep:
             self._timeout_timer = self.create_timer(
                 s.command_timeout_s, self._on_timeout, clock=steady
             )
-            mode = f"lockstep (command timeout {s.command_timeout_s:g} s)"
-        else:
-            self._timeout_timer = None
-            wall_period_s = period_s / s.real_time_factor if s.real_time_factor > 0.0 else 0.0
-            self._anchor: tuple[int, int] | None = None  # (wall, sim) [ns], at the first call
-            self.create_timer(wall_period_s, self._on_free_running_timer, clock=steady)
-            mode = (
-                f"free running ({s.real_time_factor:g}x real time)"
-                if s.real_time_factor
-                else "free running (no limit)"
-            )
-        self._publish(self.sim.observe())
-        self.get_logger().info(
-            f"MuJoCo {self.robot.name} ready: {len(self.sim.joint_names)} joints, "
-            f"{self.sim.mass_kg:.1f} kg, {s.terrain.kind} terrain, control period "
-            f"{period_s * 1e3:g} ms ({self.sim.steps_per_control} physics steps), {mode}"
-        )
+            return f"lockstep (command timeout {s.command_timeout_s:g} s)"
+        factor = s.real_time_factor
+        wall_period_s = self.sim.control_period_ns / 1e9 / factor if factor > 0.0 else 0.0
+        self._anchor: tuple[int, int] | None = None  # (wall, sim) [ns], at the first call
+        self.create_timer(wall_period_s, self._on_free_running_timer, clock=steady)
+        return f"free running ({factor:g}x real time)" if factor else "free running (no limit)"
 
     # ------------------------------------------------------------------ parameters
     def _declare(self, name: str, default: object, description: str) -> object:
