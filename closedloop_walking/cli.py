@@ -2,7 +2,9 @@
 
 Subcommands: ``toy`` (Sec. III-A), ``lipm`` (one pendulum walk), ``lipm-sweep`` (largest
 survived push per scheme), ``feasibility-plot`` (Fig. 6), ``bench`` (component timings),
-``sim-check`` (a MuJoCo humanoid standing under PD), ``demo`` (what ``make run`` runs).
+``sim-check`` (a MuJoCo humanoid standing under PD), ``simulate`` (the humanoid closed loop),
+``identify`` (Sec. VII-A in simulation), ``push-sweep`` (the humanoid's largest survived
+push per scheme), ``demo`` (what ``make run`` runs).
 """
 
 from __future__ import annotations
@@ -272,6 +274,58 @@ def cmd_simulate(args) -> int:
     return 0
 
 
+# ----------------------------------------------------------------------------- identify
+def cmd_identify(args) -> int:
+    """Sec. VII-A on step-in-place runs: identification.json and the identification plots."""
+    from closedloop_walking.humanoid.identify import identify, yaml_snippet
+    from closedloop_walking.humanoid.identify_plot import plot_identification
+
+    robot = _robot(args)
+    result, runs = identify(robot, duration_s=args.duration, robot_file=args.robot_file,
+                            progress=True)  # fmt: skip
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    _write_json(out / "identification.json", result)
+    plots = []
+    for i, attempt in enumerate(result["attempts"]):
+        name = "identification.png" if i == len(result["attempts"]) - 1 else f"attempt{i}.png"
+        title = f"{robot.name}: step in place, K_a={attempt['admittance_gain']:g}"
+        fits = attempt["identification_run"]["fits"]
+        plots.append(plot_identification(runs[2 * i], fits, title, out / name))
+    print(yaml_snippet(result))
+    if not result["accepted"]:
+        print("the last attempt still vibrates or falls: see identification.json")
+    print(f"wrote {out / 'identification.json'} and {', '.join(str(p) for p in plots)}")
+    return 0
+
+
+# --------------------------------------------------------------------------- push-sweep
+def cmd_push_sweep(args) -> int:
+    """Largest survived 0.1 s push per scheme, humanoid in MuJoCo; sweep.json and a plot."""
+    from closedloop_walking.humanoid.sweep import PushSweepSetup, sweep_details, sweep_scheme
+    from closedloop_walking.plots import plot_sweep
+
+    robot = _robot(args)
+    setup = PushSweepSetup(robot=robot, direction=args.direction, phase=args.phase,
+                           max_impulse_ns=args.max_impulse, iterations=args.iterations,
+                           robot_file=args.robot_file)  # fmt: skip
+    schemes = SCHEMES if args.scheme == "all" else (args.scheme,)
+    results = [sweep_scheme(setup, scheme, progress=True) for scheme in schemes]
+    impulses = {r.scheme: r.bisection.survived_ns for r in results}
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    _write_json(out / "sweep.json", impulses)
+    _write_json(out / "sweep_details.json", sweep_details(results))
+    title = f"{robot.name} in MuJoCo: {args.direction} 0.1 s push, {args.phase}"
+    plot_sweep(impulses, title, out / "sweep.png")
+    print(f"\n{title}\n{'scheme':28s} largest survived impulse (first failed)")
+    for r in results:
+        failed = "-" if r.bisection.failed_ns is None else f"{r.bisection.failed_ns:.2f}"
+        print(f"{r.scheme:28s} {r.bisection.survived_ns:6.2f} N s ({failed})")
+    print(f"wrote {out / 'sweep.json'}, {out / 'sweep_details.json'} and {out / 'sweep.png'}")
+    return 0
+
+
 # --------------------------------------------------------------------------------- demo
 def cmd_demo(args) -> int:
     """The toy example of Sec. III-A and the scheme comparison of Sec. VI-B."""
@@ -435,6 +489,24 @@ def build_parser() -> argparse.ArgumentParser:
                        help=text)  # fmt: skip
     p.add_argument("--out", required=True)
     p.set_defaults(func=cmd_simulate)
+
+    p = sub.add_parser("identify", help="Sec. VII-A: fit λ, δ_d, λ_f, λ_c from stepping in place")
+    _add_robot(p)
+    _add_robot_file(p)
+    p.add_argument("--duration", type=float, default=20.0, help="length of each run [s]")
+    p.add_argument("--out", required=True)
+    p.set_defaults(func=cmd_identify)
+
+    p = sub.add_parser("push-sweep", help="humanoid: largest survived push impulse per scheme")
+    _add_robot(p)
+    _add_robot_file(p)
+    p.add_argument("--scheme", choices=(*SCHEMES, "all"), default="all")
+    p.add_argument("--direction", choices=("lateral", "forward"), default="lateral")
+    p.add_argument("--phase", choices=("walking", "standing"), default="walking")
+    p.add_argument("--iterations", type=int, default=8, help="bisection steps")
+    p.add_argument("--max-impulse", type=float, default=60.0, help="upper bound [N s]")
+    p.add_argument("--out", required=True)
+    p.set_defaults(func=cmd_push_sweep)
 
     p = sub.add_parser("demo", help="what `make run` runs: toy example + pendulum comparison")
     p.add_argument("--robot", default="rhps1", help="robot YAML for the comparison")
