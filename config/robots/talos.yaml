@@ -7,8 +7,16 @@
 # 0.221 x 0.134), 0.107 m below the ankle (the URDF's sole links); sole centres 0.17 m apart;
 # hip joints 0.748 m above the soles.
 #
-# Table I-style parameters (zmp_model, force_distribution, force_control): provisional, the
-# same starting guesses as JVRC-1 (not identified; Sec. VII-A procedure, later issue).
+# Table I-style parameters (zmp_model, force_distribution, force_control): provisional, not
+# identified by a fit; the tuning guideline's starting values (Sec. VII-A, step 1), checked
+# in the MuJoCo closed loop walking forward at 0.15 m/s (test_humanoid_portability.py):
+# - lambda = lambda_f = lambda_c = 40 1/s. With 10 1/s an 8 s walk had an IS-MPC failure
+#   (primal infeasible at 3.25 s), the ZMP command jumped between the sole edges and the
+#   base ended 0.14 m short; with 40 1/s: 15 s, 14 steps, no controller error, final error
+#   0.06 m, max tilt 2.3 deg.
+# - K_a = 0.01: single-support CoP error (measured - reference) RMS 3.1 mm (x) / 6.4 mm (y)
+#   over an 8 s walk; 0.02 halves the lateral error (3.6 mm) but the walk is the same.
+# - K_z = 1e-4, delta_d = 0.025 s, delta = 5 ms: the guideline's and JVRC-1's.
 /**:
   ros__parameters:
     name: talos
@@ -39,11 +47,11 @@
       max_vy_mps: 0.04
       max_wz_radps: 0.4
     zmp_model:
-      lambda_per_s: 10.0
+      lambda_per_s: 40.0  # guideline start; 10 1/s chattered (header)
       delay_s: 0.025
     force_distribution:
-      force_lambda_per_s: 10.0
-      cop_lambda_per_s: 10.0
+      force_lambda_per_s: 40.0
+      cop_lambda_per_s: 40.0
     force_control:
       ffdc_gain: 0.0001
       admittance_gain: 0.01
