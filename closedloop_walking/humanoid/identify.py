@@ -44,6 +44,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from closedloop_walking.core.config import GRAVITY_MPS2
+from closedloop_walking.core.errors import InvalidInputError
 from closedloop_walking.core.footsteps import Foot
 from closedloop_walking.core.walking import Mode
 from closedloop_walking.core.walking_controller import WalkingController
@@ -140,7 +141,7 @@ def with_parameters(robot, **values):
                 "force_control": ("admittance_gain", "ffdc_gain")}  # fmt: skip
     unknown = set(values) - {key for keys in sections.values() for key in keys}
     if unknown:
-        raise KeyError(f"not a Table I value: {sorted(unknown)}")
+        raise InvalidInputError(f"not a Table I value: {sorted(unknown)}")
     changes = {}
     for section, keys in sections.items():
         mine = {key: float(values[key]) for key in keys if key in values}

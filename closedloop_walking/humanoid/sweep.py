@@ -139,13 +139,13 @@ def push_timing(setup: PushSweepSetup, series: dict[str, np.ndarray]) -> PushTim
         raise InvalidInputError(f"the unpushed walk has {len(starts)} single supports, fewer "
                                 f"than {PUSHED_SINGLE_SUPPORT}")  # fmt: skip
     first, last = starts[PUSHED_SINGLE_SUPPORT - 1], ends[PUSHED_SINGLE_SUPPORT - 1] - 1
-    t = series["t_s"]
     middle = (first + last) // 2
+    start_s = round(float(series["t_s"][middle]), 3)  # a whole number of physics steps (1 ms)
     if setup.direction == "forward":
-        return PushTiming(float(0.5 * (t[first] + t[last])), (1.0, 0.0))
+        return PushTiming(start_s, (1.0, 0.0))
     # the ZMP is on the support foot: the swing foot is on the CoM's side of it
     side = np.sign(series["com_xy_m"][middle, 1] - series["zmp_xy_m"][middle, 1])
-    return PushTiming(float(0.5 * (t[first] + t[last])), (0.0, float(side) or 1.0))
+    return PushTiming(start_s, (0.0, float(side) or 1.0))
 
 
 @dataclass(frozen=True)

@@ -1,0 +1,121 @@
+"""Identification of the first-order-with-delay models (humanoid/first_order_fit.py,
+humanoid/identify.py): the fits recover known parameters from data that the closed forms
+(17), (23) generate, and a short JVRC-1 run gives plausible values."""
+
+import math
+
+import numpy as np
+import pytest
+
+from closedloop_walking.core.config import load_robot_config
+from closedloop_walking.core.errors import InvalidInputError
+from closedloop_walking.core.zmp_dynamics import first_order_zmp, zmp_trajectory
+from closedloop_walking.humanoid.first_order_fit import (
+    evaluate_first_order,
+    first_order_response,
+    fit_first_order,
+    jitter,
+    segments,
+)
+from closedloop_walking.humanoid.identify import (
+    fit_record,
+    guideline_start,
+    record_step_in_place,
+    with_parameters,
+)
+
+PERIOD_S = 0.005  # δ of JVRC-1
+HOLD_S = 0.05  # references held over Δt, as the IS-MPC sends them
+
+
+def synthetic(lambda_per_s, delay_s, n_holds=80, seed=0, x0=0.0):
+    """Measured ZMP from the closed form (21)-(23) under random references held over Δt,
+    sampled at δ; the first hold repeats the applied reference x^* = x0."""
+    rng = np.random.default_rng(seed)
+    inputs = np.concatenate(([0.0], rng.normal(0.0, 0.03, n_holds - 1)))
+    t = PERIOD_S * np.arange(round(n_holds * HOLD_S / PERIOD_S))
+    measured = zmp_trajectory(t, x0, x0, inputs, HOLD_S, lambda_per_s, delay_s)
+    reference = x0 + np.cumsum(inputs)[np.minimum((t / HOLD_S + 1e-9).astype(int), n_holds - 1)]
+    return t, measured, reference
+
+
+def test_the_sampled_model_is_the_closed_form_step_response():
+    """A reference step at tick 10: x = 1 − e^{−λ (t − t_step − δ_d)} after the delay (17),
+    0 before it, to rounding."""
+    lam, d = 25.0, 4
+    t = PERIOD_S * np.arange(200)
+    reference = (np.arange(200) >= 10).astype(float)
+    model = first_order_response(np.zeros(200), reference, lam, d, PERIOD_S)
+    since = t - (10 + d) * PERIOD_S
+    expected = np.where(since >= 0.0, first_order_zmp(np.maximum(since, 0.0), 0.0, 1.0, lam), 0.0)
+    np.testing.assert_allclose(model, expected, atol=1e-12)
+
+
+@pytest.mark.parametrize(("lam", "delay_ticks"), [(25.0, 5), (8.0, 0), (60.0, 3)])
+def test_fit_recovers_lambda_and_delay_from_the_closed_form(lam, delay_ticks):
+    _, measured, reference = synthetic(lam, delay_ticks * PERIOD_S)
+    fit = fit_first_order(measured, reference, PERIOD_S)
+    assert fit.delay_ticks == delay_ticks
+    assert fit.delay_s == pytest.approx(delay_ticks * PERIOD_S)
+    assert fit.lambda_per_s == pytest.approx(lam, rel=1e-3)
+    assert fit.rms < 1e-6 and fit.r_squared > 1.0 - 1e-8
+    # every other delay fits worse
+    assert all(rms > fit.rms for d, rms in zip(fit.delays_ticks, fit.rms_by_delay, strict=True)
+               if d != delay_ticks)  # fmt: skip
+
+
+def test_fit_with_noise_segments_and_shared_channels():
+    """Two channels (axes) with one (λ, δ_d), 1 mm measurement noise, fitted on segments only
+    (each restarted from its noisy first sample): λ within 10 %, the delay exact."""
+    lam, d = 20.0, 5
+    rng = np.random.default_rng(3)
+    channels = [synthetic(lam, d * PERIOD_S, seed=s)[1:] for s in (1, 2)]
+    measured = np.stack([c[0] for c in channels], axis=1) + rng.normal(0, 1e-3, (800, 2))
+    reference = np.stack([c[1] for c in channels], axis=1)
+    mask = (np.arange(800) // 60) % 3 != 0  # two thirds of the time, in 120-tick segments
+    assert len(segments(mask)) == 5
+    fit = fit_first_order(measured, reference, PERIOD_S, mask)
+    assert fit.delay_ticks == d
+    assert fit.lambda_per_s == pytest.approx(lam, rel=0.1)
+    assert fit.rms == pytest.approx(1e-3, rel=0.3)  # the residual is the noise
+    # the true parameters predict as well as the fit
+    truth = evaluate_first_order(measured, reference, lam, d, PERIOD_S, mask)
+    assert truth.samples == fit.samples
+    assert truth.rms == pytest.approx(fit.rms, rel=0.05)
+
+
+def test_segments_and_bad_input():
+    assert segments(np.array([0, 1, 1, 0, 1, 0, 0, 1], dtype=bool)) == [(1, 3), (4, 5), (7, 8)]
+    with pytest.raises(InvalidInputError, match="no samples"):
+        fit_first_order(np.zeros(10), np.zeros(10), PERIOD_S, np.zeros(10, dtype=bool))
+    with pytest.raises(InvalidInputError, match="delay"):
+        first_order_response(np.zeros(10), np.zeros(10), 10.0, -1, PERIOD_S)
+    with pytest.raises(InvalidInputError, match="Table I"):
+        with_parameters(load_robot_config("jvrc1"), lambda_z=3.0)
+
+
+def test_jitter_of_an_alternating_signal():
+    """±A every tick: the 5-tick moving average is ±A/5, the deviation 4A/5; a ramp has none."""
+    a = 2e-3
+    values = a * (-1.0) ** np.arange(100)
+    assert jitter(values, np.ones(100, dtype=bool)) == pytest.approx(0.8 * a)
+    assert jitter(np.linspace(0, 1, 100), np.ones(100, dtype=bool)) == pytest.approx(0, abs=1e-12)
+    assert math.isnan(jitter(values, np.zeros(100, dtype=bool)))
+
+
+def test_short_step_in_place_run_gives_plausible_parameters():
+    """8 s of stepping in place on JVRC-1 from the guideline's start (step 1). Plausible:
+    λ, λ_f, λ_c in [5, 200] 1/s (Table I's robots: 5-20 1/s; rigid simulated contact and
+    stiff servos respond faster, not 10x faster than the 40 1/s of the start), δ_d at most
+    25 ms (in-process: no communication latency; Table I: 25-35 ms on the real robots), and
+    the single-support ZMP model explains most of the measured ZMP (R² > 0.9)."""
+    robot = guideline_start(load_robot_config("jvrc1"))
+    record = record_step_in_place(robot, duration_s=8.0)
+    assert not record.fell
+    assert record.single_support().sum() > 200 and record.double_support().sum() > 100
+    fits = fit_record(record)
+    assert 0.0 <= fits["delay"]["delay_s"] <= 0.025
+    for name in ("lambda", "force_lambda", "cop_lambda"):
+        assert 5.0 <= fits[name]["lambda_per_s"] <= 200.0, name
+    assert fits["lambda"]["r_squared"] > 0.9
+    assert fits["force_lambda"]["r_squared"] > 0.9
