@@ -396,7 +396,7 @@ class Simulator:
         data, built = self.data, self.built
         twist = np.empty(6)
         mujoco.mj_objectVelocity(
-            self.model, data, mujoco.mjtObj.mjOBJ_BODY, built.base_body_id, twist, 0
+            self.model, data, mujoco.mjtObj.mjOBJ_XBODY, built.base_body_id, twist, 0
         )
         return Observation(
             time_ns=self.time_ns,

@@ -130,11 +130,13 @@ def test_chest_stays_upright_while_the_com_moves(wbc):
 
 
 def test_posture_returns_to_half_sitting_when_no_other_task_acts(model):
-    """Arms and neck pushed off half-sitting, the CoM and chest tasks weighted to nothing:
-    the joints come back as the posture task's critically damped e(t) = e₀ (1 + t) e^{−t}
-    (K_p = 1, K_d = 2, Table IV), sampled at δ."""
+    """Arms and neck pushed off half-sitting, the CoM, chest and pelvis tasks weighted to
+    nothing: the joints come back as the posture task's critically damped
+    e(t) = e₀ (1 + √K_p t) e^{−√K_p t}, sampled at δ (upper-body gains K_p = 10 s⁻²,
+    K_d = 2√10 s⁻¹; the legs keep Table IV's K_p = 1, K_d = 2)."""
     idle = TaskGains(1e-9, 0.0)
-    wbc = WholeBodyController(model, DT_S, K_A, K_Z, WbcConfig(com=idle, chest=idle))
+    config = WbcConfig(com=idle, chest=idle, pelvis=idle)
+    wbc = WholeBodyController(model, DT_S, K_A, K_Z, config)
     upper = [i for i, n in enumerate(model.joint_names) if n.split("_")[1] in
              ("SHOULDER", "ELBOW", "WRIST") or n.startswith("NECK")]  # fmt: skip
     q = model.half_sitting_q.copy()
@@ -148,9 +150,11 @@ def test_posture_returns_to_half_sitting_when_no_other_task_acts(model):
     for k in range(round(6.0 / DT_S)):
         wbc.step(_inputs(k * DT_S, com, measured))
         errors.append(model.joint_positions(wbc.q - model.half_sitting_q)[upper])
-    expected = _task_response(1.0, 2.0, len(errors), x0=offsets)
+    gains = config.upper_body_posture
+    expected = _task_response(gains.stiffness_per_s2, gains.damping_per_s, len(errors),
+                              x0=offsets)  # fmt: skip
     np.testing.assert_allclose(np.array(errors), expected, atol=1e-4)
-    assert np.max(np.abs(errors[-1])) < 0.003
+    assert np.max(np.abs(errors[-1])) < 1e-5
 
 
 # ------------------------------------------------------------------------------ force control
@@ -275,9 +279,10 @@ def test_late_touchdown_keeps_descending_until_contact(wbc):
     assert all(Foot.LEFT not in o.support for o in outputs[round(0.1 / DT_S) : round(0.9 / DT_S)])
     landing = next(i for i, o in enumerate(outputs) if o.touchdown is Foot.LEFT)
     assert landing * DT_S == pytest.approx(0.9, abs=1e-9)
+    # 0.1 s late at 5 cm/s: 5 mm planned; the sole lags its descent (3.1 mm) since the arms,
+    # held by the upper-body posture, no longer help the legs keep the CoM centred
     descent = CONFIG.late_touchdown_descent_mps * 0.1
-    assert positions[landing - 1][2] == pytest.approx(-descent, abs=1.5e-3)
-    assert positions[landing - 1][2] < -0.5 * descent
+    assert -1.3 * descent < positions[landing - 1][2] < -0.5 * descent
 
 
 def test_a_step_replanned_mid_swing_lands_on_its_new_target(wbc):
@@ -285,10 +290,12 @@ def test_a_step_replanned_mid_swing_lands_on_its_new_target(wbc):
                                     end_s=0.9, replan=(0.4, SolePose(0.2, 0.15, -0.1)))  # fmt: skip
     landing = next(i for i, o in enumerate(outputs) if o.touchdown is Foot.LEFT)
     # the longer, later step is tracked with the CoM task (weight 1e4) holding the CoM
-    # between the feet against the swing leg (5000), and the pelvis held upright (50): the
-    # sole arrives 3.0 mm high (1.3 mm without the pelvis task), the late descent goes on
-    np.testing.assert_allclose(positions[landing - 1][:2], [0.2, 0.15], atol=2e-3)
-    assert 0.0 <= positions[landing - 1][2] < 3.5e-3
+    # between the feet against the swing leg (5000), the pelvis held upright (50) and the
+    # arms by the upper-body posture: the sole arrives 2 mm short and 6.5 mm high (1.3 mm
+    # without those two tasks; this CoM, held between the feet, is not where walking puts
+    # it), the late descent goes on
+    np.testing.assert_allclose(positions[landing - 1][:2], [0.2, 0.15], atol=2.5e-3)
+    assert 0.0 <= positions[landing - 1][2] < 8e-3
     assert frame_yaw_rad(_state(wbc).sole_placement(Foot.LEFT)) == pytest.approx(-0.1, abs=2e-3)
 
 

@@ -8,9 +8,10 @@ a position-controlled humanoid none of them is measured directly:
   the anchor (below), since an IMU's yaw drifts; position: where it must be for the support
   soles to be where they landed (leg kinematics from the anchor); linear velocity: what
   keeps the support soles still, given the gyro and the joint velocities. The anchor is the
-  support soles' world poses, captured from the estimate when each one touches down
-  (normal force above a threshold) and averaged with their normal-force weights while both
-  are on the ground, so that the base moves smoothly through double support.
+  support soles' world poses, captured from the estimate when each one has touched down
+  (normal force above a threshold) and taken the load (its normal force the largest), and
+  averaged with their normal-force weights while both are on the ground, so that the base
+  moves smoothly through double support.
 - **CoM and CoM velocity**: the model's centre of mass at the estimated configuration and
   J_com v; the velocity low-pass filtered (first order, time constant in the parameters).
 - **ZMP** from both feet's wrenches: the point of the horizontal plane at the support soles'
@@ -217,10 +218,14 @@ class StateEstimator:
         total = sum(forces[f] for f in Foot if on_ground[f])
         mass = self._mass.update(total, dt) if dt > 0.0 else self._mass.mass_kg
 
-        # commit: new anchors for soles that just touched down, the filters' states
+        # commit: a sole that touched down is anchored where it is once it carries the most
+        # load (until then it may still be rolling flat onto the ground: anchored at first
+        # contact, JVRC-1's estimate climbed 2.5 mm per step); a lifted sole is forgotten
+        anchored_load = max((forces[f] for f in support if on_ground[f]), default=-math.inf)
         for foot in Foot:
             if on_ground[foot] and foot not in self._anchors:
-                self._anchors[foot] = poses[foot]
+                if forces[foot] >= anchored_load:
+                    self._anchors[foot] = poses[foot]
             elif not on_ground[foot] and any(on_ground.values()):
                 self._anchors.pop(foot, None)
         self._com_velocity, self._last_t = com_velocity, float(sensors.t_s)

@@ -147,7 +147,8 @@ class WalkingLayer:
                 self.reference = triggered.plan
                 self._recovering_until = triggered.plan.end_s
         moving = command is not None and not command.is_zero
-        if updates and self.planner is not None:
+        recovering = t < self._recovering_until  # the recovery's steps, not the planner's
+        if updates and self.planner is not None and not recovering:
             velocity = command if command is not None else VelocityCommand()
             self.reference = self.planner.update(t, self.plan, velocity).plan
         previous_command = (

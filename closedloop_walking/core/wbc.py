@@ -19,7 +19,7 @@ QP layout, one solve per tick:
                  swing foot (6)     :class:`~closedloop_walking.core.swing.SwingTrajectory`
                  chest (3)          upright, heading = mean yaw of the two soles
                  pelvis (3)         the same for the floating base (not in Table IV)
-                 posture (nj)       half-sitting, low gain
+                 posture (nj)       half-sitting: low gain on the legs, stiffer elsewhere
     Equalities   each support sole's remaining components (x, y, yaw; and normal in single
                  support; in double support the sum of the two normals, which FFDC leaves
                  unchanged): a stiff PD back to the contact pose, the foot stays put
@@ -112,6 +112,12 @@ class WbcConfig:
     swing_foot: TaskGains = TaskGains(5000.0, 200.0)
     chest: TaskGains = TaskGains(200.0, 50.0)
     posture: TaskGains = TaskGains(10.0, 1.0)
+    """Table IV's low-gain posture, on the leg joints (those between the base and a sole)."""
+    upper_body_posture: TaskGains = TaskGains(1000.0, 10.0)
+    """Not in Table IV: the posture of every other joint (arms, waist, neck). With Table
+    IV's gains on them too, the CoM task swung JVRC-1's arms into their shoulder limits
+    (shoulder pitch 0.6 rad off half-sitting) and it fell after 14 s at 0.2 m/s; with these
+    it walks 20 s."""
     pelvis: TaskGains = TaskGains(50.0, 50.0)
     """Not in Table IV: the pelvis upright too. With the chest task alone, on a robot whose
     chest sits above waist joints (JVRC-1), the pelvis pitched 27° forward within 4 s of
@@ -184,9 +190,14 @@ class WholeBodyController:
         self._selection[np.arange(len(joints_v)), joints_v] = 1.0
         # the cost is divided by the largest weight: the same minimiser, better scaled
         weights = (c.com.weight, c.cop.weight, c.swing_foot.weight, c.chest.weight,
-                   c.pelvis.weight)  # fmt: skip
-        self._cost_scale = 1.0 / max(weights + (c.posture.weight,))
-        self._hessian_constant = c.posture.weight * self._selection.T @ self._selection
+                   c.pelvis.weight, c.posture.weight, c.upper_body_posture.weight)  # fmt: skip
+        self._cost_scale = 1.0 / max(weights)
+        legs = _leg_joints(m)
+        gains = [c.posture if name in legs else c.upper_body_posture for name in m.joint_names]
+        self._posture_weight = np.array([g.weight for g in gains])
+        self._posture_kp = np.array([g.stiffness_per_s2 for g in gains])
+        self._posture_kd = np.array([g.damping_per_s for g in gains])
+        self._hessian_constant = (self._selection.T * self._posture_weight) @ self._selection
         self._hessian_constant += c.regularization * np.eye(nv)
         self._hessian_constant *= self._cost_scale
         self._lower_rad, self._upper_rad = m.lower_limits_rad, m.upper_limits_rad
@@ -308,8 +319,8 @@ class WholeBodyController:
         equalities, moment_errors, velocities, v_df = self._contact_rows(inputs, feet, rows)
         joints = m.joint_positions(self.q)
         posture_error = m.joint_positions(m.half_sitting_q) - joints
-        posture_acc = c.posture.stiffness_per_s2 * posture_error
-        posture_acc -= c.posture.damping_per_s * self.v[m.joint_v_index]
+        posture_acc = self._posture_kp * posture_error
+        posture_acc -= self._posture_kd * self.v[m.joint_v_index]
         errors = TaskErrors(
             com_error, chest_error, float(np.max(np.abs(posture_error))), swing_error,
             moment_errors, velocities, v_df,
@@ -414,7 +425,7 @@ class WholeBodyController:
         weights = np.concatenate([np.full(len(r[1]), r[2]) for r in rows]) * self._cost_scale
         weighted = jacobians.T * weights
         H = weighted @ jacobians + self._hessian_constant
-        posture = (c.posture.weight * self._cost_scale) * posture_acc
+        posture = (self._posture_weight * self._cost_scale) * posture_acc
         g = -(weighted @ targets) - self._selection.T @ posture
         joints, speeds = m.joint_positions(self.q), self.v[m.joint_v_index]
         rho, dt = c.joint_limit_approach, self.period_s
@@ -441,6 +452,18 @@ def _moved(pose: pin.SE3, velocity_in_sole: np.ndarray, dt_s: float) -> pin.SE3:
 
 def _target_m(step: SwingStep) -> np.ndarray:
     return np.array([step.target.x_m, step.target.y_m, step.target_height_m])
+
+
+def _leg_joints(model: RobotModel) -> set[str]:
+    """Names of the joints between the floating base and either sole."""
+    pinocchio_model = model.model
+    names = set()
+    for frame in model.sole_frames.values():
+        joint = pinocchio_model.frames[frame].parentJoint
+        while joint > 1:
+            names.add(pinocchio_model.names[joint])
+            joint = pinocchio_model.parents[joint]
+    return names
 
 
 def _same_step(a: SwingStep, b: SwingStep) -> bool:

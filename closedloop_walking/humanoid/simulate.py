@@ -254,9 +254,9 @@ def run_simulation(spec: SimulationSpec, progress: bool = False) -> SimulationRe
 
 
 _SERIES = (
-    "t_s", "base_xyz_m", "base_tilt_deg", "com_xyz_m", "com_truth_xyz_m", "com_xy_m",
-    "dcm_xy_m", "zmp_xy_m", "zmp_estimated_xy_m", "zmp_command_xy_m", "zmp_centre_xy_m",
-    "com_reference_m", "mode", "support",
+    "t_s", "base_xyz_m", "base_rpy_rad", "base_tilt_deg", "com_xyz_m", "com_truth_xyz_m",
+    "com_xy_m", "dcm_xy_m", "zmp_xy_m", "zmp_estimated_xy_m", "zmp_command_xy_m", "zmp_centre_xy_m",
+    "com_reference_m", "mode", "support", "normal_forces_n", "in_contact",
 )  # fmt: skip
 
 
@@ -272,6 +272,7 @@ def _record(rows, obs: Observation, out, sim: Simulator, zmp_true, tilt) -> None
         centre = (w @ plan.points_xy())[0]
     rows["t_s"].append(obs.time_ns * 1e-9)
     rows["base_xyz_m"].append(np.array(obs.base.position_m))
+    rows["base_rpy_rad"].append(pin.rpy.matrixToRpy(_rotation(obs.base.quat_wxyz)))
     rows["base_tilt_deg"].append(tilt)
     rows["com_xyz_m"].append(com)
     rows["com_truth_xyz_m"].append(np.array(sim.data.subtree_com[0]))
@@ -284,6 +285,9 @@ def _record(rows, obs: Observation, out, sim: Simulator, zmp_true, tilt) -> None
     rows["com_reference_m"].append(out.com_reference_m)
     rows["mode"].append(out.mode.value)
     rows["support"].append(len(out.wbc.support) if out.wbc is not None else -1)
+    feet = _feet(obs)
+    rows["normal_forces_n"].append([feet[f].force_n[2] for f in Foot])
+    rows["in_contact"].append([feet[f].in_contact for f in Foot])
 
 
 def _true_zmp(obs: Observation, contacts: list[Foot], feet) -> tuple[np.ndarray | None, float]:
