@@ -358,24 +358,27 @@ def yaml_snippet(result: dict) -> str:
     """The identified values as the robot file's sections, with how each was measured."""
     v = result["identified"]
     fits = result["attempts"][-1]["identification_run"]["fits"]
+    vibration = fits["vibration"]
 
-    def quality(name: str) -> str:
+    def quality(name: str, scale: float, unit: str) -> str:
         f = fits[name]
-        return f"RMS {f['rms']:.3g}, R2 {f['r_squared']:.2f}, {f['samples']} samples"
+        return f"RMS {scale * f['rms']:.1f} {unit}, R2 {f['r_squared']:.3f}"
 
     return "\n".join([
         "    zmp_model:",
-        f"      lambda_per_s: {v['lambda_per_s']:.1f}  # (19) vs measured ZMP in single "
-        f"support ({quality('lambda')} m)",
-        f"      delay_s: {v['delay_s']:.3f}  # Fig. 13: transition into walking "
-        f"({fits['delay']['delay_ticks']} control periods)",
+        f"      lambda_per_s: {v['lambda_per_s']:.1f}  # (19) vs the measured ZMP in single "
+        f"support ({quality('lambda', 1e3, 'mm')})",
+        f"      delay_s: {v['delay_s']:.3f}  # Fig. 13: best delay at the transition into "
+        f"walking, {fits['delay']['delay_ticks']} control periods",
         "    force_distribution:",
-        f"      force_lambda_per_s: {v['force_lambda_per_s']:.1f}  # (55) vs measured Fz in "
-        f"double support ({quality('force_lambda')} N)",
-        f"      cop_lambda_per_s: {v['cop_lambda_per_s']:.1f}  # (53) vs measured CoPs in "
-        f"double support ({quality('cop_lambda')} m)",
+        f"      force_lambda_per_s: {v['force_lambda_per_s']:.1f}  # (55) vs the measured Fz "
+        f"in double support ({quality('force_lambda', 1.0, 'N')})",
+        f"      cop_lambda_per_s: {v['cop_lambda_per_s']:.1f}  # (53) vs the measured CoPs "
+        f"in double support ({quality('cop_lambda', 1e3, 'mm')})",
         "    force_control:",
-        f"      ffdc_gain: {v['ffdc_gain']:g}  # guideline step 1, kept (no DS vibration)",
-        f"      admittance_gain: {v['admittance_gain']:g}  # step 4: smallest of 0.01 x 2^n "
-        f"without single-support vibration",
+        f"      ffdc_gain: {v['ffdc_gain']:g}  # guideline step 1, kept (f_L - f_R jitter "
+        f"{vibration['double_support_force_difference_jitter_n']:.0f} N in double support)",
+        f"      admittance_gain: {v['admittance_gain']:g}  # step 4: 0.01 doubled until the "
+        f"support sole's CoP jitter < 1 mm ({1e3 * vibration['single_support_cop_jitter_m']:.2f}"
+        f" mm)",
     ])  # fmt: skip
