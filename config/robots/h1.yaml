@@ -9,7 +9,13 @@
 # joints 0.818 m above the soles.
 #
 # Table I-style parameters (zmp_model, force_distribution, force_control): provisional, the
-# same starting guesses as JVRC-1 (not identified; Sec. VII-A procedure, later issue).
+# guideline's start (Sec. VII-A step 1: lambda = lambda_f = lambda_c = 40 1/s, K_a = 0.01,
+# K_z = 1e-4). H1 does NOT walk in the MuJoCo closed loop (test_humanoid_portability.py,
+# xfail): without ankle roll a sole's roll is its leg's, and to shift the CoM sideways with
+# both soles held flat the whole-body QP rolls the pelvis (7 deg 0.32 s after the start of a
+# 0.15 m/s walk, 17 deg at 0.52 s) while the measured ZMP moves opposite to its command; the
+# IS-MPC is infeasible from 0.35 s and the robot falls within 2.4 s (with K_a = 0: 4.1 s;
+# standing still it stays upright). Not fixable in this file: see the issue-5 report.
 /**:
   ros__parameters:
     name: h1
@@ -40,11 +46,11 @@
       max_vy_mps: 0.1
       max_wz_radps: 0.4
     zmp_model:
-      lambda_per_s: 10.0
+      lambda_per_s: 40.0
       delay_s: 0.025
     force_distribution:
-      force_lambda_per_s: 10.0
-      cop_lambda_per_s: 10.0
+      force_lambda_per_s: 40.0
+      cop_lambda_per_s: 40.0
     force_control:
       ffdc_gain: 0.0001
       admittance_gain: 0.01
