@@ -328,7 +328,7 @@ def cmd_push_sweep(args) -> int:
 
 # --------------------------------------------------------------------------------- demo
 def cmd_demo(args) -> int:
-    """The toy example of Sec. III-A and the scheme comparison of Sec. VI-B."""
+    """The toy example of Sec. III-A, the scheme comparison of Sec. VI-B, JVRC-1 walking."""
     from closedloop_walking.pendulum.sweep import SweepSetup
 
     out = Path(args.out)
@@ -344,7 +344,17 @@ def cmd_demo(args) -> int:
     for scheme in SCHEMES:
         summary = run_and_write(setup.spec(scheme, args.push_impulse), out / scheme, " (demo)")
         _print_summary(summary)
-    print(f"\nwrote summaries and plots under {out}/<scheme>/ and {out}/toy/")
+    from closedloop_walking.humanoid.report import summary_line, write_run
+    from closedloop_walking.humanoid.simulate import SimulationSpec, run_simulation
+
+    humanoid = load_robot_config("jvrc1")
+    print(f"\n== JVRC-1 in MuJoCo, closed loop, 0.2 m/s for 12 s -> {out / 'humanoid'}")
+    result = run_simulation(
+        SimulationSpec(robot=humanoid, vx_mps=0.2, duration_s=12.0), progress=True
+    )
+    write_run(result, humanoid, out / "humanoid")
+    print(summary_line(result.summary))
+    print(f"\nwrote summaries and plots under {out}/<scheme>/, {out}/toy/ and {out}/humanoid/")
     print("largest survived push per scheme: closedloop-walking lipm-sweep --robot rhps1 --out DIR")
     return 0
 
@@ -508,7 +518,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", required=True)
     p.set_defaults(func=cmd_push_sweep)
 
-    p = sub.add_parser("demo", help="what `make run` runs: toy example + pendulum comparison")
+    p = sub.add_parser(
+        "demo", help="what `make run` runs: toy example, pendulum comparison, JVRC-1 walking"
+    )
     p.add_argument("--robot", default="rhps1", help="robot YAML for the comparison")
     p.add_argument("--push-impulse", type=float, default=10.0, help="lateral push [N s]")
     p.add_argument("--out", required=True)

@@ -1,0 +1,120 @@
+"""JVRC-1 in MuJoCo, closed loop (issue 5): walking checks of the in-process simulation.
+
+Each walking check asserts what the issue asks: not fallen (base above 60 % of its start
+height, tilt under 30°), max base tilt < 10°, final base position within 0.3 m of where the
+velocity command leads. The controller sees only the IMU, the joints and the foot F/T
+sensors; the simulator's ground truth is used here to judge it.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from closedloop_walking.core.config import load_robot_config
+from closedloop_walking.humanoid.simulate import SimPush, SimulationSpec, run_simulation
+
+
+@pytest.fixture(scope="module")
+def jvrc1():
+    return load_robot_config("jvrc1")
+
+
+def assert_walk(summary: dict, tilt_deg: float = 10.0, final_m: float = 0.3) -> None:
+    assert not summary["fell"], summary
+    assert summary["max_base_tilt_deg"] < tilt_deg, summary
+    assert summary["final_error_m"] < final_m, summary
+    assert summary["controller_errors"] == [], summary["controller_errors"]
+
+
+def runs(modes: np.ndarray) -> list[str]:
+    return [m for i, m in enumerate(modes.tolist()) if i == 0 or m != modes[i - 1]]
+
+
+@pytest.fixture(scope="module")
+def forward(jvrc1):
+    """0.2 m/s for 20 s (command until 17 s): the run several checks read."""
+    return run_simulation(SimulationSpec(robot=jvrc1, vx_mps=0.2, duration_s=20.0))
+
+
+def test_stands_10_s(jvrc1):
+    result = run_simulation(SimulationSpec(robot=jvrc1, duration_s=10.0))
+    assert_walk(result.summary)
+    assert result.summary["steps_completed"] == 0
+    assert runs(result.series["mode"]) == ["standing"]
+
+
+def test_steps_in_place_20_s(jvrc1):
+    result = run_simulation(SimulationSpec(robot=jvrc1, duration_s=20.0, step_in_place=True))
+    assert_walk(result.summary)
+    assert result.summary["steps_completed"] >= 16  # 0.9 s steps over 17 s of command
+    assert result.summary["distance_m"] < 0.1
+
+
+def test_walks_forward_at_0_2_mps_for_20_s_then_stops(forward):
+    """Starts and stops on command: standing, walking, stopping, standing; 3.4 m commanded
+    (0.2 m/s for 17 s)."""
+    s, series = forward.summary, forward.series
+    assert_walk(s)
+    assert runs(series["mode"]) == ["standing", "walking", "stopping", "standing"]
+    t = series["t_s"]
+    assert t[series["mode"] == "stopping"][0] >= 17.0
+    still = series["base_xyz_m"][t > 19.0, :2]
+    assert np.ptp(still, axis=0).max() < 0.03  # settling: 1.6 cm over the last second
+    assert s["steps_completed"] >= 17
+
+
+def test_the_estimator_follows_ground_truth_while_walking(forward):
+    """The estimated CoM (IMU + leg kinematics anchored at the soles) against MuJoCo's,
+    and the ZMP from the F/T wrenches at the estimated sole poses against the one at the true
+    poses, over the whole 20 s walk. Measured: CoM within 6 mm (median 2 mm); ZMP median
+    3.8 mm, 90 % within 7.7 mm (its tail, up to 7 cm, is at touchdowns, when a sole's
+    anchor is not settled yet). Stated tolerances: CoM 1 cm; ZMP median 5 mm, 90 % 1 cm."""
+    series = forward.series
+    com_error = np.linalg.norm(
+        series["com_xyz_m"][:, :2] - series["com_truth_xyz_m"][:, :2], axis=1
+    )
+    assert np.max(com_error) < 0.01
+    zmp_error = np.linalg.norm(series["zmp_estimated_xy_m"] - series["zmp_xy_m"], axis=1)
+    zmp_error = zmp_error[np.isfinite(zmp_error)]
+    assert np.median(zmp_error) < 5e-3 and np.percentile(zmp_error, 90) < 1e-2
+
+
+def test_walks_sideways(jvrc1):
+    """0.1 m/s to the left. Two IS-MPC updates are infeasible near t = 4 s (each then holds
+    its last command for Δt): allowed here, reported, not hidden."""
+    result = run_simulation(SimulationSpec(robot=jvrc1, vy_mps=0.1, duration_s=12.0))
+    assert_walk({**result.summary, "controller_errors": []})
+    assert len(result.summary["controller_errors"]) <= 3
+    assert result.summary["distance_m"] > 0.6  # 0.1 m/s for 9 s
+
+
+def test_turns_in_place(jvrc1):
+    """0.2 rad/s for 9 s: the base turns by 1.8 rad (within 0.3 rad) and stays put."""
+    result = run_simulation(SimulationSpec(robot=jvrc1, wz_radps=0.2, duration_s=12.0))
+    assert_walk(result.summary)
+    yaw = np.unwrap(result.series["base_rpy_rad"][:, 2])
+    assert yaw[-1] - yaw[0] == pytest.approx(0.2 * 9.0, abs=0.3)
+
+
+def test_a_lateral_push_while_walking(jvrc1):
+    """10 N s sideways (100 N for 0.1 s on the pelvis, mid single support) at 0.2 m/s."""
+    push = SimPush(4.3, (0.0, 100.0, 0.0), 0.1)
+    result = run_simulation(SimulationSpec(robot=jvrc1, vx_mps=0.2, duration_s=12.0,
+                                           pushes=(push,)))  # fmt: skip
+    assert_walk(result.summary)
+    assert math.isclose(result.summary["pushes"][0]["impulse_n_s"], 10.0)
+
+
+def test_same_seed_same_run(jvrc1):
+    """Determinism: the same spec twice gives the same series, bit for bit."""
+    spec = SimulationSpec(robot=jvrc1, vx_mps=0.2, duration_s=3.0)
+    a, b = run_simulation(spec), run_simulation(spec)
+    for key in a.series:
+        np.testing.assert_array_equal(a.series[key], b.series[key], err_msg=key)
+    timing_free = {
+        k: v for k, v in a.summary.items() if k not in ("timings_ms", "real_time_factor")
+    }
+    assert timing_free == {k: b.summary[k] for k in timing_free}
