@@ -87,8 +87,7 @@ from sensor_msgs.msg import Imu, JointState
 from closedloop_walking.core.config import ConfigError, RobotConfig
 from closedloop_walking.core.errors import InvalidInputError
 from closedloop_walking.nodes import messages as m
-from closedloop_walking.nodes.mpc_node import _unreadable_file_error, params_files
-from closedloop_walking.nodes.process import run_node
+from closedloop_walking.nodes.process import parameter_source, run_node
 from sim_bridge.robot_builder import ModelBuildError
 from sim_bridge.simulator import InvalidCommandError, Observation, Simulator
 from sim_bridge.terrain import Terrain
@@ -496,11 +495,8 @@ class SimBridgeNode(Node):
 
 def main(args: list[str] | None = None) -> int:
     """Entry point of ``sim_bridge_node``: 0 after Ctrl-C or SIGTERM, 1 on bad parameters."""
-    files = params_files(sys.argv if args is None else args)
-    source_name = ", ".join(files) if files else f"{NODE_NAME} (no --params-file given)"
-    unreadable = _unreadable_file_error(files)
-    if unreadable is not None:
-        print(f"[FATAL] [{NODE_NAME}]: {unreadable}", file=sys.stderr)
+    source_name = parameter_source(NODE_NAME, args)
+    if source_name is None:
         return 1
     fatal = (ConfigError, ParameterException, InvalidInputError, ModelBuildError)
     return run_node(

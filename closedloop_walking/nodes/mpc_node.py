@@ -21,16 +21,11 @@ on ``/diagnostics`` (also published every second).
 from __future__ import annotations
 
 import sys
-from collections.abc import Sequence
-from pathlib import Path
 
-import rclpy
-import yaml
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import PointStamped
 from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.exceptions import ParameterException
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import JointTrajectory
@@ -41,6 +36,7 @@ from closedloop_walking.core.ismpc import IsMpc, MpcSolution
 from closedloop_walking.core.qp import InfeasibleQpError
 from closedloop_walking.core.zmp_dynamics import ZmpModel
 from closedloop_walking.nodes import messages as m
+from closedloop_walking.nodes.process import parameter_source, run_node
 
 NODE_NAME = "mpc_node"
 DIAGNOSTICS_PERIOD_S = 1.0
@@ -199,53 +195,15 @@ class MpcNode(Node):
         self.diagnostics_pub.publish(array)
 
 
-def params_files(argv: Sequence[str]) -> list[str]:
-    """The ``--params-file`` arguments of a command line, in order."""
-    return [argv[i + 1] for i in range(len(argv) - 1) if argv[i] == "--params-file"]
-
-
-def _unreadable_file_error(files: Sequence[str]) -> str | None:
-    """Why one of the parameter files cannot be read as YAML (rcl would say it in 2 lines)."""
-    for name in files:
-        try:
-            yaml.safe_load(Path(name).read_text(encoding="utf-8"))
-        except OSError as error:
-            return f"{name}: cannot read file ({error.strerror})"
-        except yaml.YAMLError as error:
-            return f"{name}: invalid YAML: {' '.join(str(error).split())}"
-    return None
-
-
 def main(args: list[str] | None = None) -> int:
     """Entry point of ``mpc_node``: 0 after Ctrl-C or SIGTERM, 1 on a bad parameter file."""
-    files = params_files(sys.argv if args is None else args)
-    source_name = ", ".join(files) if files else f"{NODE_NAME} (no --params-file given)"
-    unreadable = _unreadable_file_error(files)
-    if unreadable is not None:
-        print(f"[FATAL] [{NODE_NAME}]: {unreadable}", file=sys.stderr)
+    source_name = parameter_source(NODE_NAME, args)
+    if source_name is None:
         return 1
-    rclpy.init(args=args)
-    try:
-        node = MpcNode(source_name=source_name)
-    except (ConfigError, ParameterException) as error:
-        rclpy.logging.get_logger(NODE_NAME).fatal(str(error))
-        rclpy.try_shutdown()
-        return 1
-    except (KeyboardInterrupt, ExternalShutdownException):  # Ctrl-C while starting up
-        rclpy.try_shutdown()
-        return 0
-    except Exception:
-        if rclpy.ok():
-            raise
-        return 0  # SIGTERM while starting up: the context was shut down under us
-    try:
-        rclpy.spin(node)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        node.destroy_node()
-        rclpy.try_shutdown()
-    return 0
+    return run_node(
+        lambda: MpcNode(source_name=source_name), NODE_NAME, (ConfigError, ParameterException),
+        args,
+    )  # fmt: skip
 
 
 if __name__ == "__main__":

@@ -6,11 +6,42 @@ Exit codes: 0 after Ctrl-C or SIGTERM (also when one arrives while the node is b
 
 from __future__ import annotations
 
-from collections.abc import Callable
+import sys
+from collections.abc import Callable, Sequence
+from pathlib import Path
 
 import rclpy
+import yaml
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
+
+
+def params_files(argv: Sequence[str]) -> list[str]:
+    """The ``--params-file`` arguments of a command line, in order."""
+    return [argv[i + 1] for i in range(len(argv) - 1) if argv[i] == "--params-file"]
+
+
+def _unreadable_file_error(files: Sequence[str]) -> str | None:
+    """Why one of the parameter files cannot be read as YAML (rcl would say it in 2 lines)."""
+    for name in files:
+        try:
+            yaml.safe_load(Path(name).read_text(encoding="utf-8"))
+        except OSError as error:
+            return f"{name}: cannot read file ({error.strerror})"
+        except yaml.YAMLError as error:
+            return f"{name}: invalid YAML: {' '.join(str(error).split())}"
+    return None
+
+
+def parameter_source(name: str, args: list[str] | None) -> str | None:
+    """Where the node's parameters come from (for its error messages): the parameter files
+    of the command line; None, after one FATAL line, if one of them cannot be read."""
+    files = params_files(sys.argv if args is None else args)
+    unreadable = _unreadable_file_error(files)
+    if unreadable is not None:
+        print(f"[FATAL] [{name}]: {unreadable}", file=sys.stderr)
+        return None
+    return ", ".join(files) if files else f"{name} (no --params-file given)"
 
 
 def run_node(
