@@ -756,3 +756,27 @@ def test_qp_problem_residual_is_the_largest_violation():
 def _standing(plan, t_s) -> bool:
     """Standing phase of Sec. III-B: empty plan, before the walk starts, after it ended."""
     return not plan.steps or t_s >= plan.end_s or (plan.starts_from_stance and t_s < plan.start_s)
+
+
+def test_an_infeasible_update_relaxed_keeps_the_zmp_inside_and_pushes_it_towards_the_dcm():
+    """The CoM 0.5 m ahead of a standing robot: no ZMP inside the soles meets (36). Relaxed,
+    the update returns a slack on (36) as small as the soles allow, its ZMP predictions stay
+    inside the rectangles (26), and the ZMP goes to the front edge, towards the DCM (the
+    best it can do); a feasible state is solved as before, with no slack."""
+    name = "rhps1"
+    mpc = make_mpc(name)
+    mpc.relax_when_infeasible = True
+    plan = make_plan(name, "standing")
+    mid = plan.stance.midpoint_xy
+    sol = mpc.solve(MpcState(0.0, mid + [0.5, 0.0], np.zeros(2), mid, mid), plan)
+    assert sol.stability_slack is not None and np.abs(sol.stability_slack[0]) > 0.1
+    assert check_zmp_rectangles(name, sol) < 1e-6
+    front = mid[0] + 0.5 * robot(name).feet.zmp_rect_x_m
+    assert sol.zmp_xy_m[-1, 0] == pytest.approx(front, abs=1e-3)
+    easy = mpc.solve(at_rest(mid + [0.01, 0.0]), plan)
+    assert easy.stability_slack is None
+    np.testing.assert_allclose(
+        easy.inputs_xy_m,
+        make_mpc(name).solve(at_rest(mid + [0.01, 0.0]), plan).inputs_xy_m,
+        atol=1e-9,
+    )

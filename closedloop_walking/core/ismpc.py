@@ -23,14 +23,14 @@ Samples: the modelled state is predicted exactly (20) at t⁰ + δ_d + kΔt, k =
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
 from closedloop_walking.core.errors import require_finite
 from closedloop_walking.core.footsteps import FootstepPlan
 from closedloop_walking.core.lipm import delayed_zmp_lipm_transition
-from closedloop_walking.core.qp import DenseQp, QpProblem
+from closedloop_walking.core.qp import ActiveSetQp, DenseQp, InfeasibleQpError, QpProblem
 from closedloop_walking.core.stability import (
     LinearTerm,
     StabilityCondition,
@@ -44,6 +44,8 @@ from closedloop_walking.core.zmp_constraints import (
 from closedloop_walking.core.zmp_dynamics import ZmpModel
 
 _FREE = 1e20
+STABILITY_SLACK_WEIGHT = 1e8
+"""Weight of ‖σ‖² [1/m²] when (36) is relaxed: 1 mm of slack outweighs any ZMP tracking cost."""
 
 
 @dataclass(frozen=True)
@@ -88,6 +90,9 @@ class MpcSolution:
     standing: bool
     next_state: np.ndarray  # modelled (x_c, ẋ_c, x_z) at t⁰ + Δt, rows; columns x, y
     problem: QpProblem = field(repr=False)
+    stability_slack: np.ndarray | None = None
+    """Set when the hard problem was infeasible and the update was solved with the stability
+    condition (36) relaxed: the residual of its two rows (x, y) [m]; None otherwise."""
 
 
 @dataclass
@@ -149,6 +154,7 @@ class IsMpc:
         self._tail_weights = self.stability.tail_weights(self.n_tail)
         self._qp = DenseQp(self.n_var, 2, 2 * n + 2 * m)
         self._standing: bool | None = None
+        self.relax_when_infeasible = False  # see _relaxed
 
     # ------------------------------------------------------------------ constant blocks
     def _build_prediction(self) -> None:
@@ -239,8 +245,34 @@ class IsMpc:
         if standing != self._standing:  # the DCM weights change the Hessian's scale
             self._qp.reset()
             self._standing = standing
-        x = self._qp.solve(problem, name=f"IS-MPC at t={t0:.3f} s")
+        name = f"IS-MPC at t={t0:.3f} s"
+        try:
+            x = self._qp.solve(problem, name=name)
+        except InfeasibleQpError:
+            if not self.relax_when_infeasible:
+                raise
+            x, slack = self._relaxed(problem, name)
+            return replace(self._solution(cy, x, problem), stability_slack=slack)
         return self._solution(cy, x, problem)
+
+    def _relaxed(self, problem: QpProblem, name: str) -> tuple[np.ndarray, np.ndarray]:
+        """The update with (36) relaxed: A x + σ = b, σ (x, y) penalized by
+        :data:`STABILITY_SLACK_WEIGHT` ‖σ‖², the ZMP constraints (26) kept hard; solved by
+        the exact active-set method. When a foot lands early on a bump or a slope, the
+        measured DCM can leave every state from which (36) can be met inside (26) for a Δt
+        or two: holding the last reference then lets it escape further, while this update
+        still brings the ZMP as far as the soles allow."""
+        n_var, n_eq = len(problem.g), len(problem.b)
+        h = np.zeros((n_var + n_eq, n_var + n_eq))
+        h[:n_var, :n_var] = problem.H
+        h[n_var:, n_var:] = 2.0 * STABILITY_SLACK_WEIGHT * np.eye(n_eq)
+        relaxed = QpProblem(
+            h, np.concatenate([problem.g, np.zeros(n_eq)]),
+            np.hstack([problem.A, np.eye(n_eq)]), problem.b,
+            np.hstack([problem.C, np.zeros((len(problem.l), n_eq))]), problem.l, problem.u,
+        )  # fmt: skip
+        x = ActiveSetQp().solve(relaxed, f"{name} (stability relaxed)")
+        return x[:n_var], x[n_var:]
 
     def _decision_steps(self, plan: FootstepPlan, t0: float, t_end: float) -> list[int]:
         """Steps i >= 1 not yet on the ground that touch down (t_s^{i−1}) inside the horizon."""

@@ -122,6 +122,9 @@ class WalkingController:
             recovery_margin_m=o.recovery_margin_m, force_distribution=o.force_distribution,
             planner=True,
         )  # fmt: skip
+        # on a robot, an infeasible update is solved with the stability condition relaxed
+        # rather than holding the last reference (IsMpc._relaxed)
+        self.layer.controller.mpc.relax_when_infeasible = True
         ground = float(np.mean([pose.translation[2] for pose in sole_poses.values()]))
         self.com_height_m = float(estimate.com_m[2]) - ground
         self._ground_m = ground
