@@ -83,11 +83,10 @@ def test_the_estimator_follows_ground_truth_while_walking(forward):
 
 
 def test_walks_sideways(jvrc1):
-    """0.1 m/s to the left. Two IS-MPC updates are infeasible near t = 4 s (each then holds
-    its last command for Δt): allowed here, reported, not hidden."""
+    """0.1 m/s to the left (a few IS-MPC updates may need (36) relaxed: at most 3)."""
     result = run_simulation(SimulationSpec(robot=jvrc1, vy_mps=0.1, duration_s=12.0))
-    assert_walk({**result.summary, "controller_errors": []})
-    assert len(result.summary["controller_errors"]) <= 3
+    assert_walk(result.summary)
+    assert result.summary["relaxed_mpc_updates"] <= 3
     assert result.summary["distance_m"] > 0.6  # 0.1 m/s for 9 s
 
 

@@ -186,7 +186,7 @@ def run_simulation(spec: SimulationSpec, progress: bool = False) -> SimulationRe
                                                         "wbc", "estimator")}  # fmt: skip
     soles = [(_planar(_sole_pose(s)), f.value) for f, s in _feet(obs).items()]
     errors: list[str] = []
-    fell, touchdowns, max_tilt, max_outside = False, 0, 0.0, 0.0
+    fell, touchdowns, relaxed, max_tilt, max_outside = False, 0, 0, 0.0, 0.0
     n_ticks = round(spec.duration_s / controller.period_s)
     wall_start, next_report = time.perf_counter(), 5.0
     for _ in range(n_ticks):
@@ -201,6 +201,8 @@ def run_simulation(spec: SimulationSpec, progress: bool = False) -> SimulationRe
                 timings[key].append(value)
         if out.wbc is not None and out.wbc.touchdown is not None:
             touchdowns += 1
+        solution = out.layer.solution if out.layer is not None else None
+        relaxed += solution is not None and solution.stability_slack is not None
         obs = sim.step(mapping.command(obs, out.joint_positions_rad))
         contacts = [f for f, s in _feet(obs).items() if s.in_contact]
         for foot in contacts:
@@ -247,6 +249,7 @@ def run_simulation(spec: SimulationSpec, progress: bool = False) -> SimulationRe
         "terrain": spec.terrain.__dict__,
         "seed": spec.seed,
         "controller_errors": errors[:20],
+        "relaxed_mpc_updates": relaxed,  # solved with (36) relaxed (IsMpc._relaxed)
         "mujoco_warnings": sim.warnings(),
     }
     sim.close()
