@@ -24,9 +24,11 @@ setup(
     entry_points={
         "console_scripts": [
             "closedloop-walking = closedloop_walking.cli:main",
+            "footstep_planner_node = closedloop_walking.nodes.footstep_planner_node:main",
             "mpc_node = closedloop_walking.nodes.mpc_node:main",
             "recorder_node = closedloop_walking.nodes.recorder_node:main",
             "sim_bridge_node = sim_bridge.sim_bridge_node:main",
+            "teleop_keyboard = closedloop_walking.nodes.teleop_keyboard:main",
         ],
     },
 )

@@ -591,3 +591,33 @@ def test_odometry_twist_of_a_base_turned_left_by_90_degrees():
     base = BaseState(np.zeros(3), np.array([half, 0, 0, half]), np.array([1.0, 2, 3]), np.zeros(3))
     twist = m.odometry_to_msg(base, 0).twist.twist.linear
     np.testing.assert_allclose([twist.x, twist.y, twist.z], [2.0, -1.0, 3.0], atol=1e-15)
+
+
+# --- velocity command -----------------------------------------------------------------------
+
+
+def test_velocity_command_round_trip_is_exact_and_uses_the_rep103_fields():
+    from geometry_msgs.msg import Twist
+
+    from closedloop_walking.core.footstep_planner import VelocityCommand
+
+    rng = random.Random(6)
+    commands = [VelocityCommand(rng.uniform(-1, 1), rng.uniform(-1, 1), rng.uniform(-2, 2))]
+    commands += [VelocityCommand(0.2), VelocityCommand(-0.0, 5e-324, -1e300), VelocityCommand()]
+    for command in commands:
+        msg = over_the_wire(m.velocity_command_to_twist(command))
+        assert isinstance(msg, Twist)
+        assert (msg.linear.x, msg.linear.y, msg.angular.z) == (
+            command.vx_mps,
+            command.vy_mps,
+            command.wz_radps,
+        )
+        assert (msg.linear.z, msg.angular.x, msg.angular.y) == (0.0, 0.0, 0.0)
+        back = m.velocity_command_from_twist(msg)
+        assert back == command
+        assert math.copysign(1.0, back.vx_mps) == math.copysign(1.0, command.vx_mps)
+    twist = Twist()
+    twist.linear.x, twist.linear.z, twist.angular.x, twist.angular.z = math.inf, 9.0, 9.0, math.nan
+    back = m.velocity_command_from_twist(over_the_wire(twist))
+    assert back.vx_mps == math.inf and math.isnan(back.wz_radps)  # passed on, not refused
+    assert back.vy_mps == 0.0 and not back.step_in_place

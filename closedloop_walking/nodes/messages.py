@@ -125,6 +125,7 @@ from std_msgs.msg import Header
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
 from closedloop_walking.core.config import ConfigError, RobotConfig, config_from_dict
+from closedloop_walking.core.footstep_planner import VelocityCommand
 from closedloop_walking.core.footsteps import (
     Foot,
     Footstep,
@@ -785,3 +786,38 @@ def robot_config_from_parameters(
         return config_from_dict(robot_parameters(robot), source_name)
     except ConfigError as error:
         raise error.in_file(source_name) from None
+
+
+# --- velocity command -----------------------------------------------------------------------
+
+CMD_VEL_TOPIC = "/cmd_vel"
+CMD_VEL_QOS = QoSProfile(
+    history=HistoryPolicy.KEEP_LAST,
+    depth=10,
+    reliability=ReliabilityPolicy.BEST_EFFORT,
+    durability=DurabilityPolicy.VOLATILE,
+)
+"""``/cmd_vel`` subscriptions: best effort, so that every publisher matches (a best-effort
+reader accepts reliable and best-effort writers, e.g. teleop tools on the default profile and
+joystick drivers on the sensor-data one); only the newest command matters."""
+
+
+def velocity_command_to_twist(command: VelocityCommand) -> Twist:
+    """``/cmd_vel`` (geometry_msgs/Twist) of a command: linear.x = v_x, linear.y = v_y [m/s],
+    angular.z = ω_z [rad/s], in the robot's heading frame (REP-103: x forward, y left, z up);
+    the other three fields 0. ``step_in_place`` has no field in a Twist and is not sent."""
+    return Twist(
+        linear=Vector3(x=float(command.vx_mps), y=float(command.vy_mps), z=0.0),
+        angular=Vector3(x=0.0, y=0.0, z=float(command.wz_radps)),
+    )
+
+
+def velocity_command_from_twist(msg: Twist) -> VelocityCommand:
+    """The :class:`VelocityCommand` of a ``/cmd_vel`` message (``step_in_place`` false).
+
+    linear.z, angular.x and angular.y are ignored (a walking robot does not fly or roll);
+    NaN and inf pass through: refusing them is the receiver's job.
+    """
+    return VelocityCommand(
+        vx_mps=msg.linear.x, vy_mps=msg.linear.y, wz_radps=msg.angular.z, step_in_place=False
+    )

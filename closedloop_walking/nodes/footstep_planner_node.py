@@ -1,0 +1,422 @@
+"""The velocity-command footstep planner (Sec. III-B) as a ROS 2 node: /cmd_vel → /footsteps.
+
+A thin shell over :class:`~closedloop_walking.core.footstep_planner.FootstepPlanner` and the
+command shaping of :mod:`closedloop_walking.nodes.command_filter`. Every Δt (``mpc.dt_s``) of
+the node's clock (sim time: ``use_sim_time`` defaults to true) it updates the reference plan
+P̂_f, T̂_s at the grid time t_k = k Δt from the plan being executed and the filtered command,
+and publishes it on ``/footsteps`` stamped t_k, as the pendulum layer
+(:class:`~closedloop_walking.core.walking.WalkingLayer`) does in process.
+
+The executed plan is the newest ``/footsteps/optimized`` (mpc_node's plan with its optimized
+step positions) stamped within ``optimized_plan_timeout_s`` before t_k, else the node's own
+last output (no MPC, or an MPC that stopped answering). The walk starts standing on the
+stance ``initial_x_m``, ``initial_y_m`` (midpoint of the soles in world [m]),
+``initial_yaw_rad``, soles ``steps.lateral_offset_m`` apart.
+
+Commands. ``/cmd_vel`` (geometry_msgs/Twist: linear.x, linear.y [m/s], angular.z [rad/s] in
+the robot's heading frame) from any publisher (best-effort subscription). The callback only
+checks and stores the message (O(1)); the plan runs on the timer alone, so a flood of
+commands cannot change the plan rate. NaN/inf or absurd commands (beyond
+``absurd_command_ratio`` times the robot's limit) are refused with one throttled warning and
+counted; the last accepted command stays. Without an accepted command for
+``command_timeout_s`` of sim time the command ramps to zero and the robot stops standing.
+Accelerations are limited to ``max_linear_accel_mps2``, ``max_angular_accel_radps2``
+(0: the robot's velocity limit per second, per axis); the planner clamps to the robot's
+range and every clamp is counted and logged (throttled).
+
+``/diagnostics`` (steady-clock period ``diagnostics_period_s``, and after an update in which a
+command was refused): counters (``updates``, ``plans_published``, ``commands``, ``rejected``
+and one per kind, ``clamped_updates``, ``stale_stops``, ``missed_ticks``,
+``optimized_plans_used``, ``planner_errors``), the last command received and the command
+used, ``stale``, ``executed_plan`` (optimized / own). WARN while the newest command was
+refused, the newest update clamped, or the command is stale after having been received.
+
+Parameters: the robot's file (``--ros-args --params-file config/robots/jvrc1.yaml``) and the
+node's own (:data:`NODE_PARAMETERS`), all read-only; a bad value ends the process with one
+line naming the key and exit code 1. Ctrl-C or SIGTERM: exit code 0.
+"""
+
+from __future__ import annotations
+
+import sys
+from dataclasses import dataclass
+
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from geometry_msgs.msg import Twist
+from rcl_interfaces.msg import ParameterDescriptor
+from rclpy.clock import Clock, ClockType
+from rclpy.exceptions import ParameterException
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+from trajectory_msgs.msg import JointTrajectory
+
+from closedloop_walking.core.config import ConfigError, RobotConfig
+from closedloop_walking.core.errors import InvalidInputError
+from closedloop_walking.core.footstep_planner import (
+    DEFAULT_START_DELAY_S,
+    FootstepPlanner,
+    PlannerOutput,
+    VelocityCommand,
+    pose_from_frame,
+)
+from closedloop_walking.core.footsteps import Foot, FootstepPlan, SolePose, Stance
+from closedloop_walking.nodes import messages as m
+from closedloop_walking.nodes.command_filter import (
+    REJECTION_KINDS,
+    CommandFilter,
+    CommandLimits,
+    FilteredCommand,
+)
+from closedloop_walking.nodes.process import parameter_source, run_node
+
+NODE_NAME = "footstep_planner_node"
+WARNING_THROTTLE_S = 1.0
+CLAMP_LOG_THROTTLE_S = 5.0
+RAMP_TIME_S = 1.0
+"""Default acceleration limits: each axis's velocity limit reached in this time [s]."""
+
+NODE_PARAMETERS: dict[str, tuple[object, str]] = {
+    "command_timeout_s": (0.5, "sim time without a valid /cmd_vel before stopping [s]"),
+    "max_linear_accel_mps2": (0.0, "largest change of v_x, v_y per second [m/s^2]; 0: limit/s"),
+    "max_angular_accel_radps2": (0.0, "largest change of w_z per second [rad/s^2]; 0: limit/s"),
+    "absurd_command_ratio": (10.0, "commands beyond this multiple of the limits are refused"),
+    "deadband_mps": (0.002, "ramped v_x, v_y below this are sent as 0 [m/s]"),
+    "deadband_radps": (0.005, "ramped w_z below this is sent as 0 [rad/s]"),
+    "step_in_place": (False, "a zero command keeps stepping in place (a stale one stops)"),
+    "start_delay_s": (DEFAULT_START_DELAY_S, "standing time before the first step [s]"),
+    "initial_x_m": (0.0, "initial stance: x of the soles' midpoint in world [m]"),
+    "initial_y_m": (0.0, "initial stance: y of the soles' midpoint in world [m]"),
+    "initial_yaw_rad": (0.0, "initial stance: heading in world [rad]"),
+    "optimized_plan_timeout_s": (0.25, "older /footsteps/optimized plans are not used [s]"),
+    "diagnostics_period_s": (1.0, "steady-clock period of /diagnostics [s]"),
+}
+"""The node's own parameters: name → (default, description); the rest is the robot file."""
+COUNTERS = (
+    "updates",
+    "plans_published",
+    "commands",
+    "rejected",
+    *REJECTION_KINDS,
+    "clamped_updates",
+    "stale_stops",
+    "missed_ticks",
+    "optimized_plans_used",
+    "planner_errors",
+)
+
+
+@dataclass(frozen=True)
+class PlannerNodeSettings:
+    """The node's own parameters, validated (see :data:`NODE_PARAMETERS`)."""
+
+    limits: CommandLimits
+    start_delay_s: float
+    initial_stance: Stance
+    optimized_plan_timeout_s: float
+    diagnostics_period_s: float
+
+
+def _value(name: str, values: dict[str, object]) -> object:
+    """The parameter ``name`` with the type of its default (an integer is taken as a float)."""
+    default, value = NODE_PARAMETERS[name][0], values[name]
+    if isinstance(default, float) and type(value) is int:
+        return float(value)
+    if type(value) is not type(default):
+        raise ConfigError(name, f"expected a {type(default).__name__}, got {value!r}")
+    return value
+
+
+def settings_from_parameters(values: dict[str, object], robot: RobotConfig) -> PlannerNodeSettings:
+    """:class:`PlannerNodeSettings` of the node's parameter values; ConfigError naming the key."""
+    v = {name: _value(name, values) for name in NODE_PARAMETERS}
+    finite = ("initial_x_m", "initial_y_m", "initial_yaw_rad")
+    for name, value in v.items():
+        if isinstance(value, float) and not abs(value) < float("inf"):
+            raise ConfigError(name, f"must be finite, got {value}")
+        if isinstance(value, float) and name not in finite and value < 0.0:
+            raise ConfigError(name, f"must be >= 0, got {value}")
+    for name in ("command_timeout_s", "optimized_plan_timeout_s", "diagnostics_period_s"):
+        if v[name] == 0.0:
+            raise ConfigError(name, "must be > 0, got 0")
+    if not v["absurd_command_ratio"] >= 1.0:
+        raise ConfigError("absurd_command_ratio", f"must be >= 1, got {v['absurd_command_ratio']}")
+    s = robot.steps
+    linear, angular = v["max_linear_accel_mps2"], v["max_angular_accel_radps2"]
+    limits = CommandLimits(
+        accel_mps2=(linear, linear)
+        if linear
+        else (s.max_vx_mps / RAMP_TIME_S, s.max_vy_mps / RAMP_TIME_S),
+        accel_radps2=angular or s.max_wz_radps / RAMP_TIME_S,
+        timeout_s=v["command_timeout_s"],
+        absurd_ratio=v["absurd_command_ratio"],
+        deadband_mps=v["deadband_mps"],
+        deadband_radps=v["deadband_radps"],
+        step_in_place=v["step_in_place"],
+    )
+    return PlannerNodeSettings(
+        limits=limits,
+        start_delay_s=v["start_delay_s"],
+        initial_stance=initial_stance(
+            SolePose(v["initial_x_m"], v["initial_y_m"], v["initial_yaw_rad"]),
+            s.lateral_offset_m,
+        ),
+        optimized_plan_timeout_s=v["optimized_plan_timeout_s"],
+        diagnostics_period_s=v["diagnostics_period_s"],
+    )
+
+
+def initial_stance(midpoint: SolePose, lateral_offset_m: float) -> Stance:
+    """Both soles ``lateral_offset_m / 2`` left and right of ``midpoint``, with its yaw."""
+    half = 0.5 * lateral_offset_m
+    return Stance(
+        left=pose_from_frame(midpoint, 0.0, half, 0.0),
+        right=pose_from_frame(midpoint, 0.0, -half, 0.0),
+    )
+
+
+def _command_values(prefix: str, command: VelocityCommand | None) -> list[tuple[str, str]]:
+    if command is None:
+        return [(f"{prefix}", "none")]
+    return [
+        (f"{prefix}_vx_mps", repr(command.vx_mps)),
+        (f"{prefix}_vy_mps", repr(command.vy_mps)),
+        (f"{prefix}_wz_radps", repr(command.wz_radps)),
+    ]
+
+
+class FootstepPlannerNode(Node):
+    """``footstep_planner_node``: the reference footsteps for the velocity command.
+
+    ``source_name``: where the parameters come from, for the errors; ``kwargs``: for rclpy.
+    """
+
+    def __init__(self, source_name: str = "", **kwargs) -> None:
+        super().__init__(NODE_NAME, automatically_declare_parameters_from_overrides=True, **kwargs)
+        source_name = source_name or self.get_fully_qualified_name()
+        try:
+            self.robot, self.settings = self._read_parameters(source_name)
+        except ConfigError:
+            self.destroy_node()
+            raise
+        r, s = self.robot, self.settings
+        self.dt_ns = m.nanoseconds_from_seconds(r.mpc.dt_s)
+        self.planner = FootstepPlanner(r.steps, r.mpc.preview_horizon_s, s.start_delay_s)
+        self.filter = CommandFilter(s.limits, r.steps, self.planner.limit)
+        self.plan = FootstepPlan.standing(s.initial_stance)
+        self.optimized: tuple[int, FootstepPlan] | None = None
+        self.last_tick_ns: int | None = None
+        self.last_received: VelocityCommand | None = None
+        self.last_used: FilteredCommand | None = None
+        self.executed_source = "own"
+        self.counters = dict.fromkeys(COUNTERS, 0)
+        self.last_problem = ""
+        self._refused_now = False
+        self._clamped_now = False
+        self._was_stale = True
+        self._reported_rejections = 0
+
+        self.plan_pub = self.create_publisher(JointTrajectory, m.FOOTSTEPS_TOPIC, m.PLAN_QOS)
+        self.diagnostics_pub = self.create_publisher(
+            DiagnosticArray, m.DIAGNOSTICS_TOPIC, m.OUTPUT_QOS
+        )
+        self.create_subscription(Twist, m.CMD_VEL_TOPIC, self._on_cmd_vel, m.CMD_VEL_QOS)
+        self.create_subscription(
+            JointTrajectory, m.OPTIMIZED_FOOTSTEPS_TOPIC, self._on_optimized, m.PLAN_QOS
+        )
+        self.create_timer(r.mpc.dt_s, self._on_tick)  # the node's clock: sim time
+        steady = Clock(clock_type=ClockType.STEADY_TIME)
+        self.create_timer(s.diagnostics_period_s, self._publish_diagnostics, clock=steady)
+        sim = "sim time" if self.get_parameter("use_sim_time").value else "system time"
+        self.get_logger().info(
+            f"footstep planner for {r.name} ready: a plan every {r.mpc.dt_s:g} s ({sim}) on "
+            f"{m.FOOTSTEPS_TOPIC} from {m.CMD_VEL_TOPIC} (timeout {s.limits.timeout_s:g} s)"
+        )
+
+    # ------------------------------------------------------------------ parameters
+    def _read_parameters(self, source_name: str) -> tuple[RobotConfig, PlannerNodeSettings]:
+        """The robot configuration and the node's settings; every parameter becomes read-only."""
+        if "use_sim_time" not in self._parameter_overrides:  # not given: sim time by default
+            self.set_parameters([Parameter("use_sim_time", value=True)])
+        for name, (default, _) in NODE_PARAMETERS.items():
+            if not self.has_parameter(name):
+                self.declare_parameter(name, default)
+        flat = {name: p.value for name, p in self.get_parameters_by_prefix("").items()}
+        robot = m.robot_config_from_parameters(flat, source_name, NODE_PARAMETERS)
+        try:
+            settings = settings_from_parameters(flat, robot)
+        except ConfigError as error:
+            raise error.in_file(source_name) from None
+        for name, parameter in self.get_parameters_by_prefix("").items():
+            if name in m.NODE_PARAMETERS or name.startswith("qos_overrides."):
+                continue  # rclpy's own
+            description = NODE_PARAMETERS.get(name, ("", "robot configuration, read at start"))[1]
+            descriptor = ParameterDescriptor(
+                description=description, type=parameter.type_.value, read_only=True
+            )
+            self.set_descriptor(name, descriptor)
+        return robot, settings
+
+    # ------------------------------------------------------------------ callbacks
+    def _on_cmd_vel(self, msg: Twist) -> None:
+        """Check and store the command (O(1)); the plan is the timer's."""
+        self.counters["commands"] += 1
+        command = m.velocity_command_from_twist(msg)
+        self.last_received = command
+        refused = self.filter.receive(command, self.get_clock().now().nanoseconds)
+        self._refused_now = refused is not None
+        if refused is None:
+            return
+        kind, reason = refused
+        self.counters["rejected"] += 1
+        self.counters[kind] += 1
+        self.last_problem = f"{kind}: {reason}"
+        self.get_logger().warning(
+            f"refusing {m.CMD_VEL_TOPIC}: {reason}; keeping the last valid command",
+            throttle_duration_sec=WARNING_THROTTLE_S,
+        )
+
+    def _on_optimized(self, msg: JointTrajectory) -> None:
+        try:
+            self.optimized = (m.time_from_msg(msg.header.stamp), m.plan_from_msg(msg))
+        except m.MessageError as error:
+            self.get_logger().warning(
+                f"ignoring {m.OPTIMIZED_FOOTSTEPS_TOPIC}: {error}",
+                throttle_duration_sec=WARNING_THROTTLE_S,
+            )
+
+    def _on_tick(self) -> None:
+        """One planner update at the grid time t_k <= now, published stamped t_k."""
+        t_ns = self.get_clock().now().nanoseconds // self.dt_ns * self.dt_ns
+        last = self.last_tick_ns
+        if last is not None and t_ns == last:
+            return
+        if last is not None and t_ns < last:
+            self.get_logger().warning(
+                f"time went back from {last / 1e9:.3f} s to {t_ns / 1e9:.3f} s: starting "
+                "again, standing on the initial stance"
+            )
+            self.plan = FootstepPlan.standing(self.settings.initial_stance)
+            self.optimized, last = None, None
+        elif last is not None:
+            self.counters["missed_ticks"] += (t_ns - last) // self.dt_ns - 1
+        elapsed_s = self.robot.mpc.dt_s if last is None else (t_ns - last) / 1e9
+        self.last_tick_ns = t_ns
+        filtered = self.filter.update(t_ns, elapsed_s)
+        output = self._update(t_ns, filtered.command)
+        self.counters["updates"] += 1
+        self._report(t_ns, filtered, output)
+        self.plan = output.plan
+        self.plan_pub.publish(m.plan_to_msg(output.plan, t_ns))
+        self.counters["plans_published"] += 1
+        if self.counters["rejected"] != self._reported_rejections:
+            self._reported_rejections = self.counters["rejected"]
+            self._publish_diagnostics()
+
+    # ------------------------------------------------------------------ planning
+    def _executed_plan(self, t_ns: int) -> FootstepPlan | None:
+        """The newest optimized plan if it is recent (not after t_k), else None."""
+        if self.optimized is None:
+            return None
+        stamp_ns, plan = self.optimized
+        timeout_ns = m.nanoseconds_from_seconds(self.settings.optimized_plan_timeout_s)
+        return plan if 0 <= t_ns - stamp_ns <= timeout_ns else None
+
+    def _update(self, t_ns: int, command: VelocityCommand) -> PlannerOutput:
+        """The planner from the executed plan; from its own last output if that fails."""
+        t_s = m.seconds_from_nanoseconds(t_ns)
+        optimized = self._executed_plan(t_ns)
+        if optimized is not None:
+            try:
+                output = self.planner.update(t_s, optimized, command)
+            except InvalidInputError as error:
+                self._planner_error(f"on the optimized plan: {error}; using the node's own")
+            else:
+                self.executed_source = "optimized"
+                self.counters["optimized_plans_used"] += 1
+                return output
+        self.executed_source = "own"
+        try:
+            return self.planner.update(t_s, self.plan, command)
+        except InvalidInputError as error:  # a clock jump past the plan's end
+            self._planner_error(f"{error}; standing on the last two contacts")
+            self.plan = self._restart_plan()
+            return self.planner.update(t_s, self.plan, VelocityCommand())
+
+    def _restart_plan(self) -> FootstepPlan:
+        """Standing on the plan's last contact of each foot."""
+        soles = {Foot.LEFT: self.plan.stance.left, Foot.RIGHT: self.plan.stance.right}
+        soles.update({step.foot: step.pose for step in self.plan.steps})
+        return FootstepPlan.standing(Stance(left=soles[Foot.LEFT], right=soles[Foot.RIGHT]))
+
+    def _planner_error(self, reason: str) -> None:
+        self.counters["planner_errors"] += 1
+        self.last_problem = f"planner: {reason}"
+        self.get_logger().error(
+            f"footstep planner update failed {reason}", throttle_duration_sec=WARNING_THROTTLE_S
+        )
+
+    def _report(self, t_ns: int, filtered: FilteredCommand, output: PlannerOutput) -> None:
+        """Count and log (throttled) clamps and the start and end of a stale command."""
+        self.last_used = filtered
+        reasons = filtered.clamps + (output.reasons if output.clamped else ())
+        self._clamped_now = bool(reasons)
+        if reasons:
+            self.counters["clamped_updates"] += 1
+            self.last_problem = "clamped: " + "; ".join(reasons)
+            self.get_logger().warning(
+                f"{m.CMD_VEL_TOPIC} clamped to the robot's limits: {'; '.join(reasons)}",
+                throttle_duration_sec=CLAMP_LOG_THROTTLE_S,
+            )
+        if filtered.stale and not self._was_stale:
+            self.counters["stale_stops"] += 1
+            self.last_problem = (
+                f"no valid {m.CMD_VEL_TOPIC} for {self.settings.limits.timeout_s:g} s"
+            )
+            self.get_logger().warning(
+                f"no valid {m.CMD_VEL_TOPIC} for {self.settings.limits.timeout_s:g} s at "
+                f"t = {t_ns / 1e9:.3f} s: ramping to zero, the robot stops standing"
+            )
+        elif self._was_stale and not filtered.stale:
+            self.get_logger().info(f"following {m.CMD_VEL_TOPIC} from t = {t_ns / 1e9:.3f} s")
+        self._was_stale = filtered.stale
+
+    # ------------------------------------------------------------------ diagnostics
+    def _publish_diagnostics(self) -> None:
+        stale_warning = self._was_stale and self.filter.accepted is not None
+        warn = self._refused_now or self._clamped_now or stale_warning
+        used = self.last_used
+        values = [
+            *self.counters.items(),
+            ("stale", self._was_stale),
+            ("executed_plan", self.executed_source),
+            ("standing", self.plan.is_standing_plan),
+            *_command_values("received", self.last_received),
+            *_command_values("used", used.command if used is not None else None),
+            ("last_problem", self.last_problem),
+        ]
+        status = DiagnosticStatus(
+            level=DiagnosticStatus.WARN if warn else DiagnosticStatus.OK,
+            name=f"{NODE_NAME}: velocity-command footstep planner",
+            message=self.last_problem if warn else "ok",
+            hardware_id=self.robot.name,
+            values=[KeyValue(key=key, value=str(value)) for key, value in values],
+        )
+        array = DiagnosticArray(status=[status])
+        array.header.stamp = self.get_clock().now().to_msg()
+        self.diagnostics_pub.publish(array)
+
+
+def main(args: list[str] | None = None) -> int:
+    """Entry point of ``footstep_planner_node``: 0 after Ctrl-C or SIGTERM, 1 on a bad
+    parameter file or value."""
+    source_name = parameter_source(NODE_NAME, args)
+    if source_name is None:
+        return 1
+    return run_node(
+        lambda: FootstepPlannerNode(source_name=source_name), NODE_NAME,
+        (ConfigError, ParameterException), args,
+    )  # fmt: skip
+
+
+if __name__ == "__main__":
+    sys.exit(main())
