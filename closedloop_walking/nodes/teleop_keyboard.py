@@ -52,6 +52,8 @@ MOVES = {
     "e": (0, 0, -1),
 }
 """Key → change of (v_x, v_y, ω_z) in steps."""
+ESCAPE_WAIT_S = 0.01
+"""How long the rest of an escape sequence may take to follow its ESC [s]."""
 HELP = "w/s forward/back, a/d left/right, q/e turn, space stop, x quit"
 
 
@@ -85,8 +87,8 @@ class KeyState:
 
 
 def apply_key(state: KeyState, key: str, steps: TeleopSteps) -> KeyState | None:
-    """The state after ``key`` (None: quit). Unknown keys change nothing; a component at
-    its bound stays there."""
+    """The state after ``key`` (one character or escape sequence; None: quit). Unknown keys
+    change nothing; a component at its bound stays there."""
     if key in QUIT_KEYS or key.lower() in QUIT_KEYS:
         return None
     if key == STOP_KEY:
@@ -143,12 +145,28 @@ class _Terminal:
         termios.tcsetattr(self.fd, termios.TCSADRAIN, self.saved)
 
     def read_key(self, timeout_s: float) -> str | None:
-        """One character, or None after ``timeout_s`` [s]."""
-        ready, _, _ = select.select([self.fd], [], [], max(timeout_s, 0.0))
-        if not ready:
+        """One key, or None after ``timeout_s`` [s]: a character, or a whole escape
+        sequence (an arrow is ``ESC [ A``: read as one key, it cannot pass for an ``A``)."""
+        if not select.select([self.fd], [], [], max(timeout_s, 0.0))[0]:
             return None
         data = os.read(self.fd, 1)
-        return data.decode("latin-1") if data else "\x04"  # end of file: quit
+        if not data:
+            return "\x04"  # end of file: quit
+        if data == b"\x1b":
+            data += self._escape_sequence_rest()
+        return data.decode("latin-1")
+
+    def _escape_sequence_rest(self) -> bytes:
+        """After an ESC: ``[`` or ``O``, parameters, up to the final byte (0x40-0x7E); or one
+        character (Alt+key); or nothing (the Esc key alone)."""
+        rest = b""
+        while select.select([self.fd], [], [], ESCAPE_WAIT_S)[0]:
+            rest += os.read(self.fd, 1)
+            if len(rest) == 1 and rest not in (b"[", b"O"):
+                break
+            if len(rest) > 1 and 0x40 <= rest[-1] <= 0x7E:
+                break
+        return rest
 
 
 def _show(text: str) -> None:
