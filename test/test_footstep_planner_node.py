@@ -90,6 +90,15 @@ def test_default_settings_reach_each_velocity_limit_in_one_second():
     assert (left.x_m, left.y_m, right.y_m) == (0.0, STEPS.lateral_offset_m / 2, -0.095)
 
 
+def test_the_initial_stance_is_beside_its_midpoint_at_its_heading():
+    values = {**DEFAULTS, "initial_x_m": 1.0, "initial_y_m": -2.0, "initial_yaw_rad": math.pi / 2}
+    stance = fpn.settings_from_parameters({**values, "initial_separation_m": 0.192}, ROBOT)
+    left, right = stance.initial_stance.left, stance.initial_stance.right
+    assert (left.x_m, left.y_m) == pytest.approx((1.0 - 0.096, -2.0), abs=1e-15)  # y is left
+    assert (right.x_m, right.y_m) == pytest.approx((1.0 + 0.096, -2.0), abs=1e-15)
+    assert left.yaw_rad == right.yaw_rad == pytest.approx(math.pi / 2, abs=1e-15)
+
+
 def test_a_command_step_becomes_a_ramp_at_the_acceleration_limit():
     f = make_filter(deadband_mps=0.0, deadband_radps=0.0)
     f.receive(VelocityCommand(0.2, -0.05, 0.3), 0)
@@ -392,6 +401,7 @@ def test_a_flood_of_commands_does_not_change_the_plan_rate(launch, harness):
         SIM_START_NS + i * clock_step_ns for i in range(per_phase, 2 * per_phase, grid)
     ]  # 20 plans per sim second in both, every tick of the grid
     report = h.report(lambda d: int(d["commands"]) > 0, "a report after the flood")
+    print(f"flood: the node took {report['commands']} of {flood + 1} commands")
     assert report["missed_ticks"] == "0" and report["rejected"] == "0"
     assert 0 < int(report["commands"]) <= flood + 1
     os.kill(process.process.pid, signal.SIGINT)
@@ -405,6 +415,7 @@ def test_a_flood_of_commands_does_not_change_the_plan_rate(launch, harness):
         ("command_timeout_s:=-1.0", "command_timeout_s: must be >= 0"),
         ("step_in_place:=3", "step_in_place: expected a bool"),
         ("optimized_plan_timeout_s:=0.0", "optimized_plan_timeout_s: must be > 0"),
+        ("initial_x_m:=left", "initial_x_m: expected a float"),
         ("steps.max_vx_mps:=-0.3", "steps.max_vx_mps"),
         ("steps.max_vxx_mps:=0.3", "steps.max_vxx_mps: unknown key"),
     ],

@@ -11,7 +11,9 @@ The executed plan is the newest ``/footsteps/optimized`` (mpc_node's plan with i
 step positions) stamped within ``optimized_plan_timeout_s`` before t_k, else the node's own
 last output (no MPC, or an MPC that stopped answering). The walk starts standing on the
 stance ``initial_x_m``, ``initial_y_m`` (midpoint of the soles in world [m]),
-``initial_yaw_rad``, soles ``steps.lateral_offset_m`` apart.
+``initial_yaw_rad``, soles ``initial_separation_m`` apart (0: ``steps.lateral_offset_m``;
+give the robot's real stance, e.g. 0.192 m for JVRC-1 in half-sitting, so that the first
+double support slides onto the sole where it is).
 
 Commands. ``/cmd_vel`` (geometry_msgs/Twist: linear.x, linear.y [m/s], angular.z [rad/s] in
 the robot's heading frame) from any publisher (best-effort subscription). The callback only
@@ -87,6 +89,10 @@ NODE_PARAMETERS: dict[str, tuple[object, str]] = {
     "initial_x_m": (0.0, "initial stance: x of the soles' midpoint in world [m]"),
     "initial_y_m": (0.0, "initial stance: y of the soles' midpoint in world [m]"),
     "initial_yaw_rad": (0.0, "initial stance: heading in world [rad]"),
+    "initial_separation_m": (
+        0.0,
+        "initial stance: sole centres apart [m]; 0: steps.lateral_offset_m",
+    ),
     "optimized_plan_timeout_s": (0.25, "older /footsteps/optimized plans are not used [s]"),
     "diagnostics_period_s": (1.0, "steady-clock period of /diagnostics [s]"),
 }
@@ -158,7 +164,7 @@ def settings_from_parameters(values: dict[str, object], robot: RobotConfig) -> P
         start_delay_s=v["start_delay_s"],
         initial_stance=initial_stance(
             SolePose(v["initial_x_m"], v["initial_y_m"], v["initial_yaw_rad"]),
-            s.lateral_offset_m,
+            v["initial_separation_m"] or s.lateral_offset_m,
         ),
         optimized_plan_timeout_s=v["optimized_plan_timeout_s"],
         diagnostics_period_s=v["diagnostics_period_s"],
