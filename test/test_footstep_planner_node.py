@@ -41,7 +41,7 @@ from closedloop_walking.core.footstep_planner import (
     VelocityCommand,
     pose_in_frame,
 )
-from closedloop_walking.core.footsteps import FootstepPlan
+from closedloop_walking.core.footsteps import Foot, FootstepPlan
 from closedloop_walking.nodes import footstep_planner_node as fpn
 from closedloop_walking.nodes import messages as m
 from closedloop_walking.nodes.command_filter import CommandFilter, CommandLimits
@@ -433,3 +433,48 @@ def test_a_bad_parameter_exits_with_one_line(parameter, key, dds_env):
     assert process.returncode == 1
     lines = [line for line in (process.stdout + process.stderr).splitlines() if line.strip()]
     assert len(lines) == 1 and key in lines[0] and "jvrc1.yaml" in lines[0], lines
+
+
+# --- the node's tick in this process ----------------------------------------------------------
+
+
+@pytest.fixture
+def node_here(dds_env):
+    """The node in this process (its own context), its clock set by hand, its tick called."""
+    import rclpy
+    from rclpy.context import Context
+
+    context = Context()
+    rclpy.init(args=["--ros-args", "--params-file", str(ROBOT_FILE)], context=context)
+    node = fpn.FootstepPlannerNode(context=context, start_parameter_services=False)
+    published: list = []
+    node.plan_pub.publish = lambda msg: published.append(m.plan_from_msg(msg))
+
+    def tick(t_ns: int):
+        node.get_clock().set_ros_time_override(rclpy.time.Time(nanoseconds=t_ns))
+        node._on_tick()
+        return published[-1]
+
+    yield node, tick
+    node.destroy_node()
+    rclpy.shutdown(context=context)
+
+
+def test_missed_ticks_clock_jumps_and_time_going_back(node_here):
+    node, tick = node_here
+    assert node.get_parameter("use_sim_time").value is True  # the default
+    for k in range(40):
+        node.filter.receive(VelocityCommand(0.2), SIM_START_NS + k * DT_NS)
+        plan = tick(SIM_START_NS + k * DT_NS + 3_000_000)  # off the grid: stamped on it
+    assert not plan.ends_standing and node.counters["missed_ticks"] == 0
+    node.filter.receive(VelocityCommand(0.2), SIM_START_NS + 42 * DT_NS)
+    plan = tick(SIM_START_NS + 43 * DT_NS)  # ticks 40 to 42 missed
+    assert node.counters["missed_ticks"] == 3 and not plan.ends_standing
+    walked = plan
+    plan = tick(SIM_START_NS + 43 * DT_NS + 20 * 10**9)  # past the plan's 10 s preview
+    assert node.counters["planner_errors"] == 1 and plan.is_standing_plan
+    last = {step.foot: step.pose for step in walked.steps}  # its last contact of each foot
+    assert (plan.stance.left, plan.stance.right) == (last[Foot.LEFT], last[Foot.RIGHT])
+    plan = tick(SIM_START_NS)  # the simulation started again
+    assert plan == FootstepPlan.standing(SETTINGS.initial_stance)
+    assert node.filter.accepted is None and node.counters["updates"] == 43

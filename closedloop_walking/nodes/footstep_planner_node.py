@@ -302,6 +302,7 @@ class FootstepPlannerNode(Node):
                 "again, standing on the initial stance"
             )
             self.plan = FootstepPlan.standing(self.settings.initial_stance)
+            self.filter = CommandFilter(self.settings.limits, self.robot.steps, self.planner.limit)
             self.optimized, last = None, None
         elif last is not None:
             self.counters["missed_ticks"] += (t_ns - last) // self.dt_ns - 1
