@@ -47,6 +47,10 @@ OUTPUT_QOS::
 ``/diagnostics`` — diagnostic_msgs/DiagnosticArray, OUTPUT_QOS: one DiagnosticStatus per
 node, its counters as KeyValue strings.
 
+``/cmd_vel`` — geometry_msgs/Twist ⇄ :class:`~closedloop_walking.core.footstep_planner.
+VelocityCommand`, CMD_VEL_QOS (best effort, depth 10): linear.x, linear.y [m/s],
+angular.z [rad/s] in the robot's heading frame; the other components are ignored.
+
 Simulation topics (``sim_bridge_node``), all OUTPUT_QOS, stamped in sim time [ns]; frames:
 ``world`` as above, ``base_link`` the robot's base body (``model.base_body``), ``left_sole`` /
 ``right_sole`` the sole frames (sole centre on the sole surface, x forward, z up out of the
