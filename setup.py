@@ -29,6 +29,7 @@ setup(
             "recorder_node = closedloop_walking.nodes.recorder_node:main",
             "sim_bridge_node = sim_bridge.sim_bridge_node:main",
             "teleop_keyboard = closedloop_walking.nodes.teleop_keyboard:main",
+            "walking_controller_node = closedloop_walking.nodes.walking_controller_node:main",
         ],
     },
 )
