@@ -4,7 +4,8 @@ Subcommands: ``toy`` (Sec. III-A), ``lipm`` (one pendulum walk), ``lipm-sweep`` 
 survived push per scheme), ``feasibility-plot`` (Fig. 6), ``bench`` (component timings),
 ``sim-check`` (a MuJoCo humanoid standing under PD), ``simulate`` (the humanoid closed loop),
 ``identify`` (Sec. VII-A in simulation), ``push-sweep`` (the humanoid's largest survived
-push per scheme), ``demo`` (what ``make run`` runs).
+push per scheme), ``bringup`` (the node graph as processes over DDS), ``demo`` (what ``make
+run`` runs).
 """
 
 from __future__ import annotations
@@ -326,6 +327,46 @@ def cmd_push_sweep(args) -> int:
     return 0
 
 
+# ------------------------------------------------------------------------------ bringup
+def cmd_bringup(args) -> int:
+    """The node graph as separate processes over DDS (closedloop_walking.bringup)."""
+    from closedloop_walking.bringup import BringupSpec, run_bringup, write_summary
+    from closedloop_walking.core.config import robot_config_path
+    from closedloop_walking.core.errors import InvalidInputError
+    from sim_bridge.terrain import Terrain
+
+    params_file = Path(args.robot_config) if args.robot_config else robot_config_path(args.robot)
+    try:
+        terrain = Terrain.parse(args.terrain)
+    except InvalidInputError as error:
+        print(f"closedloop-walking bringup: {error}", file=sys.stderr)
+        return 2
+    record = Path(args.record).resolve() if args.record else None
+    if record is not None and record.exists():
+        print(f"closedloop-walking bringup: {record} exists", file=sys.stderr)
+        return 2
+    spec = BringupSpec(
+        robot=load_robot_config(str(params_file)), params_file=params_file.resolve(),
+        duration_s=args.duration, vx_mps=args.vx, vy_mps=args.vy, wz_radps=args.wz,
+        stop_s=args.stop, terrain=terrain, seed=args.seed, scheme=args.scheme,
+        adapt=args.adapt, recovery=args.recovery, force_distribution=args.force_distribution,
+        step_in_place=args.step_in_place, robot_file=args.robot_file, record=record,
+    )  # fmt: skip
+    code, summary = run_bringup(spec)
+    out = Path(args.out) if args.out else record
+    if out is not None:
+        print(f"wrote {write_summary(summary, out)}")
+    print(json.dumps({k: summary.get(k) for k in _BRINGUP_LINE}, default=float))
+    for death in summary["died"]:
+        print(f"closedloop-walking bringup: {death['node']} died (exit code "
+              f"{death['exit_code']})", file=sys.stderr)  # fmt: skip
+    return code
+
+
+_BRINGUP_LINE = ("robot", "fell", "duration_s", "distance_m", "final_base_xy", "final_error_m",
+                 "max_base_tilt_deg", "real_time_factor")  # fmt: skip
+
+
 # --------------------------------------------------------------------------------- demo
 def cmd_demo(args) -> int:
     """The toy example of Sec. III-A, the scheme comparison of Sec. VI-B, JVRC-1 walking."""
@@ -517,6 +558,30 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--max-impulse", type=float, default=60.0, help="upper bound [N s]")
     p.add_argument("--out", required=True)
     p.set_defaults(func=cmd_push_sweep)
+
+    p = sub.add_parser("bringup", help="the node graph as separate processes over DDS")
+    _add_robot(p)
+    _add_robot_file(p)
+    p.add_argument("--scheme", choices=SCHEMES, default="closed-loop")
+    p.add_argument("--vx", type=float, default=0.2, help="forward velocity command [m/s]")
+    p.add_argument("--vy", type=float, default=0.0, help="lateral velocity command [m/s]")
+    p.add_argument("--wz", type=float, default=0.0, help="yaw rate command [rad/s]")
+    p.add_argument("--duration", type=float, default=10.0, help="run length, sim time [s]")
+    p.add_argument("--stop", type=float, help="command zero from this time [s] (default: 3 s "
+                   "before the end)")  # fmt: skip
+    p.add_argument("--terrain", default="flat",
+                   help="flat, uneven[:H_m], slope[:DEG] or soft[:K[,B]]")  # fmt: skip
+    p.add_argument("--seed", type=int, default=0, help="terrain seed")
+    p.add_argument("--step-in-place", action="store_true",
+                   help="keep stepping while the command holds, even at zero velocity")  # fmt: skip
+    for name, text in (("adapt", "step adaptation (Sec. IV)"),
+                       ("recovery", "standing step recovery (Sec. IV-E)"),
+                       ("force-distribution", "force distribution (Sec. V-A)")):  # fmt: skip
+        p.add_argument(f"--{name}", action=argparse.BooleanOptionalAction, default=True,
+                       help=text)  # fmt: skip
+    p.add_argument("--record", help="record an MCAP bag into this directory (must not exist)")
+    p.add_argument("--out", help="directory of summary.json (default: the bag directory)")
+    p.set_defaults(func=cmd_bringup)
 
     p = sub.add_parser(
         "demo", help="what `make run` runs: toy example, pendulum comparison, JVRC-1 walking"

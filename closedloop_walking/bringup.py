@@ -1,0 +1,471 @@
+"""``closedloop-walking bringup``: the node graph as separate processes, one robot walking.
+
+Starts, each as its own process with the robot's YAML (``--ros-args --params-file``) and
+``use_sim_time``: ``recorder_node`` (with ``--record DIR``), ``walking_controller_node`` and,
+once the controller is up and has matched this process's ``/cmd_vel``, ``sim_bridge_node``
+in lockstep (the controller sets the pace: a slow machine gives a slower run, not another
+one). This process is an rclpy node too: it publishes the velocity command on ``/cmd_vel``
+and watches ``/clock``, ``/ground_truth/odom`` and ``/diagnostics``. The children's output
+is streamed line by line, prefixed with their names. The ROS domain is ``ROS_DOMAIN_ID`` if
+set, else one derived from this process's id (so two bringups do not see each other).
+
+**The command** (what :class:`~closedloop_walking.humanoid.simulate.SimulationSpec` runs in
+process): ``(vx, vy, wz)`` from the start, zero from ``stop_s`` (default 3 s before the end).
+It is published on a wall-clock timer before the simulation starts and on every ``/clock``
+tick after. The planner reads the command at its updates only, every Δt (``mpc.dt_s``) of
+sim time from the first tick; so that the update at ``stop_s`` sees the zero whatever the
+DDS latency, the zero goes out Δt/2 of sim time before ``stop_s`` (:func:`command_at`).
+
+**The end**: at ``duration_s`` of sim time (``/clock``), on Ctrl-C or SIGTERM, or when a
+child exits by itself. Every child still running gets SIGINT (the recorder finalizes its
+bag), is waited for ``STOP_TIMEOUT_S``, then SIGKILLed; ``fastdds shm clean`` removes the
+shared-memory files of killed processes. Exit code 0; 1 if a child died before the end
+(named on stderr and in the summary) or failed to start; 130 after Ctrl-C.
+
+**The summary** (``summary.json``, keys as in-process ``simulate`` where they exist): from
+the ground-truth odometry this process received — distance, final base position at the
+last tick ≤ ``duration_s``, the commanded final position, the maximum tilt and the fall rule
+of :mod:`~closedloop_walking.humanoid.simulate` —, the nodes' last diagnostics, the
+real-time factor (sim time over wall time from the first tick), the children's exit codes
+and, when recording, the bag's per-topic message counts.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import math
+import os
+import signal
+import subprocess
+import sys
+import threading
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from closedloop_walking.core.config import RobotConfig
+from closedloop_walking.core.footstep_planner import VelocityCommand
+from closedloop_walking.humanoid.simulate import (
+    FALL_HEIGHT_RATIO,
+    FALL_TILT_DEG,
+    SimulationSpec,
+    commanded_final_xy,
+)
+from sim_bridge.terrain import Terrain
+
+STOP_TIMEOUT_S = 10.0
+"""Wall time a child gets to exit after SIGINT before SIGKILL [s]."""
+START_TIMEOUT_S = 120.0
+"""Wall time a child gets to say it is ready [s]."""
+WALL_COMMAND_PERIOD_S = 0.05
+"""Period of /cmd_vel before the first /clock [s] (wall time)."""
+READY_MARKERS = {
+    "recorder_node": "recording",
+    "walking_controller_node": "ready",
+    "sim_bridge_node": "ready",
+}
+"""A line of the child's log that says it is up."""
+
+
+@dataclass(frozen=True)
+class BringupSpec:
+    """What to run; ``params_file``: the robot's YAML (given to every node)."""
+
+    robot: RobotConfig
+    params_file: Path
+    duration_s: float = 10.0
+    vx_mps: float = 0.0
+    vy_mps: float = 0.0
+    wz_radps: float = 0.0
+    stop_s: float | None = None
+    terrain: Terrain = field(default_factory=Terrain)
+    seed: int = 0
+    scheme: str = "closed-loop"
+    adapt: bool = True
+    recovery: bool = True
+    force_distribution: bool = True
+    step_in_place: bool = False
+    robot_file: str | None = None
+    record: Path | None = None
+
+    def simulation_spec(self) -> SimulationSpec:
+        """The in-process spec of the same scenario (for its commanded path, comparisons)."""
+        return SimulationSpec(
+            robot=self.robot, scheme=self.scheme, vx_mps=self.vx_mps, vy_mps=self.vy_mps,
+            wz_radps=self.wz_radps, duration_s=self.duration_s, stop_s=self.stop_s,
+            terrain=self.terrain, seed=self.seed, robot_file=self.robot_file,
+            step_in_place=self.step_in_place,
+        )  # fmt: skip
+
+
+def command_at(spec: BringupSpec, t_s: float) -> VelocityCommand:
+    """The command to publish at sim time ``t_s``: the spec's, zero Δt/2 before its end."""
+    lead_s = 0.5 * spec.robot.mpc.dt_s
+    return spec.simulation_spec().command_at(t_s + lead_s)
+
+
+# --- child processes --------------------------------------------------------------------------
+
+
+def node_executable(name: str, module: str) -> list[str]:
+    """The console script next to this interpreter (an install), else ``python -m``."""
+    script = Path(sys.executable).with_name(name)
+    return [str(script)] if script.exists() else [sys.executable, "-m", module]
+
+
+def _bool(value: bool) -> str:
+    return "true" if value else "false"
+
+
+def node_commands(spec: BringupSpec) -> dict[str, list[str]]:
+    """The command line of each child, in start order."""
+    common = ["--ros-args", "--params-file", str(spec.params_file), "-p", "use_sim_time:=true"]
+    controller = {
+        "scheme": spec.scheme, "adapt": _bool(spec.adapt), "recovery": _bool(spec.recovery),
+        "force_distribution": _bool(spec.force_distribution),
+        "step_in_place": _bool(spec.step_in_place), "robot_file": spec.robot_file or "''",
+    }  # fmt: skip
+    bridge = {f"terrain.{f.name}": repr(getattr(spec.terrain, f.name))
+              for f in dataclasses.fields(Terrain)}  # fmt: skip
+    bridge |= {"terrain.kind": spec.terrain.kind, "seed": str(spec.seed), "lockstep": "true"}
+    bridge["robot_file"] = spec.robot_file or "''"
+
+    def params(values: dict[str, str]) -> list[str]:
+        return [a for key, value in values.items() for a in ("-p", f"{key}:={value}")]
+
+    commands = {}
+    if spec.record is not None:
+        recorder = node_executable("recorder_node", "closedloop_walking.nodes.recorder_node")
+        commands["recorder_node"] = [
+            *recorder, "--ros-args", "-p", "use_sim_time:=true", "-p", f"output:={spec.record}",
+        ]  # fmt: skip
+    commands["walking_controller_node"] = [
+        *node_executable(
+            "walking_controller_node", "closedloop_walking.nodes.walking_controller_node"
+        ),
+        *common,
+        *params(controller),
+    ]
+    commands["sim_bridge_node"] = [
+        *node_executable("sim_bridge_node", "sim_bridge.sim_bridge_node"),
+        *common,
+        *params(bridge),
+    ]
+    return commands
+
+
+class Child:
+    """A node process whose output is streamed with a ``[name]`` prefix."""
+
+    def __init__(self, name: str, command: list[str], env: dict[str, str], out=None):
+        self.name = name
+        self.stopping = False
+        self.ready = threading.Event()
+        self._out = out or sys.stderr
+        self.process = subprocess.Popen(
+            command, env=env, stdin=subprocess.DEVNULL, stdout=subprocess.PIPE,
+            stderr=subprocess.STDOUT, start_new_session=True, text=True, errors="replace",
+        )  # fmt: skip
+        self._thread = threading.Thread(target=self._stream, daemon=True)
+        self._thread.start()
+
+    def _stream(self) -> None:
+        marker = READY_MARKERS.get(self.name, "")
+        for line in self.process.stdout:
+            print(f"[{self.name}] {line.rstrip()}", file=self._out, flush=True)
+            if marker and marker in line:
+                self.ready.set()
+
+    def exited_early(self) -> bool:
+        return not self.stopping and self.process.poll() is not None
+
+    def interrupt(self) -> None:
+        self.stopping = True
+        if self.process.poll() is None:
+            os.kill(self.process.pid, signal.SIGINT)
+
+    def finish(self, deadline: float) -> int:
+        """Wait until ``deadline`` (monotonic), then SIGKILL; the exit code."""
+        try:
+            self.process.wait(timeout=max(deadline - time.monotonic(), 0.0))
+        except subprocess.TimeoutExpired:
+            print(f"[bringup] {self.name} did not stop: SIGKILL", file=self._out, flush=True)
+            os.kill(self.process.pid, signal.SIGKILL)
+            self.process.wait()
+        self._thread.join(timeout=2.0)
+        return self.process.returncode
+
+
+def clean_shared_memory() -> None:
+    """``fastdds shm clean`` (shipped with the Fast DDS wheel), if it is there."""
+    tool = Path(sys.executable).with_name("fastdds")
+    if tool.exists():
+        subprocess.run([str(tool), "shm", "clean"], capture_output=True, timeout=30, check=False)
+
+
+def ros_environment() -> dict[str, str]:
+    """This environment with a ROS domain of this run unless ``ROS_DOMAIN_ID`` is set."""
+    env = dict(os.environ)
+    env.setdefault("ROS_DOMAIN_ID", str(100 + os.getpid() % 100))
+    return env
+
+
+# --- this process's node ----------------------------------------------------------------------
+
+
+class Observer:
+    """The rclpy node of the bringup process (own context): publishes ``/cmd_vel``, watches
+    ``/clock``, ``/ground_truth/odom`` and ``/diagnostics``."""
+
+    def __init__(self, spec: BringupSpec, domain_id: int):
+        import rclpy
+        from diagnostic_msgs.msg import DiagnosticArray
+        from geometry_msgs.msg import Twist
+        from nav_msgs.msg import Odometry
+        from rclpy.context import Context
+        from rclpy.executors import SingleThreadedExecutor
+        from rclpy.node import Node
+        from rosgraph_msgs.msg import Clock
+
+        from closedloop_walking.nodes import messages as m
+
+        self.spec, self._m = spec, m
+        self.context = Context()
+        rclpy.init(args=[], context=self.context, domain_id=domain_id)
+        self.node = Node("bringup", context=self.context, start_parameter_services=False)
+        self.executor = SingleThreadedExecutor(context=self.context)
+        self.executor.add_node(self.node)
+        qos = m.OUTPUT_QOS
+        self.cmd_pub = self.node.create_publisher(Twist, m.CMD_VEL_TOPIC, qos)
+        self.node.create_subscription(Clock, m.CLOCK_TOPIC, self._on_clock, qos)
+        self.node.create_subscription(Odometry, m.ODOM_TOPIC, self._on_odom, qos)
+        self.node.create_subscription(DiagnosticArray, m.DIAGNOSTICS_TOPIC, self._on_diag, qos)
+        self.node.create_timer(WALL_COMMAND_PERIOD_S, self._publish_command)
+        self.duration_ns = m.nanoseconds_from_seconds(spec.duration_s)
+        self.clock_ns: int | None = None
+        self.first_clock: tuple[int, float] | None = None  # (sim [ns], wall [s])
+        self.end_wall_s: float | None = None
+        self.start_base = None
+        self.final: tuple[int, object] | None = None  # (stamp, BaseState) at <= duration
+        self.max_tilt_deg = 0.0
+        self.fell_at_s: float | None = None
+        self.diagnostics: dict[str, dict[str, str]] = {}
+
+    def spin(self, seconds: float) -> None:
+        self.executor.spin_once(timeout_sec=seconds)
+
+    def _publish_command(self) -> None:
+        t_s = 0.0 if self.clock_ns is None else self.clock_ns / 1e9
+        self.cmd_pub.publish(self._m.velocity_command_to_twist(command_at(self.spec, t_s)))
+
+    def _on_clock(self, msg) -> None:
+        self.clock_ns = self._m.clock_from_msg(msg)
+        if self.first_clock is None:
+            self.first_clock = (self.clock_ns, time.monotonic())
+        if self.end_wall_s is None and self.clock_ns >= self.duration_ns:
+            self.end_wall_s = time.monotonic()
+        self._publish_command()
+
+    def _on_odom(self, msg) -> None:
+        stamp_ns, base = self._m.odometry_from_msg(msg)
+        if self.start_base is None:
+            self.start_base = base
+        if stamp_ns > self.duration_ns or self.fell_at_s is not None:
+            return
+        self.final = (stamp_ns, base)
+        tilt = _tilt_deg(self._m.rotation_from_wxyz(base.quat_wxyz))
+        self.max_tilt_deg = max(self.max_tilt_deg, tilt)
+        low = base.position_m[2] < FALL_HEIGHT_RATIO * self.start_base.position_m[2]
+        if low or tilt > FALL_TILT_DEG:
+            self.fell_at_s = stamp_ns / 1e9
+
+    def _on_diag(self, msg) -> None:
+        for status in msg.status:
+            self.diagnostics[status.name] = {kv.key: kv.value for kv in status.values}
+
+    def done(self) -> bool:
+        """The tick at ``duration_s`` was observed (or the robot fell)."""
+        reached = self.final is not None and self.final[0] >= self.duration_ns
+        return reached or self.fell_at_s is not None
+
+    def close(self) -> None:
+        import rclpy
+
+        self.executor.shutdown()
+        self.node.destroy_node()
+        rclpy.try_shutdown(context=self.context)
+
+
+def _tilt_deg(rotation: np.ndarray) -> float:
+    return math.degrees(math.acos(float(np.clip(rotation[2, 2], -1.0, 1.0))))
+
+
+# --- the run ----------------------------------------------------------------------------------
+
+
+class StartError(RuntimeError):
+    """A child exited or stayed silent while starting."""
+
+
+class _Run:
+    """One bringup: the children, the observer, what happened."""
+
+    def __init__(self, spec: BringupSpec, out=None):
+        self.spec = spec
+        self.out = out or sys.stderr
+        self.env = ros_environment()
+        self.children: dict[str, Child] = {}
+        self.died: list[dict] = []
+        self.observer = Observer(spec, int(self.env["ROS_DOMAIN_ID"]))
+
+    def say(self, text: str) -> None:
+        print(f"[bringup] {text}", file=self.out, flush=True)
+
+    def start(self, name: str, command: list[str]) -> None:
+        self.children[name] = child = Child(name, command, self.env, self.out)
+        deadline = time.monotonic() + START_TIMEOUT_S
+        while not child.ready.is_set():
+            self.check_children()
+            if self.died:
+                raise StartError(f"{name} exited while starting")
+            if time.monotonic() > deadline:
+                raise StartError(f"{name} not ready after {START_TIMEOUT_S:g} s")
+            self.observer.spin(0.02)
+
+    def wait_for_command_readers(self, count: int) -> None:
+        """Until ``count`` subscriptions matched /cmd_vel, plus a margin (discovery)."""
+        deadline = time.monotonic() + START_TIMEOUT_S
+        while self.observer.cmd_pub.get_subscription_count() < count:
+            self.check_children()
+            if self.died or time.monotonic() > deadline:
+                raise StartError("the walking controller did not subscribe to /cmd_vel")
+            self.observer.spin(0.02)
+        end = time.monotonic() + 0.3
+        while time.monotonic() < end:
+            self.observer.spin(0.02)
+
+    def check_children(self) -> None:
+        for child in self.children.values():
+            if child.exited_early() and all(d["node"] != child.name for d in self.died):
+                t = self.observer.clock_ns
+                self.died.append({"node": child.name, "exit_code": child.process.returncode,
+                                  "sim_time_s": None if t is None else t / 1e9})  # fmt: skip
+                self.say(f"{child.name} died (exit code {child.process.returncode})")
+
+    def walk(self) -> None:
+        commands = node_commands(self.spec)
+        for name in ("recorder_node", "walking_controller_node"):
+            if name in commands:
+                self.start(name, commands[name])
+        self.wait_for_command_readers(len(self.children))
+        self.start("sim_bridge_node", commands["sim_bridge_node"])
+        self.say(f"walking: {self.spec.duration_s:g} s of sim time")
+        while not self.observer.done():
+            self.check_children()
+            if self.died:
+                return
+            self.observer.spin(0.01)
+
+    def stop(self) -> dict[str, int]:
+        """SIGINT to every child (the recorder last), wait, SIGKILL stragglers; exit codes."""
+        codes = {}
+        order = [n for n in self.children if n != "recorder_node"]
+        order += [n for n in self.children if n == "recorder_node"]
+        for name in order:
+            self.children[name].interrupt()
+            codes[name] = self.children[name].finish(time.monotonic() + STOP_TIMEOUT_S)
+        self.observer.close()
+        clean_shared_memory()
+        return codes
+
+
+def run_bringup(spec: BringupSpec, out=None) -> tuple[int, dict]:
+    """Run the graph (module docstring): ``(exit code, summary)``."""
+    run = _Run(spec, out)
+    interrupted, failure = False, None
+    wall_start = time.monotonic()
+    previous = signal.signal(signal.SIGTERM, _raise_interrupt)
+    try:
+        run.walk()
+    except KeyboardInterrupt:
+        interrupted = True
+        run.say("interrupted: stopping the nodes")
+    except StartError as error:
+        failure = str(error)
+        run.say(f"start failed: {error}")
+    finally:
+        signal.signal(signal.SIGTERM, previous)
+        run.check_children()
+        codes = run.stop()
+    summary = build_summary(spec, run.observer, codes, run.died, time.monotonic() - wall_start)
+    summary["interrupted"], summary["start_failure"] = interrupted, failure
+    code = 1 if run.died or failure else (130 if interrupted else 0)
+    return code, summary
+
+
+def _raise_interrupt(signum, frame) -> None:
+    raise KeyboardInterrupt
+
+
+def build_summary(spec: BringupSpec, observer: Observer, codes, died, wall_s: float) -> dict:
+    """``summary.json`` of a run (module docstring)."""
+    summary = {"robot": spec.robot.name, "scheme": spec.scheme, "graph": "dds",
+               "fell": observer.fell_at_s is not None, "fell_at_s": observer.fell_at_s}  # fmt: skip
+    if observer.start_base is not None and observer.final is not None:
+        start, (stamp_ns, final) = observer.start_base, observer.final
+        start_xy, final_xy = np.array(start.position_m[:2]), np.array(final.position_m[:2])
+        rotation = observer._m.rotation_from_wxyz(start.quat_wxyz)
+        commanded = commanded_final_xy(
+            spec.simulation_spec(), start_xy, math.atan2(rotation[1, 0], rotation[0, 0])
+        )
+        summary |= {
+            "duration_s": stamp_ns / 1e9,
+            "distance_m": float(np.linalg.norm(final_xy - start_xy)),
+            "final_base_xy": final_xy.tolist(),
+            "final_base_xyz": np.asarray(final.position_m).tolist(),
+            "commanded_final_xy": commanded.tolist(),
+            "final_error_m": float(np.linalg.norm(final_xy - commanded)),
+            "max_base_tilt_deg": observer.max_tilt_deg,
+        }
+    first, end = observer.first_clock, observer.end_wall_s
+    if first is not None and end is not None and end > first[1]:
+        sim_s = (observer.duration_ns - first[0]) / 1e9
+        summary["real_time_factor"] = sim_s / (end - first[1])
+    summary |= {
+        "first_tick_s": None if first is None else first[0] / 1e9,
+        "wall_time_s": wall_s,
+        "command": {
+            "vx_mps": spec.vx_mps,
+            "vy_mps": spec.vy_mps,
+            "wz_radps": spec.wz_radps,
+            "until_s": spec.simulation_spec().command_end_s,
+            "published_zero_ahead_s": 0.5 * spec.robot.mpc.dt_s,
+        },  # fmt: skip
+        "terrain": spec.terrain.__dict__,
+        "seed": spec.seed,
+        "diagnostics": observer.diagnostics,
+        "exit_codes": codes,
+        "died": died,
+    }
+    if spec.record is not None:
+        summary["bag"] = _bag_summary(spec.record)
+    return summary
+
+
+def _bag_summary(path: Path) -> dict:
+    from closedloop_walking.bag import BagError, read_metadata, topic_counts
+
+    try:
+        return {"path": str(path), "message_counts": topic_counts(read_metadata(path))}
+    except BagError as error:
+        return {"path": str(path), "error": str(error)}
+
+
+def write_summary(summary: dict, directory: Path) -> Path:
+    directory.mkdir(parents=True, exist_ok=True)
+    path = directory / "summary.json"
+    path.write_text(json.dumps(summary, indent=2, default=float) + "\n")
+    return path

@@ -1,0 +1,516 @@
+"""The whole walking controller as one ROS 2 node, in lockstep with ``sim_bridge_node``.
+
+A thin shell over :class:`~closedloop_walking.core.walking_controller.WalkingController`
+(estimator → pendulum layer: planner, recovery, feasibility, IS-MPC (24)-(38), force
+distribution (Sec. V-A) → whole-body QP → joint position commands), driven over DDS exactly
+as :func:`~closedloop_walking.humanoid.simulate.run_simulation` drives it in process. This
+increment runs the controller in one process; splitting it into ``feasibility_node``,
+``mpc_node``, ``force_distribution_node`` and ``wbc_node`` is a later increment of issue 6.
+
+**One tick.** The bridge publishes, per control period δ, ``/clock``, both foot wrenches,
+``/imu``, ``/ground_truth/odom`` and ``/joint_states`` last, all stamped t_k. The node keeps
+the messages by stamp; when the set for t_k is complete (joint states, both wrenches and the
+IMU stamped t_k; the first tick also needs the odometry) it turns them into the controller's
+:class:`~closedloop_walking.core.estimation.Sensors` with the in-process code
+(:class:`~closedloop_walking.humanoid.simulate.SensorMap`, so both loops see the same
+numbers: every field is float64 and travels bit-exactly), calls ``step`` and publishes
+``/joint_commands`` stamped t_k: the model's joints from the controller, any other simulated
+joint at its half-sitting angle (``model.half_sitting``, the command the simulator starts
+with and the in-process loop holds). That command releases the bridge's next tick. An
+incomplete tick overtaken by a newer complete one is dropped and counted (``sensor_gaps``).
+
+**First tick: anchoring.** The controller is reset (standing on both soles) at the first
+complete tick. The bridge publishes no sole poses, and the joint angles and the IMU do not
+say where the robot stands; so the soles are placed, once, by the controller's own model at
+the first tick's joint angles and the ground-truth base pose of ``/ground_truth/odom``. The
+in-process loop anchors on the simulator's sole poses at t = 0: the two agree to ~1e-16 m
+for JVRC-1. After that tick the odometry is never read (it is ground truth).
+
+**Commands.** ``/cmd_vel`` (geometry_msgs/Twist), the newest accepted message; zero before
+the first and once none was accepted for ``cmd_vel_timeout_s`` of sim time (counted from the
+tick at which it arrived). NaN/inf or absurd commands (beyond :data:`ABSURD_COMMAND_RATIO`
+times the robot's limit) are refused and counted
+(:class:`~closedloop_walking.nodes.command_filter.CommandFilter` without its ramp: the
+in-process loop gives the planner the command as it is; the planner clamps it). The planner
+reads the command at its updates, every Δt = ``mpc.dt_s`` from the first tick.
+
+**Bad input.** A sensor message that cannot be read (malformed, joints of the model missing)
+makes its tick *bad*: the last command is sent again stamped t_k (the half-sitting posture
+before the first good tick), counted, logged once per kind. Non-finite readings reach the
+controller, which refuses them and holds its last command (``controller_errors``); a
+non-finite command is never sent.
+
+Topics::
+
+    /joint_states, /left_foot/wrench, /right_foot/wrench, /imu, /ground_truth/odom   in
+    /cmd_vel               geometry_msgs/Twist                  in   CMD_VEL_QOS
+    /joint_commands        sensor_msgs/JointState               out  every tick, stamp t_k
+    /footsteps/optimized   trajectory_msgs/JointTrajectory      out  every IS-MPC update
+    /diagnostics           diagnostic_msgs/DiagnosticArray      out  every diagnostics_period_s
+                                                                     (steady clock)
+
+Parameters: the robot's file (``--ros-args --params-file config/robots/jvrc1.yaml``) and the
+node's own (:data:`NODE_PARAMETERS`), read-only; a bad value ends the process with one line
+naming the key and exit code 1; Ctrl-C or SIGTERM: exit code 0.
+"""
+
+from __future__ import annotations
+
+import sys
+from dataclasses import dataclass
+
+import numpy as np
+import pinocchio as pin
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from geometry_msgs.msg import Twist, WrenchStamped
+from nav_msgs.msg import Odometry
+from rcl_interfaces.msg import ParameterDescriptor
+from rclpy.clock import Clock, ClockType
+from rclpy.exceptions import ParameterException
+from rclpy.node import Node
+from sensor_msgs.msg import Imu, JointState
+from trajectory_msgs.msg import JointTrajectory
+
+from closedloop_walking.core.config import ConfigError, RobotConfig
+from closedloop_walking.core.errors import InvalidInputError
+from closedloop_walking.core.footstep_planner import VelocityCommand
+from closedloop_walking.core.footsteps import Foot
+from closedloop_walking.core.robot_model import RobotModel
+from closedloop_walking.core.schemes import SCHEMES
+from closedloop_walking.core.walking_controller import (
+    ControllerOptions,
+    ControllerOutput,
+    WalkingController,
+)
+from closedloop_walking.humanoid.simulate import SensorMap
+from closedloop_walking.nodes import messages as m
+from closedloop_walking.nodes.command_filter import CommandFilter, CommandLimits
+from closedloop_walking.nodes.process import parameter_source, run_node
+from sim_bridge.simulator import BaseState, FootState, ImuReading, Observation
+
+NODE_NAME = "walking_controller_node"
+WARNING_THROTTLE_S = 1.0
+ABSURD_COMMAND_RATIO = 10.0
+"""A /cmd_vel component beyond this multiple of the robot's limit is refused."""
+NODE_PARAMETERS: dict[str, tuple[object, str]] = {
+    "scheme": ("closed-loop", f"pendulum-layer scheme of Sec. VI-B ({', '.join(SCHEMES)})"),
+    "adapt": (True, "step position/timing adaptation (Sec. IV)"),
+    "recovery": (True, "standing step recovery (Sec. IV-E)"),
+    "force_distribution": (True, "force distribution in double support (Sec. V-A)"),
+    "step_in_place": (False, "a live zero command keeps stepping in place"),
+    "robot_file": ("", "model file replacing the packaged one ('' = packaged)"),
+    "cmd_vel_timeout_s": (0.5, "sim time without an accepted /cmd_vel before zero [s]"),
+    "diagnostics_period_s": (1.0, "wall-time period of /diagnostics [s]"),
+}
+"""The node's own parameters: name → (default, description); the rest is the robot file."""
+COUNTERS = ("ticks", "sensor_gaps", "bad_ticks", "controller_errors", "cmd_vel", "cmd_vel_refused")
+BAD = object()
+"""Marks a sensor message of a tick that could not be read."""
+
+
+@dataclass(frozen=True)
+class ControllerNodeSettings:
+    """The node's own parameters, validated (see :data:`NODE_PARAMETERS`)."""
+
+    scheme: str
+    options: ControllerOptions
+    step_in_place: bool
+    robot_file: str | None
+    cmd_vel_timeout_s: float
+    diagnostics_period_s: float
+
+
+def settings_from_parameters(values: dict[str, object]) -> ControllerNodeSettings:
+    """:class:`ControllerNodeSettings` of the node's parameter values; ConfigError naming
+    the key."""
+    v = {}
+    for name, (default, _) in NODE_PARAMETERS.items():
+        value = values[name]
+        if isinstance(default, float) and type(value) is int:
+            value = float(value)
+        if type(value) is not type(default):
+            raise ConfigError(name, f"expected a {type(default).__name__}, got {value!r}")
+        v[name] = value
+    if v["scheme"] not in SCHEMES:
+        raise ConfigError("scheme", f"expected one of {', '.join(SCHEMES)}, got {v['scheme']!r}")
+    for name in ("cmd_vel_timeout_s", "diagnostics_period_s"):
+        if not 0.0 < v[name] < float("inf"):
+            raise ConfigError(name, f"must be finite and > 0, got {v[name]}")
+    options = ControllerOptions(
+        adapt=v["adapt"], recovery=v["recovery"], force_distribution=v["force_distribution"]
+    )
+    return ControllerNodeSettings(
+        scheme=v["scheme"],
+        options=options,
+        step_in_place=v["step_in_place"],
+        robot_file=v["robot_file"] or None,
+        cmd_vel_timeout_s=v["cmd_vel_timeout_s"],
+        diagnostics_period_s=v["diagnostics_period_s"],
+    )
+
+
+# --- one tick's sensor messages ---------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class TickSample:
+    """The sensor messages of one tick, read (``odom`` None when not needed or not sent)."""
+
+    stamp_ns: int
+    joints: m.JointSample
+    wrenches: dict[Foot, m.StampedWrench]
+    imu: ImuReading
+    odom: BaseState | None
+
+
+class TickAssembler:
+    """Sensor messages by stamp → complete ticks (see the module docstring).
+
+    Each ``add_*`` stores a reading (or :data:`BAD`) under its stamp; :meth:`pop_ready`
+    returns the newest tick whose joint states, wrenches and IMU (and odometry, if asked)
+    are all there, and forgets everything up to it, counting the older joint states it
+    skips (gaps). Memory stays bounded: at most :attr:`KEPT` stamps per stream.
+    """
+
+    KEPT = 50
+
+    def __init__(self) -> None:
+        self.streams: dict[str, dict[int, object]] = {
+            name: {} for name in ("joints", Foot.LEFT, Foot.RIGHT, "imu", "odom")
+        }
+
+    def add(self, stream, stamp_ns: int, value: object) -> None:
+        kept = self.streams[stream]
+        kept[stamp_ns] = value
+        if len(kept) > self.KEPT:
+            del kept[min(kept)]
+
+    def pop_ready(self, need_odom: bool) -> tuple[int, TickSample | None, int] | None:
+        """``(stamp, sample or None if one of its messages was BAD, skipped ticks)`` of the
+        newest complete tick, or None."""
+        needed = ["joints", Foot.LEFT, Foot.RIGHT, "imu"] + (["odom"] if need_odom else [])
+        s = self.streams
+        ready = [t for t in s["joints"] if all(t in s[name] for name in needed)]
+        if not ready:
+            return None
+        stamp = max(ready)
+        values = {name: s[name][stamp] for name in needed}
+        skipped = sum(1 for t in s["joints"] if t < stamp)
+        for kept in s.values():
+            for t in [t for t in kept if t <= stamp]:
+                del kept[t]
+        if any(value is BAD for value in values.values()):
+            return stamp, None, skipped
+        sample = TickSample(
+            stamp, values["joints"], {foot: values[foot] for foot in Foot}, values["imu"],
+            values.get("odom"),
+        )  # fmt: skip
+        return stamp, sample, skipped
+
+
+def observation_of(sample: TickSample, command_rad: np.ndarray) -> Observation:
+    """The tick's readings as a simulator :class:`Observation` (for :class:`SensorMap`): what
+    the bridge does not publish (sole poses, contact flags) is NaN / False, the base NaN after
+    the first tick; ``command_rad``: the command in force (full simulator vector)."""
+    nan3 = np.full(3, np.nan)
+    feet = [
+        FootState(w.force_n, w.torque_nm, nan3, np.full(4, np.nan), False)
+        for w in (sample.wrenches[Foot.LEFT], sample.wrenches[Foot.RIGHT])
+    ]
+    base = sample.odom or BaseState(nan3, np.full(4, np.nan), nan3, nan3)
+    j = sample.joints
+    return Observation(
+        sample.stamp_ns, j.positions_rad, j.velocities_radps, j.efforts_nm,
+        np.asarray(command_rad, dtype=float), feet[0], feet[1], sample.imu, base,
+    )  # fmt: skip
+
+
+def sole_poses_at(model: RobotModel, joint_positions_rad, base: BaseState) -> dict[Foot, pin.SE3]:
+    """Both soles' poses (world) when the base body (``model.base_frame``) is at the pose of
+    ``base`` and the joints at ``joint_positions_rad`` (model order): forward kinematics of
+    the controller's model, the floating root placed so that the base frame lands there."""
+    q = model.half_sitting_q.copy()
+    q[model.joint_q_index] = joint_positions_rad
+    q[:7] = pin.SE3ToXYZQUAT(pin.SE3.Identity())
+    model.update(q, np.zeros(model.nv))
+    root_to_base = pin.SE3(model.placement(model.base_frame))
+    w, x, y, z = (float(v) for v in base.quat_wxyz)
+    world_to_base = pin.SE3(
+        pin.Quaternion(w, x, y, z).normalized().matrix(), np.asarray(base.position_m, float)
+    )
+    q[:7] = pin.SE3ToXYZQUAT(world_to_base * root_to_base.inverse())
+    model.update(q, np.zeros(model.nv))
+    return {foot: pin.SE3(model.sole_placement(foot)) for foot in Foot}
+
+
+# --- the node ---------------------------------------------------------------------------------
+
+
+class WalkingControllerNode(Node):
+    """``walking_controller_node``: a :class:`WalkingController` behind the topics of the
+    module docstring.
+
+    ``source_name`` names the parameter file(s) in configuration errors; other keyword
+    arguments go to :class:`rclpy.node.Node` (``context``, ``parameter_overrides``, ...).
+    """
+
+    def __init__(self, source_name: str = "", **kwargs) -> None:
+        super().__init__(NODE_NAME, automatically_declare_parameters_from_overrides=True, **kwargs)
+        source_name = source_name or self.get_fully_qualified_name()
+        try:
+            self.robot, self.settings = self._read_parameters(source_name)
+            s = self.settings
+            self.controller = WalkingController(self.robot, s.scheme, s.options, s.robot_file)
+        except (ConfigError, InvalidInputError) as error:
+            self.destroy_node()
+            if isinstance(error, ConfigError) and not error.source:
+                raise error.in_file(source_name) from None
+            raise
+        r = self.robot
+        limits = CommandLimits((1.0, 1.0), 1.0, s.cmd_vel_timeout_s, ABSURD_COMMAND_RATIO)
+        self.commands = CommandFilter(limits, r.steps, lambda c: (c, ()))
+        self.assembler = TickAssembler()
+        self.counters = dict.fromkeys(COUNTERS, 0)
+        self.bad_kinds: dict[str, int] = {}
+        self.started = False
+        self.first_tick_ns: int | None = None
+        self.last_tick_ns: int | None = None
+        self.last_problem = ""
+        self._problem_now = False
+        self._mapping: SensorMap | None = None
+        self._held: tuple[tuple[str, ...], np.ndarray] | None = None  # names, full command
+        self._posture = np.zeros(0)  # half-sitting, order of the joint states' names
+        self._create_endpoints()
+        steady = Clock(clock_type=ClockType.STEADY_TIME)
+        self.create_timer(s.diagnostics_period_s, self._publish_diagnostics, clock=steady)
+        self.get_logger().info(
+            f"walking controller for {r.name} ready ({s.scheme}, adapt={s.options.adapt}, "
+            f"recovery={s.options.recovery}, force distribution={s.options.force_distribution}"
+            f", δ = {self.controller.period_s:g} s, Δt = {r.mpc.dt_s:g} s): answering "
+            f"{m.JOINT_STATES_TOPIC} on {m.JOINT_COMMANDS_TOPIC}"
+        )
+
+    def _create_endpoints(self) -> None:
+        qos = m.OUTPUT_QOS
+        self.command_pub = self.create_publisher(JointState, m.JOINT_COMMANDS_TOPIC, qos)
+        self.plan_pub = self.create_publisher(
+            JointTrajectory, m.OPTIMIZED_FOOTSTEPS_TOPIC, m.PLAN_QOS
+        )
+        self.diagnostics_pub = self.create_publisher(DiagnosticArray, m.DIAGNOSTICS_TOPIC, qos)
+        self.create_subscription(JointState, m.JOINT_STATES_TOPIC, self._on_joint_states, qos)
+        for foot, topic in zip(Foot, m.FOOT_WRENCH_TOPICS, strict=True):
+            self.create_subscription(WrenchStamped, topic, self._wrench_receiver(foot), qos)
+        self.create_subscription(Imu, m.IMU_TOPIC, self._on_imu, qos)
+        self.create_subscription(Odometry, m.ODOM_TOPIC, self._on_odom, qos)
+        self.create_subscription(Twist, m.CMD_VEL_TOPIC, self._on_cmd_vel, m.CMD_VEL_QOS)
+
+    # ------------------------------------------------------------------ parameters
+    def _read_parameters(self, source_name: str) -> tuple[RobotConfig, ControllerNodeSettings]:
+        """The robot configuration and the node's settings; every parameter becomes read-only."""
+        for name, (default, _) in NODE_PARAMETERS.items():
+            if not self.has_parameter(name):
+                self.declare_parameter(name, default)
+        flat = {name: p.value for name, p in self.get_parameters_by_prefix("").items()}
+        robot = m.robot_config_from_parameters(flat, source_name, NODE_PARAMETERS)
+        try:
+            settings = settings_from_parameters(flat)
+        except ConfigError as error:
+            raise error.in_file(source_name) from None
+        for name, parameter in self.get_parameters_by_prefix("").items():
+            if name in m.NODE_PARAMETERS or name.startswith("qos_overrides."):
+                continue  # rclpy's own
+            description = NODE_PARAMETERS.get(name, ("", "robot configuration, read at start"))[1]
+            descriptor = ParameterDescriptor(
+                description=description, type=parameter.type_.value, read_only=True
+            )
+            self.set_descriptor(name, descriptor)
+        return robot, settings
+
+    # ------------------------------------------------------------------ sensor callbacks
+    def _read(self, stream, msg, read) -> None:
+        """Store ``read(msg)`` under the message's stamp, or BAD (counted) if unreadable."""
+        stamp_ns = m.time_from_msg(msg.header.stamp)
+        try:
+            value = read(msg)
+        except (m.MessageError, InvalidInputError, ValueError) as error:
+            self._bad(f"{stream}", str(error))
+            value = BAD
+        self.assembler.add(stream, stamp_ns, value)
+        self._try_tick()
+
+    def _wrench_receiver(self, foot: Foot):
+        return lambda msg: self._read(foot, msg, m.wrench_from_msg)
+
+    def _on_imu(self, msg: Imu) -> None:
+        self._read("imu", msg, lambda x: m.imu_from_msg(x)[1])
+
+    def _on_odom(self, msg: Odometry) -> None:
+        if not self.started:  # ground truth: read for the anchoring only
+            self._read("odom", msg, lambda x: m.odometry_from_msg(x)[1])
+
+    def _on_joint_states(self, msg: JointState) -> None:
+        self._read("joints", msg, self._joint_sample)
+
+    def _joint_sample(self, msg: JointState) -> m.JointSample:
+        sample = m.joint_state_from_msg(msg)
+        if self._mapping is None or self._mapping.sim_joints != sample.names:
+            self._mapping = SensorMap(sample.names, self.controller.joint_names)
+            posture = self.robot.model.half_sitting_rad
+            self._posture = np.array([posture.get(name, 0.0) for name in sample.names])
+            if self._held is not None:  # the command in force, in the new order
+                held = dict(zip(*self._held, strict=True))
+                command = [held.get(name, posture.get(name, 0.0)) for name in sample.names]
+                self._held = (sample.names, np.array(command))
+        return sample
+
+    def _on_cmd_vel(self, msg: Twist) -> None:
+        self.counters["cmd_vel"] += 1
+        refused = self.commands.receive(m.velocity_command_from_twist(msg), self.last_tick_ns or 0)
+        if refused is not None:
+            kind, reason = refused
+            self.counters["cmd_vel_refused"] += 1
+            self._note(f"{m.CMD_VEL_TOPIC} refused ({kind}): {reason}; keeping the last one")
+
+    # ------------------------------------------------------------------ ticks
+    def _try_tick(self) -> None:
+        ready = self.assembler.pop_ready(need_odom=not self.started)
+        if ready is None:
+            return
+        stamp_ns, sample, skipped = ready
+        self.counters["sensor_gaps"] += skipped
+        self.counters["ticks"] += 1
+        self.last_tick_ns = stamp_ns
+        if sample is None:
+            self.counters["bad_ticks"] += 1
+            self._send_held(stamp_ns)
+            return
+        self._control(sample)
+
+    def _velocity_command(self, t_ns: int) -> VelocityCommand:
+        if self.commands.is_stale(t_ns):
+            return VelocityCommand()
+        c = self.commands.accepted
+        return VelocityCommand(c.vx_mps, c.vy_mps, c.wz_radps, self.settings.step_in_place)
+
+    def _control(self, sample: TickSample) -> None:
+        held = self._held[1] if self._held is not None else self._posture
+        obs = observation_of(sample, held)
+        try:
+            sensors = self._mapping.sensors(obs)
+            if not self.started:
+                self._start(sensors, sample)
+            out = self.controller.step(sensors, self._velocity_command(sample.stamp_ns))
+        except InvalidInputError as error:
+            self.counters["bad_ticks"] += 1
+            self._bad("sensors", str(error))
+            self._send_held(sample.stamp_ns)
+            return
+        self._report(out)
+        command = self._mapping.command(obs, out.joint_positions_rad)
+        if not np.all(np.isfinite(command)):
+            self._note(f"t = {out.t_s:.3f} s: non-finite joint command not sent; holding")
+            self._send_held(sample.stamp_ns)
+            return
+        self._held = (sample.joints.names, command)
+        self._send_held(sample.stamp_ns)
+        if out.layer is not None and out.layer.updated:
+            self.plan_pub.publish(m.plan_to_msg(out.layer.plan, sample.stamp_ns))
+
+    def _start(self, sensors, sample: TickSample) -> None:
+        """Reset the controller standing at the first tick (module docstring: anchoring)."""
+        model = self.controller.estimator.model
+        soles = sole_poses_at(model, sensors.joint_positions_rad, sample.odom)
+        self.controller.reset(sensors, soles)
+        self.started = True
+        self.first_tick_ns = sample.stamp_ns
+        self.assembler.streams["odom"].clear()
+        where = ", ".join(
+            f"{foot.value} ({p.translation[0]:+.3f}, {p.translation[1]:+.3f}) m"
+            for foot, p in soles.items()
+        )
+        self.get_logger().info(
+            f"first tick t = {sample.stamp_ns / 1e9:.3f} s: standing on the soles at {where}"
+        )
+
+    def _report(self, out: ControllerOutput) -> None:
+        if out.error is None:
+            self._problem_now = False
+            return
+        self.counters["controller_errors"] += 1
+        self._note(f"t = {out.t_s:.3f} s: {out.error}")
+
+    def _send_held(self, stamp_ns: int) -> None:
+        """The command in force (the half-sitting posture before any), stamped ``stamp_ns``."""
+        if self._held is not None:
+            names, command = self._held
+        elif self._mapping is not None:
+            names, command = self._mapping.sim_joints, self._posture
+        else:
+            return  # no joint names known yet: nothing to answer with
+        self.command_pub.publish(m.joint_command_to_msg(names, command, stamp_ns))
+
+    # ------------------------------------------------------------------ reports
+    def _bad(self, kind: str, reason: str) -> None:
+        first = kind not in self.bad_kinds
+        self.bad_kinds[kind] = self.bad_kinds.get(kind, 0) + 1
+        self.last_problem = f"bad {kind}: {reason}"
+        self._problem_now = True
+        if first:
+            self.get_logger().warning(f"{self.last_problem}; holding the last command")
+
+    def _note(self, text: str) -> None:
+        self.last_problem = text
+        self._problem_now = True
+        self.get_logger().warning(text, throttle_duration_sec=WARNING_THROTTLE_S)
+
+    def _publish_diagnostics(self) -> None:
+        """WARN while the latest tick was bad or the controller refused it; OK otherwise."""
+        values = {
+            **self.counters,
+            **{f"bad_{kind}": n for kind, n in self.bad_kinds.items()},
+            "first_tick_s": "" if self.first_tick_ns is None else self.first_tick_ns / 1e9,
+            "last_tick_s": "" if self.last_tick_ns is None else self.last_tick_ns / 1e9,
+            "cmd_vel_stale": self.commands.is_stale(self.last_tick_ns or 0),
+            "mode": self.controller.layer.mode.value if self.controller.layer else "waiting",
+            "last_problem": self.last_problem,
+        }
+        status = DiagnosticStatus(
+            level=DiagnosticStatus.WARN if self._problem_now else DiagnosticStatus.OK,
+            name=f"{NODE_NAME}: walking controller",
+            message=self.last_problem if self._problem_now else "ok",
+            hardware_id=self.robot.name,
+            values=[KeyValue(key=str(key), value=str(value)) for key, value in values.items()],
+        )
+        array = DiagnosticArray(status=[status])
+        array.header.stamp = m.time_to_msg(self.last_tick_ns or 0)
+        self.diagnostics_pub.publish(array)
+
+    def close(self) -> str:
+        """One line summing up the run."""
+        c = self.counters
+        last = "-" if self.last_tick_ns is None else f"{self.last_tick_ns / 1e9:.3f}"
+        return (
+            f"{NODE_NAME} stopped at t = {last} s after {c['ticks']} ticks ({c['sensor_gaps']} "
+            f"gaps, {c['bad_ticks']} bad, {c['controller_errors']} controller errors, "
+            f"{c['cmd_vel']} /cmd_vel, {c['cmd_vel_refused']} refused)"
+        )
+
+
+def main(args: list[str] | None = None) -> int:
+    """Entry point of ``walking_controller_node``: 0 after Ctrl-C or SIGTERM, 1 on bad
+    parameters."""
+    source_name = parameter_source(NODE_NAME, args)
+    if source_name is None:
+        return 1
+    fatal = (ConfigError, ParameterException, InvalidInputError)
+    return run_node(
+        lambda: WalkingControllerNode(source_name=source_name),
+        NODE_NAME,
+        fatal,
+        args,
+        on_exit=WalkingControllerNode.close,
+    )
+
+
+if __name__ == "__main__":
+    sys.exit(main())
