@@ -23,6 +23,7 @@ import pytest
 import rclpy
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from geometry_msgs.msg import PointStamped
+from node_graph import process_launcher
 from rclpy.context import Context
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
@@ -110,48 +111,15 @@ def dds_env(tmp_path_factory):
         yield dict(os.environ)
 
 
-class NodeProcess:
-    """A started ``mpc_node`` and the file its stderr goes to."""
-
-    def __init__(self, process: subprocess.Popen, stderr_path: Path):
-        self.process = process
-        self.stderr_path = stderr_path
-
-    def stderr(self) -> str:
-        return self.stderr_path.read_text(encoding="utf-8", errors="replace")
-
-    def wait_for_log(self, text: str, timeout_s: float = TIMEOUT_S) -> None:
-        deadline = time.monotonic() + timeout_s
-        while text not in self.stderr():
-            assert self.process.poll() is None, f"mpc_node exited:\n{self.stderr()}"
-            assert time.monotonic() < deadline, f"no {text!r} in the log:\n{self.stderr()}"
-            time.sleep(0.02)
-
-
 @pytest.fixture
 def launch(dds_env, tmp_path):
     """Factory starting ``mpc_node`` processes; each one is killed by pid at the end."""
-    started: list[subprocess.Popen] = []
-
-    def start(params_file: Path = ROBOT_FILE, use_sim_time: bool = False) -> NodeProcess:
-        stderr_path = tmp_path / f"mpc_node_{len(started)}.stderr"
-        with stderr_path.open("wb") as stderr:
-            process = subprocess.Popen(
-                node_command(params_file, use_sim_time),
-                cwd=REPO_ROOT,
-                env=dds_env,
-                stdin=subprocess.DEVNULL,
-                stdout=stderr,
-                stderr=stderr,
-            )
-        started.append(process)
-        return NodeProcess(process, stderr_path)
-
-    yield start
-    for process in started:
-        if process.poll() is None:
-            os.kill(process.pid, signal.SIGKILL)
-        process.wait(timeout=TIMEOUT_S)
+    starter = process_launcher(dds_env, tmp_path, REPO_ROOT, TIMEOUT_S)
+    start = next(starter)
+    yield lambda params_file=ROBOT_FILE, use_sim_time=False: start(
+        node_command(params_file, use_sim_time)
+    )
+    next(starter, None)
 
 
 class Harness:
@@ -377,7 +345,7 @@ def test_waits_for_a_plan_and_logs_it_once(launch, harness):
             m.mpc_state_to_msg(MpcState(k * 0.05, *(np.zeros(2) for _ in range(4))))
         )
         harness.spin_for(0.1)
-    process.wait_for_log("no plan yet")
+    process.wait_for_log("no plan yet", TIMEOUT_S)
     assert harness.references == {}
     assert process.stderr().count("no plan yet") == 1
     harness.send_plan(walking_plan())
@@ -437,7 +405,7 @@ def test_bad_parameter_file_exits_with_one_line(edit, key, dds_env, tmp_path):
 @pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM])
 def test_signal_ends_the_node_cleanly(sig, launch):
     process = launch()
-    process.wait_for_log("ready")
+    process.wait_for_log("ready", TIMEOUT_S)
     os.kill(process.process.pid, sig)
     assert process.process.wait(timeout=TIMEOUT_S) == 0, process.stderr()
     assert "Traceback" not in process.stderr()
