@@ -62,6 +62,20 @@ START_TIMEOUT_S = 120.0
 """Wall time a child gets to say it is ready [s]."""
 WALL_COMMAND_PERIOD_S = 0.05
 """Period of /cmd_vel before the first /clock [s] (wall time)."""
+BRIDGE_COMMAND_TIMEOUT_S = 5.0
+"""The bridge's lockstep timeout [s]: far above a controller tick (~5-20 ms) and above Fast
+DDS's 3 s heartbeat period (a lost reliable sample is resent within it), so that it never
+fires in a healthy run; the summary reports the bridge's timeouts."""
+RELEASE_PERIOD_S = 0.1
+"""Wall period at which the release of tick 0 is sent until the first /clock [s]."""
+STALL_TIMEOUT_S = 30.0
+"""Wall time without sim time advancing after which the run is ended as stalled [s]."""
+GRAPH_MARGIN_S = 0.5
+"""Wall time between every endpoint being seen and the release of the first tick [s]."""
+CONNECTED_LINE = "connected to the simulation"
+"""walking_controller_node's line once its /joint_states matched the bridge."""
+BRIDGE_TOPICS = ("/clock", "/joint_states", "/left_foot/wrench", "/right_foot/wrench", "/imu",
+                 "/ground_truth/odom")  # fmt: skip
 READY_MARKERS = {
     "recorder_node": "recording",
     "walking_controller_node": "ready",
@@ -130,7 +144,8 @@ def node_commands(spec: BringupSpec) -> dict[str, list[str]]:
     }  # fmt: skip
     bridge = {f"terrain.{f.name}": repr(getattr(spec.terrain, f.name))
               for f in dataclasses.fields(Terrain)}  # fmt: skip
-    bridge |= {"terrain.kind": spec.terrain.kind, "seed": str(spec.seed), "lockstep": "true"}
+    bridge |= {"terrain.kind": spec.terrain.kind, "seed": str(spec.seed), "lockstep": "true",
+               "command_timeout_s": repr(BRIDGE_COMMAND_TIMEOUT_S)}  # fmt: skip
     bridge["robot_file"] = spec.robot_file or "''"
 
     def params(values: dict[str, str]) -> list[str]:
@@ -164,6 +179,7 @@ class Child:
         self.name = name
         self.stopping = False
         self.ready = threading.Event()
+        self.lines: list[str] = []
         self._out = out or sys.stderr
         self.process = subprocess.Popen(
             command, env=env, stdin=subprocess.DEVNULL, stdout=subprocess.PIPE,
@@ -176,6 +192,7 @@ class Child:
         marker = READY_MARKERS.get(self.name, "")
         for line in self.process.stdout:
             print(f"[{self.name}] {line.rstrip()}", file=self._out, flush=True)
+            self.lines.append(line)
             if marker and marker in line:
                 self.ready.set()
 
@@ -229,6 +246,7 @@ class Observer:
         from rclpy.executors import SingleThreadedExecutor
         from rclpy.node import Node
         from rosgraph_msgs.msg import Clock
+        from sensor_msgs.msg import JointState
 
         from closedloop_walking.nodes import messages as m
 
@@ -240,12 +258,16 @@ class Observer:
         self.executor.add_node(self.node)
         qos = m.OUTPUT_QOS
         self.cmd_pub = self.node.create_publisher(Twist, m.CMD_VEL_TOPIC, qos)
-        self.node.create_subscription(Clock, m.CLOCK_TOPIC, self._on_clock, qos)
-        self.node.create_subscription(Odometry, m.ODOM_TOPIC, self._on_odom, qos)
+        self.release_pub = self.node.create_publisher(JointState, m.JOINT_COMMANDS_TOPIC, qos)
+        self.bridge_subscriptions = [
+            self.node.create_subscription(Clock, m.CLOCK_TOPIC, self._on_clock, qos),
+            self.node.create_subscription(Odometry, m.ODOM_TOPIC, self._on_odom, qos),
+        ]
         self.node.create_subscription(DiagnosticArray, m.DIAGNOSTICS_TOPIC, self._on_diag, qos)
         self.node.create_timer(WALL_COMMAND_PERIOD_S, self._publish_command)
         self.duration_ns = m.nanoseconds_from_seconds(spec.duration_s)
         self.clock_ns: int | None = None
+        self.clock_wall_s = time.monotonic()  # when sim time last advanced
         self.first_clock: tuple[int, float] | None = None  # (sim [ns], wall [s])
         self.end_wall_s: float | None = None
         self.start_base = None
@@ -261,8 +283,25 @@ class Observer:
         t_s = 0.0 if self.clock_ns is None else self.clock_ns / 1e9
         self.cmd_pub.publish(self._m.velocity_command_to_twist(command_at(self.spec, t_s)))
 
+    def release(self, joint_names, positions_rad) -> None:
+        """Send, every RELEASE_PERIOD_S until the first /clock, the command that releases the
+        bridge's tick 0. Stamped 1 ns, it answers tick 0 only: a copy that arrives after is
+        late and releases nothing (a stamp of 0 would release any tick)."""
+        msg = self._m.joint_command_to_msg(joint_names, positions_rad, 1)
+
+        def send() -> None:
+            if self.clock_ns is None:
+                self.release_pub.publish(msg)
+            else:
+                self.node.destroy_timer(timer)
+
+        timer = self.node.create_timer(RELEASE_PERIOD_S, send)
+        send()
+        self.clock_wall_s = time.monotonic()
+
     def _on_clock(self, msg) -> None:
         self.clock_ns = self._m.clock_from_msg(msg)
+        self.clock_wall_s = time.monotonic()
         if self.first_clock is None:
             self.first_clock = (self.clock_ns, time.monotonic())
         if self.end_wall_s is None and self.clock_ns >= self.duration_ns:
@@ -319,6 +358,11 @@ class _Run:
         self.env = ros_environment()
         self.children: dict[str, Child] = {}
         self.died: list[dict] = []
+        from sim_bridge.simulator import Simulator
+
+        sim = Simulator(spec.robot, spec.terrain, spec.seed, robot_file=spec.robot_file)
+        self.posture = (sim.joint_names, sim.half_sitting)  # the bridge's, for the release
+        sim.close()
         self.observer = Observer(spec, int(self.env["ROS_DOMAIN_ID"]))
 
     def say(self, text: str) -> None:
@@ -326,6 +370,7 @@ class _Run:
 
     def start(self, name: str, command: list[str]) -> None:
         self.children[name] = child = Child(name, command, self.env, self.out)
+        self.say(f"started {name} (pid {child.process.pid})")
         deadline = time.monotonic() + START_TIMEOUT_S
         while not child.ready.is_set():
             self.check_children()
@@ -362,22 +407,63 @@ class _Run:
                 self.start(name, commands[name])
         self.wait_for_command_readers(len(self.children))
         self.start("sim_bridge_node", commands["sim_bridge_node"])
+        self.wait_for_graph()
+        self.observer.release(*self.posture)
         self.say(f"walking: {self.spec.duration_s:g} s of sim time")
         while not self.observer.done():
             self.check_children()
             if self.died:
                 return
+            if time.monotonic() - self.observer.clock_wall_s > STALL_TIMEOUT_S:
+                t = self.observer.clock_ns
+                raise StartError(f"sim time stalled at {t and t / 1e9} s for {STALL_TIMEOUT_S} s")
             self.observer.spin(0.01)
 
+    def wait_for_graph(self) -> None:
+        """Until this process receives the bridge's topics, the controller says it matched
+        ``/joint_states``, the recorder subscribed to the bridge's and the controller's topics
+        (it saw their publishers), and the graph shows the /joint_states subscriptions; plus a
+        margin. The bridge published tick 0 before anyone matched (lost) and is waiting for
+        its command."""
+        o, recorder = self.observer, self.children.get("recorder_node")
+        controller = self.children["walking_controller_node"]
+        readers = 1 + (recorder is not None)
+
+        def matched() -> bool:
+            recorded = recorder is None or all(
+                any(f"subscribed to {topic} [" in line for line in recorder.lines)
+                for topic in (*BRIDGE_TOPICS, "/footsteps/optimized")
+            )
+            return (
+                recorded
+                and any(CONNECTED_LINE in line for line in controller.lines)
+                and all(sub.get_publisher_count() >= 1 for sub in o.bridge_subscriptions)
+                and o.release_pub.get_subscription_count() >= 1
+                and o.node.count_subscribers(BRIDGE_TOPICS[1]) >= readers
+            )
+
+        deadline = time.monotonic() + START_TIMEOUT_S
+        while not matched():
+            self.check_children()
+            if self.died or time.monotonic() > deadline:
+                raise StartError("the graph did not connect to sim_bridge_node")
+            o.spin(0.02)
+        end = time.monotonic() + GRAPH_MARGIN_S
+        while time.monotonic() < end:
+            o.spin(0.02)
+
     def stop(self) -> dict[str, int]:
-        """SIGINT to every child (the recorder last), wait, SIGKILL stragglers; exit codes."""
+        """SIGINT to each child, wait, SIGKILL a straggler; the exit codes. Upstream first
+        (the bridge, then this process's publishers, the controller, the recorder last), so
+        that a node stops while no message is coming in: rclpy can raise from a message take
+        interrupted by the SIGINT shutdown and then exits 1."""
         codes = {}
-        order = [n for n in self.children if n != "recorder_node"]
-        order += [n for n in self.children if n == "recorder_node"]
-        for name in order:
-            self.children[name].interrupt()
-            codes[name] = self.children[name].finish(time.monotonic() + STOP_TIMEOUT_S)
-        self.observer.close()
+        for name in ("sim_bridge_node", None, "walking_controller_node", "recorder_node"):
+            if name is None:
+                self.observer.close()
+            elif name in self.children:
+                self.children[name].interrupt()
+                codes[name] = self.children[name].finish(time.monotonic() + STOP_TIMEOUT_S)
         clean_shared_memory()
         return codes
 

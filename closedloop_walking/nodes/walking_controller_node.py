@@ -104,6 +104,8 @@ NODE_PARAMETERS: dict[str, tuple[object, str]] = {
 }
 """The node's own parameters: name → (default, description); the rest is the robot file."""
 COUNTERS = ("ticks", "sensor_gaps", "bad_ticks", "controller_errors", "cmd_vel", "cmd_vel_refused")
+CONNECTED_LINE = "connected to the simulation"
+"""Logged once ``/joint_states`` matched a publisher and ``/joint_commands`` a subscriber."""
 BAD = object()
 """Marks a sensor message of a tick that could not be read."""
 
@@ -283,6 +285,7 @@ class WalkingControllerNode(Node):
         self._create_endpoints()
         steady = Clock(clock_type=ClockType.STEADY_TIME)
         self.create_timer(s.diagnostics_period_s, self._publish_diagnostics, clock=steady)
+        self._connection_timer = self.create_timer(0.05, self._check_connection, clock=steady)
         self.get_logger().info(
             f"walking controller for {r.name} ready ({s.scheme}, adapt={s.options.adapt}, "
             f"recovery={s.options.recovery}, force distribution={s.options.force_distribution}"
@@ -297,7 +300,9 @@ class WalkingControllerNode(Node):
             JointTrajectory, m.OPTIMIZED_FOOTSTEPS_TOPIC, m.PLAN_QOS
         )
         self.diagnostics_pub = self.create_publisher(DiagnosticArray, m.DIAGNOSTICS_TOPIC, qos)
-        self.create_subscription(JointState, m.JOINT_STATES_TOPIC, self._on_joint_states, qos)
+        self.joint_states_sub = self.create_subscription(
+            JointState, m.JOINT_STATES_TOPIC, self._on_joint_states, qos
+        )
         for foot, topic in zip(Foot, m.FOOT_WRENCH_TOPICS, strict=True):
             self.create_subscription(WrenchStamped, topic, self._wrench_receiver(foot), qos)
         self.create_subscription(Imu, m.IMU_TOPIC, self._on_imu, qos)
@@ -325,6 +330,17 @@ class WalkingControllerNode(Node):
             )
             self.set_descriptor(name, descriptor)
         return robot, settings
+
+    def _check_connection(self) -> None:
+        """Log once that ``/joint_states`` has a publisher and ``/joint_commands`` a
+        subscriber (bringup waits for this line)."""
+        if (
+            self.joint_states_sub.get_publisher_count() > 0
+            and self.command_pub.get_subscription_count() > 0
+        ):
+            topics = f"{m.JOINT_STATES_TOPIC}, {m.JOINT_COMMANDS_TOPIC}"
+            self.get_logger().info(f"{CONNECTED_LINE} (matched {topics})")
+            self._connection_timer.cancel()
 
     # ------------------------------------------------------------------ sensor callbacks
     def _read(self, stream, msg, read) -> None:

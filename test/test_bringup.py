@@ -1,0 +1,275 @@
+"""``closedloop-walking bringup``: JVRC-1 walking over DDS, separate processes, in lockstep.
+
+End to end: the CLI starts the recorder, ``walking_controller_node`` and ``sim_bridge_node``
+as processes; JVRC-1 walks 8 s of sim time at 0.2 m/s (command until 5 s). Checked: the walk
+(ground-truth odometry: forward, not fallen), the MCAP bag read back with rosbags (an
+independent reader: one message per tick on every bridge topic, one command per tick), and
+the final base position against the in-process ``run_simulation`` of the same scenario.
+Faults: a child killed mid-run (bringup exits non-zero, names it, leaves no process);
+Ctrl-C (every child stopped, the bag finalized). Plain parts without DDS: the tick assembly,
+the first-tick anchoring against the simulator's sole poses, the command's lead, settings.
+Isolation as in the other node tests: this run's ROS domain, UDP-only Fast DDS.
+"""
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+from dds_isolation import dds_settings
+from rosbags.highlevel import AnyReader
+
+from closedloop_walking.bringup import BringupSpec, command_at, node_commands
+from closedloop_walking.core.config import ConfigError, load_robot_config, robot_config_path
+from closedloop_walking.core.footsteps import Foot
+from closedloop_walking.core.robot_model import RobotModel, model_spec
+from closedloop_walking.humanoid.simulate import SimulationSpec, _feet, _sole_pose, run_simulation
+from closedloop_walking.nodes import messages as m
+from closedloop_walking.nodes.walking_controller_node import (
+    BAD,
+    NODE_PARAMETERS,
+    TickAssembler,
+    settings_from_parameters,
+    sole_poses_at,
+)
+from sim_bridge.simulator import Simulator
+
+REPO_ROOT = Path(__file__).resolve().parents[1]
+ROBOT = load_robot_config("jvrc1")
+CLI = Path(sys.executable).with_name("closedloop-walking")
+TICK_NS = 5_000_000  # JVRC-1's δ
+DURATION_S, STOP_S, VX_MPS = 8.0, 5.0, 0.2
+TIMEOUT_S = 150.0
+BRIDGE_TOPICS = (
+    m.CLOCK_TOPIC, m.JOINT_STATES_TOPIC, *m.FOOT_WRENCH_TOPICS, m.IMU_TOPIC, m.ODOM_TOPIC,
+)  # fmt: skip
+
+
+def cli(*args: str) -> list[str]:
+    base = [str(CLI)] if CLI.exists() else [sys.executable, "-m", "closedloop_walking.cli"]
+    return [*base, "bringup", "--robot", "jvrc1", *args]
+
+
+@pytest.fixture(scope="module")
+def dds_env(tmp_path_factory):
+    return {**os.environ, **dds_settings(40, tmp_path_factory.mktemp("ros_log"))}
+
+
+@pytest.fixture(scope="module")
+def walk(dds_env, tmp_path_factory):
+    """One recorded bringup of the scenario: (completed process, summary, bag directory)."""
+    out = tmp_path_factory.mktemp("bringup")
+    bag = out / "bag"
+    done = subprocess.run(
+        cli("--duration", str(DURATION_S), "--stop", str(STOP_S), "--vx", str(VX_MPS),
+            "--record", str(bag), "--out", str(out)),
+        cwd=REPO_ROOT, env=dds_env, capture_output=True, text=True, timeout=TIMEOUT_S,
+    )  # fmt: skip
+    assert done.returncode == 0, done.stderr[-4000:]
+    return done, json.loads((out / "summary.json").read_text()), bag
+
+
+def bag_stamps(bag: Path) -> dict[str, list[int]]:
+    """Header stamps (clock: the clock) per topic, read with rosbags."""
+    stamps: dict[str, list[int]] = {}
+    with AnyReader([bag]) as reader:
+        for conn, _, raw in reader.messages():
+            msg = reader.deserialize(raw, conn.msgtype)
+            stamp = msg.clock if conn.topic == m.CLOCK_TOPIC else getattr(msg, "header", None)
+            stamp = getattr(stamp, "stamp", stamp)
+            if stamp is not None:
+                stamps.setdefault(conn.topic, []).append(stamp.sec * 10**9 + stamp.nanosec)
+    return stamps
+
+
+# --- end to end -------------------------------------------------------------------------------
+
+
+def test_jvrc1_walks_forward_over_dds_in_lockstep(walk):
+    _, summary, _ = walk
+    assert not summary["fell"]
+    assert summary["duration_s"] == DURATION_S
+    x, y = summary["final_base_xy"]  # the walk starts at x = y = 0
+    assert summary["distance_m"] >= 0.5 and x >= 0.5 and abs(y) < 0.1
+    assert summary["max_base_tilt_deg"] < 5.0
+    # the controller answered from the first published tick on; lockstep never timed out
+    assert summary["first_tick_s"] == TICK_NS / 1e9
+    bridge = summary["diagnostics"]["sim_bridge_node: MuJoCo simulation"]
+    controller = summary["diagnostics"]["walking_controller_node: walking controller"]
+    assert bridge["timeouts"] == "0" and bridge["rejected_commands"] == "0"
+    assert controller["sensor_gaps"] == "0" and controller["controller_errors"] == "0"
+    assert summary["exit_codes"] == dict.fromkeys(
+        ("sim_bridge_node", "walking_controller_node", "recorder_node"), 0
+    )
+
+
+def test_the_bag_has_one_message_per_tick_on_every_topic(walk):
+    _, summary, bag = walk
+    stamps = bag_stamps(bag)
+    ticks = list(range(TICK_NS, round(DURATION_S * 1e9) + 1, TICK_NS))  # tick 0: before discovery
+    for topic in BRIDGE_TOPICS:
+        assert stamps[topic] == ticks, topic
+    # the controller's answer to each tick, and bringup's release of tick 0 (stamped 1 ns,
+    # repeated until the first /clock; sent while the recorder may still be matching)
+    commands = stamps[m.JOINT_COMMANDS_TOPIC]
+    answers = [stamp for stamp in commands if stamp != 1]
+    assert answers[: len(ticks) - 1] == ticks[:-1] and len(answers) in (len(ticks) - 1, len(ticks))
+    assert all(stamp == 1 for stamp in commands[: len(commands) - len(answers)])
+    counts = summary["bag"]["message_counts"]
+    assert counts[m.JOINT_STATES_TOPIC] == len(ticks) == round(DURATION_S * 1e9 / TICK_NS)
+    assert counts[m.CMD_VEL_TOPIC] >= len(ticks)  # one per /clock at least
+    assert counts[m.OPTIMIZED_FOOTSTEPS_TOPIC] == len(ticks) * TICK_NS // 50_000_000  # every Δt
+
+
+def test_the_dds_walk_ends_where_the_in_process_walk_ends(walk):
+    _, summary, _ = walk
+    spec = SimulationSpec(robot=ROBOT, vx_mps=VX_MPS, duration_s=DURATION_S, stop_s=STOP_S)
+    in_process = run_simulation(spec).summary
+    difference = np.array(summary["final_base_xy"]) - np.array(in_process["final_base_xy"])
+    print(
+        f"final base xy: DDS {summary['final_base_xy']}, in process "
+        f"{in_process['final_base_xy']}, difference {1e3 * np.linalg.norm(difference):.3f} mm; "
+        f"real-time factor: DDS {summary['real_time_factor']:.2f}, in process "
+        f"{in_process['real_time_factor']:.2f}"
+    )
+    assert not in_process["fell"]
+    assert np.linalg.norm(difference) < 0.02
+
+
+def _wait_for_line(process: subprocess.Popen, text: str, lines: list[str]) -> None:
+    deadline = time.monotonic() + TIMEOUT_S
+    for line in process.stderr:
+        lines.append(line)
+        if text in line:
+            return
+        assert time.monotonic() < deadline, f"no {text!r}"
+    raise AssertionError(f"bringup ended before {text!r}:\n{''.join(lines[-50:])}")
+
+
+def _pids(lines: list[str]) -> dict[str, int]:
+    found = {}
+    for line in lines:
+        if line.startswith("[bringup] started "):
+            name, pid = line.split()[2], int(line.split("pid ")[1].rstrip(")\n"))
+            found[name] = pid
+    return found
+
+
+def _alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    return True
+
+
+@pytest.fixture
+def running(dds_env, tmp_path):
+    """A bringup started with ``args``; (process, lines so far, child pids) once walking."""
+    started = []
+
+    def start(*args: str):
+        process = subprocess.Popen(
+            cli("--duration", "60", *args), cwd=tmp_path, env=dds_env, text=True,
+            stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+        )  # fmt: skip
+        started.append(process)
+        lines: list[str] = []
+        _wait_for_line(process, "first tick", lines)
+        return process, lines, _pids(lines)
+
+    yield start
+    for process in started:
+        if process.poll() is None:
+            os.kill(process.pid, signal.SIGKILL)
+        process.wait(timeout=TIMEOUT_S)
+
+
+def test_a_child_killed_mid_run_makes_bringup_exit_nonzero_and_name_it(running):
+    process, lines, pids = running()
+    assert set(pids) == {"walking_controller_node", "sim_bridge_node"}
+    os.kill(pids["walking_controller_node"], signal.SIGKILL)
+    _, stderr = process.communicate(timeout=TIMEOUT_S)
+    assert process.returncode == 1
+    assert "walking_controller_node died (exit code -9)" in stderr
+    assert not any(_alive(pid) for pid in pids.values())
+
+
+def test_ctrl_c_stops_every_child_and_finalizes_the_bag(running, tmp_path):
+    process, lines, pids = running("--record", "bag")
+    os.kill(process.pid, signal.SIGINT)
+    stdout, stderr = process.communicate(timeout=TIMEOUT_S)
+    assert process.returncode == 130, stderr[-3000:]
+    assert not any(_alive(pid) for pid in pids.values())
+    summary = json.loads((tmp_path / "bag" / "summary.json").read_text())
+    assert summary["interrupted"] and not summary["died"]
+    assert set(summary["exit_codes"].values()) == {0}
+    stamps = bag_stamps(tmp_path / "bag")
+    assert len(stamps[m.JOINT_STATES_TOPIC]) >= 1
+    assert np.all(np.diff(stamps[m.JOINT_STATES_TOPIC]) == TICK_NS)
+
+
+# --- plain parts ------------------------------------------------------------------------------
+
+
+def test_the_newest_complete_tick_is_taken_and_older_ones_counted_as_gaps():
+    assembler = TickAssembler()
+    for t in (5, 10, 15):
+        assembler.add("joints", t, f"joints {t}")
+        for stream in (Foot.LEFT, Foot.RIGHT):
+            assembler.add(stream, t, f"{stream} {t}")
+    assert assembler.pop_ready(need_odom=False) is None  # no IMU yet
+    assembler.add("imu", 10, "imu 10")
+    assembler.add("imu", 15, BAD)
+    stamp, sample, skipped = assembler.pop_ready(need_odom=False)
+    assert (stamp, sample, skipped) == (15, None, 2)  # the bad tick 15 overtakes 5 and 10
+    assert assembler.pop_ready(need_odom=False) is None
+    assert all(not kept for kept in assembler.streams.values())
+    assembler.add("joints", 20, "j")
+    assembler.add("imu", 20, "i")
+    for stream in (Foot.LEFT, Foot.RIGHT):
+        assembler.add(stream, 20, "w")
+    assert assembler.pop_ready(need_odom=True) is None  # the first tick waits for the odometry
+    assembler.add("odom", 20, "o")
+    stamp, sample, skipped = assembler.pop_ready(need_odom=True)
+    assert (stamp, sample.odom, sample.imu, skipped) == (20, "o", "i", 0)
+
+
+def test_the_anchoring_finds_the_simulators_sole_poses_from_the_base_pose():
+    sim = Simulator(ROBOT)
+    for _ in range(40):  # away from the initial posture: the base has moved and tilted
+        obs = sim.step(sim.half_sitting + 0.05 * np.sin(np.arange(len(sim.joint_names))))
+    model = RobotModel(model_spec(ROBOT))
+    index = [sim.joint_names.index(name) for name in model.joint_names]
+    soles = sole_poses_at(model, obs.joint_positions_rad[index], obs.base)
+    for foot, state in _feet(obs).items():
+        truth = _sole_pose(state)
+        assert np.allclose(soles[foot].translation, truth.translation, atol=1e-9)
+        assert np.allclose(soles[foot].rotation, truth.rotation, atol=1e-9)
+    sim.close()
+
+
+def test_the_zero_command_goes_out_half_a_planner_period_before_the_stop():
+    spec = BringupSpec(ROBOT, robot_config_path("jvrc1"), DURATION_S, VX_MPS, stop_s=STOP_S)
+    half_dt = 0.5 * ROBOT.mpc.dt_s
+    assert command_at(spec, STOP_S - half_dt - 1e-6).vx_mps == VX_MPS
+    assert command_at(spec, STOP_S - half_dt).is_zero
+    commands = node_commands(spec)
+    assert list(commands) == ["walking_controller_node", "sim_bridge_node"]
+    for name in commands:
+        assert str(robot_config_path("jvrc1")) in commands[name]
+        assert "use_sim_time:=true" in commands[name]
+
+
+def test_node_settings_are_validated_naming_the_key():
+    values = {name: default for name, (default, _) in NODE_PARAMETERS.items()}
+    settings = settings_from_parameters(values | {"adapt": False, "cmd_vel_timeout_s": 1})
+    assert not settings.options.adapt and settings.cmd_vel_timeout_s == 1.0
+    for key, bad in (("scheme", "open"), ("adapt", 1), ("cmd_vel_timeout_s", 0.0)):
+        with pytest.raises(ConfigError, match=key):
+            settings_from_parameters(values | {key: bad})
