@@ -28,7 +28,14 @@ from closedloop_walking.bringup import BringupSpec, command_at, node_commands
 from closedloop_walking.core.config import ConfigError, load_robot_config, robot_config_path
 from closedloop_walking.core.footsteps import Foot
 from closedloop_walking.core.robot_model import RobotModel, model_spec
-from closedloop_walking.humanoid.simulate import SimulationSpec, _feet, _sole_pose, run_simulation
+from closedloop_walking.core.walking_controller import WalkingController
+from closedloop_walking.humanoid.simulate import (
+    SensorMap,
+    SimulationSpec,
+    _feet,
+    _sole_pose,
+    run_simulation,
+)
 from closedloop_walking.nodes import messages as m
 from closedloop_walking.nodes.walking_controller_node import (
     BAD,
@@ -139,6 +146,29 @@ def test_the_dds_walk_ends_where_the_in_process_walk_ends(walk):
     )
     assert not in_process["fell"]
     assert np.linalg.norm(difference) < 0.02
+
+
+def test_the_dds_walk_is_the_in_process_loop_started_one_tick_late(walk):
+    """Why the two differ: the bridge's tick 0 goes out before anyone has matched, so the
+    bridge steps it with the half-sitting command (bringup's release) and the controller
+    starts at t = δ. The in-process loop started that way, anchored as the node anchors,
+    with the command bringup sends, ends where the DDS walk ends: the transport is exact."""
+    _, summary, _ = walk
+    spec = BringupSpec(ROBOT, robot_config_path("jvrc1"), DURATION_S, VX_MPS, stop_s=STOP_S)
+    sim, controller = Simulator(ROBOT), WalkingController(ROBOT)
+    mapping = SensorMap(sim.joint_names, controller.joint_names)
+    obs = sim.step(sim.half_sitting)  # the release of tick 0
+    sensors = mapping.sensors(obs)
+    model = controller.estimator.model
+    controller.reset(sensors, sole_poses_at(model, sensors.joint_positions_rad, obs.base))
+    while obs.time_ns < round(DURATION_S * 1e9):
+        sensors = mapping.sensors(obs)
+        out = controller.step(sensors, command_at(spec, sensors.t_s))
+        obs = sim.step(mapping.command(obs, out.joint_positions_rad))
+    difference = np.array(summary["final_base_xy"]) - obs.base.position_m[:2]
+    print(f"DDS - in process started at t = δ: {difference} m")
+    assert np.linalg.norm(difference) < 1e-6  # proxsuite: ~1e-12 between workspaces
+    sim.close()
 
 
 def _wait_for_line(process: subprocess.Popen, text: str, lines: list[str]) -> None:
