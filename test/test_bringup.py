@@ -26,6 +26,7 @@ from rosbags.highlevel import AnyReader
 
 from closedloop_walking.bringup import BringupSpec, command_at, node_commands
 from closedloop_walking.core.config import ConfigError, load_robot_config, robot_config_path
+from closedloop_walking.core.footstep_planner import VelocityCommand
 from closedloop_walking.core.footsteps import Foot
 from closedloop_walking.core.robot_model import RobotModel, model_spec
 from closedloop_walking.core.walking_controller import WalkingController
@@ -41,6 +42,7 @@ from closedloop_walking.nodes.walking_controller_node import (
     BAD,
     NODE_PARAMETERS,
     TickAssembler,
+    WalkingControllerNode,
     settings_from_parameters,
     sole_poses_at,
 )
@@ -303,3 +305,101 @@ def test_node_settings_are_validated_naming_the_key():
     for key, bad in (("scheme", "open"), ("adapt", 1), ("cmd_vel_timeout_s", 0.0)):
         with pytest.raises(ConfigError, match=key):
             settings_from_parameters(values | {key: bad})
+
+
+# --- the node's callbacks in this process -----------------------------------------------------
+
+
+@pytest.fixture
+def node_here(dds_env):
+    """walking_controller_node in this process (own context), its commands captured, and a
+    simulator playing the bridge: ``tick(obs, **replace)`` feeds one tick's messages to the
+    node's callbacks (``replace``: topic → message, None to drop it)."""
+    import rclpy
+    from rclpy.context import Context
+
+    context = Context()
+    args = ["--ros-args", "--params-file", str(robot_config_path("jvrc1"))]
+    rclpy.init(args=args, context=context)
+    node = WalkingControllerNode(context=context, start_parameter_services=False)
+    sent: list = []
+    node.command_pub.publish = lambda msg: sent.append(m.joint_command_from_msg(msg))
+    node.plan_pub.publish = lambda msg: None
+    sim = Simulator(ROBOT)
+    imu_frame = ROBOT.model.imu_body
+
+    def tick(obs, **replace):
+        t = obs.time_ns
+        messages = {
+            "left": m.wrench_to_msg(obs.left_foot.force_n, obs.left_foot.torque_nm, t, "l"),
+            "right": m.wrench_to_msg(obs.right_foot.force_n, obs.right_foot.torque_nm, t, "r"),
+            "imu": m.imu_to_msg(obs.imu, t, imu_frame),
+            "odom": m.odometry_to_msg(obs.base, t),
+            "joints": m.joint_state_to_msg(obs, sim.joint_names),
+        } | replace
+        callbacks = {
+            "left": node._wrench_receiver(Foot.LEFT), "right": node._wrench_receiver(Foot.RIGHT),
+            "imu": node._on_imu, "odom": node._on_odom, "joints": node._on_joint_states,
+        }  # fmt: skip
+        for key, msg in messages.items():
+            if msg is not None:
+                callbacks[key](msg)
+
+    yield node, sent, sim, tick
+    sim.close()
+    node.destroy_node()
+    rclpy.shutdown(context=context)
+
+
+def _step(sim, sent):
+    return sim.step(sim.command_from_names(sent[-1].names, sent[-1].positions_rad))
+
+
+def test_bad_sensor_messages_hold_the_last_command_and_are_counted(node_here):
+    node, sent, sim, tick = node_here
+    obs = sim.step(sim.half_sitting)
+    for _ in range(10):
+        tick(obs)
+        assert sent[-1].stamp_ns == obs.time_ns
+        obs = _step(sim, sent)
+    assert node.counters["ticks"] == 10 and node.started
+    good = sent[-1]
+
+    malformed = m.joint_state_to_msg(obs, sim.joint_names)
+    malformed.position = malformed.position[:-1]  # one position short
+    tick(obs, joints=malformed)
+    assert node.counters["bad_ticks"] == 1 and node.bad_kinds == {"joints": 1}
+    assert sent[-1].stamp_ns == obs.time_ns
+    assert np.array_equal(sent[-1].positions_rad, good.positions_rad)  # held
+    obs = _step(sim, sent)
+
+    nan_imu = m.imu_to_msg(obs.imu, obs.time_ns, ROBOT.model.imu_body)
+    nan_imu.angular_velocity.x = float("nan")
+    tick(obs, imu=nan_imu)
+    assert node.counters["controller_errors"] == 1 and "IMU" in node.last_problem
+    assert np.array_equal(sent[-1].positions_rad, good.positions_rad)
+    obs = _step(sim, sent)
+
+    tick(obs, left=None)  # a wrench lost: this tick is never complete ...
+    assert sent[-1].stamp_ns < obs.time_ns
+    obs = sim.step(None)  # ... the bridge times out and steps with the last command
+    tick(obs)
+    assert node.counters["sensor_gaps"] == 1 and sent[-1].stamp_ns == obs.time_ns
+    assert np.all(np.isfinite(sent[-1].positions_rad))
+    assert not np.array_equal(sent[-1].positions_rad, good.positions_rad)  # controlling again
+
+
+def test_the_velocity_command_is_the_newest_valid_one_until_it_goes_stale(node_here):
+    from geometry_msgs.msg import Twist
+
+    node, sent, sim, tick = node_here
+    obs = sim.step(sim.half_sitting)
+    tick(obs)
+    node._on_cmd_vel(m.velocity_command_to_twist(VelocityCommand(0.2)))
+    nan = Twist()
+    nan.linear.x = float("nan")
+    node._on_cmd_vel(nan)
+    assert node.counters["cmd_vel_refused"] == 1
+    t_ns = obs.time_ns
+    assert node._velocity_command(t_ns + 500_000_000).vx_mps == 0.2
+    assert node._velocity_command(t_ns + 500_000_001).is_zero  # cmd_vel_timeout_s = 0.5 s
