@@ -49,6 +49,14 @@ Topics::
     /diagnostics           diagnostic_msgs/DiagnosticArray      out  every diagnostics_period_s
                                                                      (steady clock)
 
+``/diagnostics``: the counters (``ticks``, ``sensor_gaps``, ``bad_ticks``, one
+``bad_<stream>`` per kind, ``controller_errors``, ``cmd_vel``, ``cmd_vel_refused``), the first
+and last tick, whether the command is stale, the pendulum layer's mode, the last problem,
+and the wall-time medians over the last :data:`WALL_SAMPLES` ticks of a tick
+(``tick_ms_median``: sensors complete → command sent) and of the wait for the next one
+(``wait_ms_median``: command sent → next sensors complete, i.e. DDS both ways and the
+bridge's step). WARN while the latest tick was bad or refused by the controller.
+
 Parameters: the robot's file (``--ros-args --params-file config/robots/jvrc1.yaml``) and the
 node's own (:data:`NODE_PARAMETERS`), read-only; a bad value ends the process with one line
 naming the key and exit code 1; Ctrl-C or SIGTERM: exit code 0.
@@ -57,6 +65,8 @@ naming the key and exit code 1; Ctrl-C or SIGTERM: exit code 0.
 from __future__ import annotations
 
 import sys
+import time
+from collections import deque
 from dataclasses import dataclass
 
 import numpy as np
@@ -104,6 +114,8 @@ NODE_PARAMETERS: dict[str, tuple[object, str]] = {
 }
 """The node's own parameters: name → (default, description); the rest is the robot file."""
 COUNTERS = ("ticks", "sensor_gaps", "bad_ticks", "controller_errors", "cmd_vel", "cmd_vel_refused")
+WALL_SAMPLES = 2000
+"""Ticks over which the wall-time medians of /diagnostics are taken."""
 CONNECTED_LINE = "connected to the simulation"
 """Logged once ``/joint_states`` matched a publisher and ``/joint_commands`` a subscriber."""
 BAD = object()
@@ -282,6 +294,10 @@ class WalkingControllerNode(Node):
         self._mapping: SensorMap | None = None
         self._held: tuple[tuple[str, ...], np.ndarray] | None = None  # names, full command
         self._posture = np.zeros(0)  # half-sitting, order of the joint states' names
+        self.wall_ms = {key: deque(maxlen=WALL_SAMPLES) for key in ("tick", "wait")}
+        """Wall time [ms] of the recent ticks (sensors complete → command sent) and waits
+        (command sent → the next tick's sensors complete: DDS both ways and the bridge)."""
+        self._sent_at: float | None = None
         self._create_endpoints()
         steady = Clock(clock_type=ClockType.STEADY_TIME)
         self.create_timer(s.diagnostics_period_s, self._publish_diagnostics, clock=steady)
@@ -392,6 +408,9 @@ class WalkingControllerNode(Node):
         ready = self.assembler.pop_ready(need_odom=not self.started)
         if ready is None:
             return
+        start = time.perf_counter()
+        if self._sent_at is not None:
+            self.wall_ms["wait"].append(1e3 * (start - self._sent_at))
         stamp_ns, sample, skipped = ready
         self.counters["sensor_gaps"] += skipped
         self.counters["ticks"] += 1
@@ -399,8 +418,10 @@ class WalkingControllerNode(Node):
         if sample is None:
             self.counters["bad_ticks"] += 1
             self._send_held(stamp_ns)
-            return
-        self._control(sample)
+        else:
+            self._control(sample)
+        self._sent_at = time.perf_counter()
+        self.wall_ms["tick"].append(1e3 * (self._sent_at - start))
 
     def _velocity_command(self, t_ns: int) -> VelocityCommand:
         if self.commands.is_stale(t_ns):
@@ -488,6 +509,10 @@ class WalkingControllerNode(Node):
             "last_tick_s": "" if self.last_tick_ns is None else self.last_tick_ns / 1e9,
             "cmd_vel_stale": self.commands.is_stale(self.last_tick_ns or 0),
             "mode": self.controller.layer.mode.value if self.controller.layer else "waiting",
+            **{
+                f"{key}_ms_median": f"{np.median(ms):.3f}" if ms else ""
+                for key, ms in self.wall_ms.items()
+            },
             "last_problem": self.last_problem,
         }
         status = DiagnosticStatus(
