@@ -72,6 +72,9 @@ STALL_TIMEOUT_S = 30.0
 """Wall time without sim time advancing after which the run is ended as stalled [s]."""
 GRAPH_MARGIN_S = 0.5
 """Wall time between every endpoint being seen and the release of the first tick [s]."""
+END_MARGIN_S = 0.2
+"""Wall time the graph runs on after the tick at ``duration_s`` [s], so that the recorder
+has that tick's messages before the bridge stops (the bag goes a few ticks beyond)."""
 CONNECTED_LINE = "connected to the simulation"
 """walking_controller_node's line once its /joint_states matched the bridge."""
 BRIDGE_TOPICS = ("/clock", "/joint_states", "/left_foot/wrench", "/right_foot/wrench", "/imu",
@@ -417,6 +420,9 @@ class _Run:
             if time.monotonic() - self.observer.clock_wall_s > STALL_TIMEOUT_S:
                 t = self.observer.clock_ns
                 raise StartError(f"sim time stalled at {t and t / 1e9} s for {STALL_TIMEOUT_S} s")
+            self.observer.spin(0.01)
+        end = time.monotonic() + END_MARGIN_S
+        while time.monotonic() < end:
             self.observer.spin(0.01)
 
     def wait_for_graph(self) -> None:

@@ -121,18 +121,20 @@ def test_the_bag_has_one_message_per_tick_on_every_topic(walk):
     _, summary, bag = walk
     stamps = bag_stamps(bag)
     ticks = list(range(TICK_NS, round(DURATION_S * 1e9) + 1, TICK_NS))  # tick 0: before discovery
-    for topic in BRIDGE_TOPICS:
-        assert stamps[topic] == ticks, topic
+    for topic in BRIDGE_TOPICS:  # the run goes on for END_MARGIN_S after the end
+        assert stamps[topic][: len(ticks)] == ticks, topic
+        assert np.all(np.diff(stamps[topic]) == TICK_NS), topic
     # the controller's answer to each tick, and bringup's release of tick 0 (stamped 1 ns,
     # repeated until the first /clock; sent while the recorder may still be matching)
     commands = stamps[m.JOINT_COMMANDS_TOPIC]
     answers = [stamp for stamp in commands if stamp != 1]
-    assert answers[: len(ticks) - 1] == ticks[:-1] and len(answers) in (len(ticks) - 1, len(ticks))
+    assert answers[: len(ticks)] == ticks
     assert all(stamp == 1 for stamp in commands[: len(commands) - len(answers)])
     counts = summary["bag"]["message_counts"]
-    assert counts[m.JOINT_STATES_TOPIC] == len(ticks) == round(DURATION_S * 1e9 / TICK_NS)
+    assert counts[m.JOINT_STATES_TOPIC] == len(stamps[m.JOINT_STATES_TOPIC]) >= len(ticks)
     assert counts[m.CMD_VEL_TOPIC] >= len(ticks)  # one per /clock at least
-    assert counts[m.OPTIMIZED_FOOTSTEPS_TOPIC] == len(ticks) * TICK_NS // 50_000_000  # every Δt
+    plans = stamps[m.OPTIMIZED_FOOTSTEPS_TOPIC]  # one per IS-MPC update, every Δt from δ
+    assert plans[:160] == list(range(TICK_NS, round(DURATION_S * 1e9), 50_000_000))
 
 
 def test_the_dds_walk_ends_where_the_in_process_walk_ends(walk):
