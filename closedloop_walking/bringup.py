@@ -463,6 +463,7 @@ class _Run:
         (the bridge, then this process's publishers, the controller, the recorder last), so
         that a node stops while no message is coming in: rclpy can raise from a message take
         interrupted by the SIGINT shutdown and then exits 1."""
+        signal.signal(signal.SIGINT, signal.SIG_IGN)  # a second Ctrl-C: no orphans either
         codes = {}
         for name in ("sim_bridge_node", None, "walking_controller_node", "recorder_node"):
             if name is None:
@@ -471,18 +472,21 @@ class _Run:
                 self.children[name].interrupt()
                 codes[name] = self.children[name].finish(time.monotonic() + STOP_TIMEOUT_S)
         clean_shared_memory()
+        signal.signal(signal.SIGINT, signal.default_int_handler)
         return codes
 
 
 def run_bringup(spec: BringupSpec, out=None) -> tuple[int, dict]:
     """Run the graph (module docstring): ``(exit code, summary)``."""
+    from rclpy.executors import ExternalShutdownException
+
     run = _Run(spec, out)
     interrupted, failure = False, None
     wall_start = time.monotonic()
     previous = signal.signal(signal.SIGTERM, _raise_interrupt)
     try:
         run.walk()
-    except KeyboardInterrupt:
+    except (KeyboardInterrupt, ExternalShutdownException):  # rclpy's SIGINT handler
         interrupted = True
         run.say("interrupted: stopping the nodes")
     except StartError as error:
