@@ -38,10 +38,9 @@ from closedloop_walking.humanoid.simulate import (
     run_simulation,
 )
 from closedloop_walking.nodes import messages as m
+from closedloop_walking.nodes.tick_assembly import BAD, TickAssembler
 from closedloop_walking.nodes.walking_controller_node import (
-    BAD,
     NODE_PARAMETERS,
-    TickAssembler,
     WalkingControllerNode,
     settings_from_parameters,
     sole_poses_at,

@@ -9,8 +9,9 @@ increment runs the controller in one process; splitting it into ``feasibility_no
 
 **One tick.** The bridge publishes, per control period δ, ``/clock``, both foot wrenches,
 ``/imu``, ``/ground_truth/odom`` and ``/joint_states`` last, all stamped t_k. The node keeps
-the messages by stamp; when the set for t_k is complete (joint states, both wrenches and the
-IMU stamped t_k; the first tick also needs the odometry) it turns them into the controller's
+the messages by stamp (:mod:`~closedloop_walking.nodes.tick_assembly`); when the set for
+t_k is complete (joint states, both wrenches and the IMU stamped t_k; the first tick also
+needs the odometry) it turns them into the controller's
 :class:`~closedloop_walking.core.estimation.Sensors` with the in-process code
 (:class:`~closedloop_walking.humanoid.simulate.SensorMap`, so both loops see the same
 numbers: every field is float64 and travels bit-exactly), calls ``step`` and publishes
@@ -96,7 +97,8 @@ from closedloop_walking.humanoid.simulate import SensorMap
 from closedloop_walking.nodes import messages as m
 from closedloop_walking.nodes.command_filter import CommandFilter, CommandLimits
 from closedloop_walking.nodes.process import parameter_source, run_node
-from sim_bridge.simulator import BaseState, FootState, ImuReading, Observation
+from closedloop_walking.nodes.tick_assembly import BAD, TickAssembler, TickSample, observation_of
+from sim_bridge.simulator import BaseState
 
 NODE_NAME = "walking_controller_node"
 WARNING_THROTTLE_S = 1.0
@@ -118,8 +120,6 @@ WALL_SAMPLES = 2000
 """Ticks over which the wall-time medians of /diagnostics are taken."""
 CONNECTED_LINE = "connected to the simulation"
 """Logged once ``/joint_states`` matched a publisher and ``/joint_commands`` a subscriber."""
-BAD = object()
-"""Marks a sensor message of a tick that could not be read."""
 
 
 @dataclass(frozen=True)
@@ -161,82 +161,6 @@ def settings_from_parameters(values: dict[str, object]) -> ControllerNodeSetting
         cmd_vel_timeout_s=v["cmd_vel_timeout_s"],
         diagnostics_period_s=v["diagnostics_period_s"],
     )
-
-
-# --- one tick's sensor messages ---------------------------------------------------------------
-
-
-@dataclass(frozen=True)
-class TickSample:
-    """The sensor messages of one tick, read (``odom`` None when not needed or not sent)."""
-
-    stamp_ns: int
-    joints: m.JointSample
-    wrenches: dict[Foot, m.StampedWrench]
-    imu: ImuReading
-    odom: BaseState | None
-
-
-class TickAssembler:
-    """Sensor messages by stamp → complete ticks (see the module docstring).
-
-    Each ``add_*`` stores a reading (or :data:`BAD`) under its stamp; :meth:`pop_ready`
-    returns the newest tick whose joint states, wrenches and IMU (and odometry, if asked)
-    are all there, and forgets everything up to it, counting the older joint states it
-    skips (gaps). Memory stays bounded: at most :attr:`KEPT` stamps per stream.
-    """
-
-    KEPT = 50
-
-    def __init__(self) -> None:
-        self.streams: dict[str, dict[int, object]] = {
-            name: {} for name in ("joints", Foot.LEFT, Foot.RIGHT, "imu", "odom")
-        }
-
-    def add(self, stream, stamp_ns: int, value: object) -> None:
-        kept = self.streams[stream]
-        kept[stamp_ns] = value
-        if len(kept) > self.KEPT:
-            del kept[min(kept)]
-
-    def pop_ready(self, need_odom: bool) -> tuple[int, TickSample | None, int] | None:
-        """``(stamp, sample or None if one of its messages was BAD, skipped ticks)`` of the
-        newest complete tick, or None."""
-        needed = ["joints", Foot.LEFT, Foot.RIGHT, "imu"] + (["odom"] if need_odom else [])
-        s = self.streams
-        ready = [t for t in s["joints"] if all(t in s[name] for name in needed)]
-        if not ready:
-            return None
-        stamp = max(ready)
-        values = {name: s[name][stamp] for name in needed}
-        skipped = sum(1 for t in s["joints"] if t < stamp)
-        for kept in s.values():
-            for t in [t for t in kept if t <= stamp]:
-                del kept[t]
-        if any(value is BAD for value in values.values()):
-            return stamp, None, skipped
-        sample = TickSample(
-            stamp, values["joints"], {foot: values[foot] for foot in Foot}, values["imu"],
-            values.get("odom"),
-        )  # fmt: skip
-        return stamp, sample, skipped
-
-
-def observation_of(sample: TickSample, command_rad: np.ndarray) -> Observation:
-    """The tick's readings as a simulator :class:`Observation` (for :class:`SensorMap`): what
-    the bridge does not publish (sole poses, contact flags) is NaN / False, the base NaN after
-    the first tick; ``command_rad``: the command in force (full simulator vector)."""
-    nan3 = np.full(3, np.nan)
-    feet = [
-        FootState(w.force_n, w.torque_nm, nan3, np.full(4, np.nan), False)
-        for w in (sample.wrenches[Foot.LEFT], sample.wrenches[Foot.RIGHT])
-    ]
-    base = sample.odom or BaseState(nan3, np.full(4, np.nan), nan3, nan3)
-    j = sample.joints
-    return Observation(
-        sample.stamp_ns, j.positions_rad, j.velocities_radps, j.efforts_nm,
-        np.asarray(command_rad, dtype=float), feet[0], feet[1], sample.imu, base,
-    )  # fmt: skip
 
 
 def sole_poses_at(model: RobotModel, joint_positions_rad, base: BaseState) -> dict[Foot, pin.SE3]:
