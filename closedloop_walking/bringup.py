@@ -9,6 +9,14 @@ and watches ``/clock``, ``/ground_truth/odom`` and ``/diagnostics``. The childre
 is streamed line by line, prefixed with their names. The ROS domain is ``ROS_DOMAIN_ID`` if
 set, else one derived from this process's id (so two bringups do not see each other).
 
+**The start.** The bridge publishes tick 0 as it starts, before any reader has matched, so
+nobody receives it; in lockstep it then waits for a command. Once every endpoint is seen
+(:meth:`_Run.wait_for_graph`: the controller's "connected" line, the recorder subscribed to
+each topic, this process receiving the bridge) and a margin has passed, this process sends
+the half-sitting command for tick 0 (the "release"); the controller starts at t = δ. So the
+DDS walk is the in-process loop started one tick late (equal to it bit for bit, tested), not
+the in-process loop itself (0.8 mm apart after 8 s for JVRC-1).
+
 **The command** (what :class:`~closedloop_walking.humanoid.simulate.SimulationSpec` runs in
 process): ``(vx, vy, wz)`` from the start, zero from ``stop_s`` (default 3 s before the end).
 It is published on a wall-clock timer before the simulation starts and on every ``/clock``
