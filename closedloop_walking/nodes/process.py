@@ -78,6 +78,9 @@ def run_node(
         executor.spin()
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
+    except RuntimeError:
+        if rclpy.ok():
+            raise  # a signal during a take can surface as a RuntimeError once shut down
     finally:
         line = on_exit(node) if on_exit is not None else ""
         executor.shutdown()
