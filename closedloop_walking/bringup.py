@@ -491,7 +491,11 @@ def run_bringup(spec: BringupSpec, out=None) -> tuple[int, dict]:
     run = _Run(spec, out)
     interrupted, failure = False, None
     wall_start = time.monotonic()
+    # Ctrl-C and SIGTERM raise here, in the main thread, whatever rclpy's own handler (set up
+    # by the observer's rclpy.init) would do with them: a SIGINT right after the start was
+    # once swallowed and the run went on to its end
     previous = signal.signal(signal.SIGTERM, _raise_interrupt)
+    previous_int = signal.signal(signal.SIGINT, _raise_interrupt)
     try:
         run.walk()
     except (KeyboardInterrupt, ExternalShutdownException):  # rclpy's SIGINT handler
@@ -502,6 +506,7 @@ def run_bringup(spec: BringupSpec, out=None) -> tuple[int, dict]:
         run.say(f"start failed: {error}")
     finally:
         signal.signal(signal.SIGTERM, previous)
+        signal.signal(signal.SIGINT, previous_int)
         run.check_children()
         codes = run.stop()
     summary = build_summary(spec, run.observer, codes, run.died, time.monotonic() - wall_start)

@@ -39,6 +39,8 @@ from rclpy.node import Node
 from closedloop_walking.core.footstep_planner import VelocityCommand
 from closedloop_walking.nodes import messages as m
 
+ZERO_REPEATS = 5
+"""Zero commands sent on quitting, 20 ms apart."""
 NODE_NAME = "teleop_keyboard"
 QUIT_KEYS = frozenset("x\x03\x04")
 """x, Ctrl-C and Ctrl-D (raw mode turns the last two into plain characters)."""
@@ -193,8 +195,11 @@ def _drive(node: Node, terminal: _Terminal, steps: TeleopSteps, rate_hz: float) 
         if time.monotonic() >= next_s:
             publisher.publish(m.velocity_command_to_twist(state.command(steps)))
             next_s = max(next_s + period_s, time.monotonic())
-    if rclpy.ok():
+    # the zero on the way out, a few times: /cmd_vel is best effort, and a message sent just
+    # before the process ends can be lost (seen once in a loaded test run)
+    for _ in range(ZERO_REPEATS if rclpy.ok() else 0):
         publisher.publish(m.velocity_command_to_twist(VelocityCommand()))
+        time.sleep(0.02)
     sys.stdout.write("\r\n")
 
 
