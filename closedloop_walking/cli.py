@@ -369,7 +369,8 @@ _BRINGUP_LINE = ("robot", "fell", "duration_s", "distance_m", "final_base_xy", "
 
 # --------------------------------------------------------------------------------- demo
 def cmd_demo(args) -> int:
-    """The toy example of Sec. III-A, the scheme comparison of Sec. VI-B, JVRC-1 walking."""
+    """The toy example of Sec. III-A, the scheme comparison of Sec. VI-B, JVRC-1 walking in
+    process and over DDS (bringup, recorded)."""
     from closedloop_walking.pendulum.sweep import SweepSetup
 
     out = Path(args.out)
@@ -395,9 +396,31 @@ def cmd_demo(args) -> int:
     )
     write_run(result, humanoid, out / "humanoid")
     print(summary_line(result.summary))
-    print(f"\nwrote summaries and plots under {out}/<scheme>/, {out}/toy/ and {out}/humanoid/")
+    bag = (out / "bringup_bag").resolve()
+    print(f"\n== JVRC-1 over DDS (bringup: bridge, controller, recorder), 10 s -> {bag}")
+    code = _demo_bringup(bag)
+    print(f"\nwrote summaries and plots under {out}/<scheme>/, {out}/toy/ and {out}/humanoid/, "
+          f"and the MCAP bag {bag}")  # fmt: skip
     print("largest survived push per scheme: closedloop-walking lipm-sweep --robot rhps1 --out DIR")
-    return 0
+    return code
+
+
+def _demo_bringup(bag: Path) -> int:
+    """The node graph walking JVRC-1 at 0.2 m/s for 10 s of sim time, recorded."""
+    import shutil
+
+    from closedloop_walking.bringup import BringupSpec, run_bringup, write_summary
+    from closedloop_walking.core.config import robot_config_path
+
+    if bag.exists():
+        shutil.rmtree(bag)  # the demo's own output of an earlier run
+    params = robot_config_path("jvrc1").resolve()
+    spec = BringupSpec(robot=load_robot_config(str(params)), params_file=params,
+                       duration_s=10.0, vx_mps=0.2, record=bag)  # fmt: skip
+    code, summary = run_bringup(spec)
+    write_summary(summary, bag)
+    print(json.dumps({k: summary.get(k) for k in _BRINGUP_LINE}, default=float))
+    return code
 
 
 # --------------------------------------------------------------------------------- main
