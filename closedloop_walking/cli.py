@@ -444,6 +444,29 @@ def _add_walk(p: argparse.ArgumentParser, duration: float = 20.0) -> None:
     p.add_argument("--seed", type=int, default=0)
 
 
+def _add_humanoid_walk(p: argparse.ArgumentParser, duration_help: str) -> None:
+    """The options a humanoid walk shares between ``simulate`` and ``bringup``."""
+    _add_robot(p)
+    _add_robot_file(p)
+    p.add_argument("--scheme", choices=SCHEMES, default="closed-loop")
+    p.add_argument("--vx", type=float, default=0.2, help="forward velocity command [m/s]")
+    p.add_argument("--vy", type=float, default=0.0, help="lateral velocity command [m/s]")
+    p.add_argument("--wz", type=float, default=0.0, help="yaw rate command [rad/s]")
+    p.add_argument("--duration", type=float, default=10.0, help=duration_help)
+    p.add_argument("--stop", type=float, help="command zero from this time [s] (default: 3 s "
+                   "before the end)")  # fmt: skip
+    p.add_argument("--terrain", default="flat",
+                   help="flat, uneven[:H_m], slope[:DEG] or soft[:K[,B]]")  # fmt: skip
+    p.add_argument("--seed", type=int, default=0, help="terrain seed")
+    p.add_argument("--step-in-place", action="store_true",
+                   help="keep stepping while the command holds, even at zero velocity")  # fmt: skip
+    for name, text in (("adapt", "step position/timing adaptation (Sec. IV)"),
+                       ("recovery", "standing step recovery (Sec. IV-E)"),
+                       ("force-distribution", "force distribution (Sec. V-A)")):  # fmt: skip
+        p.add_argument(f"--{name}", action=argparse.BooleanOptionalAction, default=True,
+                       help=text)  # fmt: skip
+
+
 def _add_model(p: argparse.ArgumentParser) -> None:
     p.add_argument("--model-lambda", type=float, help="override the YAML's λ [1/s]")
     p.add_argument("--model-delay", type=float, help="override the YAML's δ_d [s]")
@@ -532,35 +555,12 @@ def build_parser() -> argparse.ArgumentParser:
     p.set_defaults(func=cmd_sim_check)
 
     p = sub.add_parser("simulate", help="humanoid walking in MuJoCo, in one process (no DDS)")
-    _add_robot(p)
-    _add_robot_file(p)
-    p.add_argument("--scheme", choices=SCHEMES, default="closed-loop")
-    p.add_argument("--vx", type=float, default=0.2, help="forward velocity command [m/s]")
-    p.add_argument("--vy", type=float, default=0.0, help="lateral velocity command [m/s]")
-    p.add_argument("--wz", type=float, default=0.0, help="yaw rate command [rad/s]")
-    p.add_argument("--duration", type=float, default=10.0, help="run length [s]")
-    p.add_argument("--stop", type=float, help="command zero from this time [s] (default: 3 s "
-                   "before the end)")  # fmt: skip
+    _add_humanoid_walk(p, "run length [s]")
     p.add_argument(
         "--push",
         action="append",
         help="T:FX,FY,FZ:DUR[:BODY] force [N] at the body's CoM (default: base)",
     )
-    p.add_argument("--terrain", default="flat",
-                   help="flat, uneven[:H_m], slope[:DEG] or soft[:K[,B]]")  # fmt: skip
-    p.add_argument("--seed", type=int, default=0, help="terrain seed")
-    p.add_argument(
-        "--step-in-place",
-        action="store_true",
-        help="keep stepping while the command holds, even at zero velocity",
-    )
-    for name, default, text in (
-        ("adapt", True, "step position/timing adaptation (Sec. IV)"),
-        ("recovery", True, "standing step recovery (Sec. IV-E)"),
-        ("force-distribution", True, "force distribution (Sec. V-A)"),
-    ):
-        p.add_argument(f"--{name}", action=argparse.BooleanOptionalAction, default=default,
-                       help=text)  # fmt: skip
     p.add_argument("--out", required=True)
     p.set_defaults(func=cmd_simulate)
 
@@ -583,25 +583,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.set_defaults(func=cmd_push_sweep)
 
     p = sub.add_parser("bringup", help="the node graph as separate processes over DDS")
-    _add_robot(p)
-    _add_robot_file(p)
-    p.add_argument("--scheme", choices=SCHEMES, default="closed-loop")
-    p.add_argument("--vx", type=float, default=0.2, help="forward velocity command [m/s]")
-    p.add_argument("--vy", type=float, default=0.0, help="lateral velocity command [m/s]")
-    p.add_argument("--wz", type=float, default=0.0, help="yaw rate command [rad/s]")
-    p.add_argument("--duration", type=float, default=10.0, help="run length, sim time [s]")
-    p.add_argument("--stop", type=float, help="command zero from this time [s] (default: 3 s "
-                   "before the end)")  # fmt: skip
-    p.add_argument("--terrain", default="flat",
-                   help="flat, uneven[:H_m], slope[:DEG] or soft[:K[,B]]")  # fmt: skip
-    p.add_argument("--seed", type=int, default=0, help="terrain seed")
-    p.add_argument("--step-in-place", action="store_true",
-                   help="keep stepping while the command holds, even at zero velocity")  # fmt: skip
-    for name, text in (("adapt", "step adaptation (Sec. IV)"),
-                       ("recovery", "standing step recovery (Sec. IV-E)"),
-                       ("force-distribution", "force distribution (Sec. V-A)")):  # fmt: skip
-        p.add_argument(f"--{name}", action=argparse.BooleanOptionalAction, default=True,
-                       help=text)  # fmt: skip
+    _add_humanoid_walk(p, "run length, sim time [s]")
     p.add_argument("--record", help="record an MCAP bag into this directory (must not exist)")
     p.add_argument("--out", help="directory of summary.json (default: the bag directory)")
     p.set_defaults(func=cmd_bringup)

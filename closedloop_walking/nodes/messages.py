@@ -185,12 +185,14 @@ a transient-local subscriber."""
 
 OUTPUT_QOS = QoSProfile(
     history=HistoryPolicy.KEEP_LAST,
-    depth=10,
+    depth=200,
     reliability=ReliabilityPolicy.RELIABLE,
     durability=DurabilityPolicy.VOLATILE,
 )
-"""Stamped outputs (ZMP reference, prediction, diagnostics): reliable, with some slack for
-a slow reader such as a recorder."""
+"""Stamped outputs (sensors, commands, ZMP reference, prediction, diagnostics): reliable,
+with one second of the bridge's ticks as slack for a slow reader such as a recorder (with
+a depth of 10 a recorder starved for 0.1 s on a loaded CI machine lost 18 ticks: a reliable
+writer only resends what its history still holds)."""
 
 
 class MessageError(ValueError):
