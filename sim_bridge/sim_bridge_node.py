@@ -87,7 +87,7 @@ from sensor_msgs.msg import Imu, JointState
 from closedloop_walking.core.config import ConfigError, RobotConfig
 from closedloop_walking.core.errors import InvalidInputError
 from closedloop_walking.nodes import messages as m
-from closedloop_walking.nodes.process import parameter_source, run_node
+from closedloop_walking.nodes.process import node_main
 from sim_bridge.robot_builder import ModelBuildError
 from sim_bridge.simulator import InvalidCommandError, Observation, Simulator
 from sim_bridge.terrain import Terrain
@@ -495,17 +495,11 @@ class SimBridgeNode(Node):
 
 def main(args: list[str] | None = None) -> int:
     """Entry point of ``sim_bridge_node``: 0 after Ctrl-C or SIGTERM, 1 on bad parameters."""
-    source_name = parameter_source(NODE_NAME, args)
-    if source_name is None:
-        return 1
     fatal = (ConfigError, ParameterException, InvalidInputError, ModelBuildError)
-    return run_node(
-        lambda: SimBridgeNode(source_name=source_name),
-        NODE_NAME,
-        fatal,
-        args,
+    return node_main(
+        NODE_NAME, lambda source: SimBridgeNode(source_name=source), fatal, args,
         on_exit=SimBridgeNode.close,
-    )
+    )  # fmt: skip
 
 
 if __name__ == "__main__":

@@ -45,7 +45,6 @@ from dataclasses import dataclass
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import Twist
-from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.clock import Clock, ClockType
 from rclpy.exceptions import ParameterException
 from rclpy.node import Node
@@ -69,7 +68,7 @@ from closedloop_walking.nodes.command_filter import (
     CommandLimits,
     FilteredCommand,
 )
-from closedloop_walking.nodes.process import parameter_source, run_node
+from closedloop_walking.nodes.process import freeze_parameters, node_main
 
 NODE_NAME = "footstep_planner_node"
 WARNING_THROTTLE_S = 1.0
@@ -252,14 +251,7 @@ class FootstepPlannerNode(Node):
             settings = settings_from_parameters(flat, robot)
         except ConfigError as error:
             raise error.in_file(source_name) from None
-        for name, parameter in self.get_parameters_by_prefix("").items():
-            if name in m.NODE_PARAMETERS or name.startswith("qos_overrides."):
-                continue  # rclpy's own
-            description = NODE_PARAMETERS.get(name, ("", "robot configuration, read at start"))[1]
-            descriptor = ParameterDescriptor(
-                description=description, type=parameter.type_.value, read_only=True
-            )
-            self.set_descriptor(name, descriptor)
+        freeze_parameters(self, NODE_PARAMETERS, m.NODE_PARAMETERS)
         return robot, settings
 
     # ------------------------------------------------------------------ callbacks
@@ -416,11 +408,8 @@ class FootstepPlannerNode(Node):
 def main(args: list[str] | None = None) -> int:
     """Entry point of ``footstep_planner_node``: 0 after Ctrl-C or SIGTERM, 1 on a bad
     parameter file or value."""
-    source_name = parameter_source(NODE_NAME, args)
-    if source_name is None:
-        return 1
-    return run_node(
-        lambda: FootstepPlannerNode(source_name=source_name), NODE_NAME,
+    return node_main(
+        NODE_NAME, lambda source: FootstepPlannerNode(source_name=source),
         (ConfigError, ParameterException), args,
     )  # fmt: skip
 

@@ -36,7 +36,7 @@ from closedloop_walking.core.ismpc import IsMpc, MpcSolution
 from closedloop_walking.core.qp import InfeasibleQpError
 from closedloop_walking.core.zmp_dynamics import ZmpModel
 from closedloop_walking.nodes import messages as m
-from closedloop_walking.nodes.process import parameter_source, run_node
+from closedloop_walking.nodes.process import node_main
 
 NODE_NAME = "mpc_node"
 DIAGNOSTICS_PERIOD_S = 1.0
@@ -197,11 +197,8 @@ class MpcNode(Node):
 
 def main(args: list[str] | None = None) -> int:
     """Entry point of ``mpc_node``: 0 after Ctrl-C or SIGTERM, 1 on a bad parameter file."""
-    source_name = parameter_source(NODE_NAME, args)
-    if source_name is None:
-        return 1
-    return run_node(
-        lambda: MpcNode(source_name=source_name), NODE_NAME, (ConfigError, ParameterException),
+    return node_main(
+        NODE_NAME, lambda source: MpcNode(source_name=source), (ConfigError, ParameterException),
         args,
     )  # fmt: skip
 

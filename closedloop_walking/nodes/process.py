@@ -12,6 +12,7 @@ from pathlib import Path
 
 import rclpy
 import yaml
+from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 
@@ -42,6 +43,34 @@ def parameter_source(name: str, args: list[str] | None) -> str | None:
         print(f"[FATAL] [{name}]: {unreadable}", file=sys.stderr)
         return None
     return ", ".join(files) if files else f"{name} (no --params-file given)"
+
+
+def freeze_parameters(node: Node, descriptions: dict[str, tuple], rclpy_own) -> None:
+    """Make every parameter of ``node`` read-only, described: a node parameter by the second
+    item of its ``descriptions`` entry, any other one as robot configuration; rclpy's own
+    (``rclpy_own`` names, ``qos_overrides.*``) are left alone."""
+    for name, parameter in node.get_parameters_by_prefix("").items():
+        if name in rclpy_own or name.startswith("qos_overrides."):
+            continue
+        description = descriptions.get(name, ("", "robot configuration, read at start"))[1]
+        node.set_descriptor(name, ParameterDescriptor(
+            description=description, type=parameter.type_.value, read_only=True
+        ))  # fmt: skip
+
+
+def node_main(
+    name: str,
+    make_node: Callable[[str], Node],
+    fatal: tuple[type[Exception], ...],
+    args: list[str] | None = None,
+    on_exit: Callable[[Node], str] | None = None,
+) -> int:
+    """A node's entry point: the parameter-file pre-check (:func:`parameter_source`), then
+    :func:`run_node` with ``make_node(source_name)``."""
+    source_name = parameter_source(name, args)
+    if source_name is None:
+        return 1
+    return run_node(lambda: make_node(source_name), name, fatal, args, on_exit)
 
 
 def run_node(

@@ -75,7 +75,6 @@ import pinocchio as pin
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import Twist, WrenchStamped
 from nav_msgs.msg import Odometry
-from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.clock import Clock, ClockType
 from rclpy.exceptions import ParameterException
 from rclpy.node import Node
@@ -96,7 +95,7 @@ from closedloop_walking.core.walking_controller import (
 from closedloop_walking.humanoid.simulate import SensorMap
 from closedloop_walking.nodes import messages as m
 from closedloop_walking.nodes.command_filter import CommandFilter, CommandLimits
-from closedloop_walking.nodes.process import parameter_source, run_node
+from closedloop_walking.nodes.process import freeze_parameters, node_main
 from closedloop_walking.nodes.tick_assembly import BAD, TickAssembler, TickSample, observation_of
 from sim_bridge.simulator import BaseState
 
@@ -261,14 +260,7 @@ class WalkingControllerNode(Node):
             settings = settings_from_parameters(flat)
         except ConfigError as error:
             raise error.in_file(source_name) from None
-        for name, parameter in self.get_parameters_by_prefix("").items():
-            if name in m.NODE_PARAMETERS or name.startswith("qos_overrides."):
-                continue  # rclpy's own
-            description = NODE_PARAMETERS.get(name, ("", "robot configuration, read at start"))[1]
-            descriptor = ParameterDescriptor(
-                description=description, type=parameter.type_.value, read_only=True
-            )
-            self.set_descriptor(name, descriptor)
+        freeze_parameters(self, NODE_PARAMETERS, m.NODE_PARAMETERS)
         return robot, settings
 
     def _check_connection(self) -> None:
@@ -464,17 +456,11 @@ class WalkingControllerNode(Node):
 def main(args: list[str] | None = None) -> int:
     """Entry point of ``walking_controller_node``: 0 after Ctrl-C or SIGTERM, 1 on bad
     parameters."""
-    source_name = parameter_source(NODE_NAME, args)
-    if source_name is None:
-        return 1
     fatal = (ConfigError, ParameterException, InvalidInputError)
-    return run_node(
-        lambda: WalkingControllerNode(source_name=source_name),
-        NODE_NAME,
-        fatal,
-        args,
+    return node_main(
+        NODE_NAME, lambda source: WalkingControllerNode(source_name=source), fatal, args,
         on_exit=WalkingControllerNode.close,
-    )
+    )  # fmt: skip
 
 
 if __name__ == "__main__":
