@@ -32,7 +32,6 @@ from closedloop_walking.core.ismpc import ExternalForce, IsMpc, MpcSolution, Mpc
 from closedloop_walking.core.qp import InfeasibleQpError
 from closedloop_walking.core.stabilizer import DcmStabilizer
 from closedloop_walking.core.support_polygon import project_onto_polygon, support_polygon
-from closedloop_walking.core.zmp_constraints import rectangle_axes
 from closedloop_walking.core.zmp_dynamics import ZmpModel
 
 SCHEMES = ("closed-loop", "dcm-closed-loop-stabilizer", "open-loop-stabilizer")
@@ -89,7 +88,6 @@ class PendulumController:
         )
         self.last_feasibility: FeasibilityResult | None = None
         self.timings_ms: dict[str, float] = {}  # this tick's feasibility and MPC updates [ms]
-        self.saturated_updates = 0  # IS-MPC updates solved from a saturated ZMP (see _solve)
 
     def _mpc_state(self, m: PendulumMeasurement) -> MpcState:
         """The state each scheme gives its MPC."""
@@ -142,7 +140,7 @@ class PendulumController:
                     base = self._adapt(base, state)
                     self.timings_ms["feasibility"] = 1e3 * (time.perf_counter() - start)
                 start = time.perf_counter()
-                solution = self._solve(state, base, known)
+                solution = self.mpc.solve(state, base, known)
                 self.timings_ms["mpc"] = 1e3 * (time.perf_counter() - start)
             except (InfeasibleQpError, InvalidInputError) as exc:
                 error = str(exc)
@@ -158,38 +156,6 @@ class PendulumController:
         if self.stabilizer is not None and m is not None and self.solution is not None:
             self.command = self._stabilize(m, executed)
         return ControlOutput(self.command.copy(), executed, solution, error)
-
-    def _solve(self, state: MpcState, plan: FootstepPlan, known) -> MpcSolution:
-        """The IS-MPC update; if it is infeasible, once more with the measured ZMP and the
-        command in flight saturated into the plan's ZMP rectangle at t⁰ + δ_d.
-
-        The modelled ZMP at t⁰ + δ_d (22) lies between the measured ZMP and the command; when
-        the real ZMP leaves the rectangle the plan allows (a foot landing early on a bump,
-        the rectangle sliding away faster than the ZMP's lag lets it follow) no input can
-        bring it back in time, and the hard constraints (26) make the QP infeasible. Holding
-        the last command then is worse than planning from the nearest admissible ZMP.
-        ``saturated_updates`` counts these."""
-        try:
-            return self.mpc.solve(state, plan, known)
-        except InfeasibleQpError:
-            if self.scheme != "closed-loop":
-                raise
-        w, yaw, growth = plan.zmp_rectangles(np.array([state.t_s + self.mpc.model.delay_s]))
-        centre = (w @ plan.points_xy())[0]
-        half = np.maximum(self.mpc.half_zmp + growth[0], 0.25 * self.mpc.half_zmp)
-        axes = rectangle_axes(yaw)[0]
-
-        def saturate(point: np.ndarray) -> np.ndarray:
-            return centre + axes.T @ np.clip(axes @ (point - centre), -half, half)
-
-        saturated = replace(
-            state,
-            zmp_xy_m=saturate(state.zmp_xy_m),
-            zmp_command_xy_m=saturate(state.zmp_command_xy_m),
-        )
-        solution = self.mpc.solve(saturated, plan, known)
-        self.saturated_updates += 1
-        return solution
 
     def _rebased(
         self, reference: FootstepPlan, t_s: float, coming: FootstepPlan | None = None
