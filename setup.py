@@ -24,12 +24,15 @@ setup(
     entry_points={
         "console_scripts": [
             "closedloop-walking = closedloop_walking.cli:main",
+            "feasibility_node = closedloop_walking.nodes.feasibility_node:main",
             "footstep_planner_node = closedloop_walking.nodes.footstep_planner_node:main",
+            "force_distribution_node = closedloop_walking.nodes.force_distribution_node:main",
             "mpc_node = closedloop_walking.nodes.mpc_node:main",
             "recorder_node = closedloop_walking.nodes.recorder_node:main",
             "sim_bridge_node = sim_bridge.sim_bridge_node:main",
             "teleop_keyboard = closedloop_walking.nodes.teleop_keyboard:main",
             "walking_controller_node = closedloop_walking.nodes.walking_controller_node:main",
+            "wbc_node = closedloop_walking.nodes.wbc_node:main",
         ],
     },
 )

@@ -90,9 +90,32 @@ BRIDGE_TOPICS = ("/clock", "/joint_states", "/left_foot/wrench", "/right_foot/wr
 READY_MARKERS = {
     "recorder_node": "recording",
     "walking_controller_node": "ready",
+    "footstep_planner_node": "ready",
+    "feasibility_node": "ready",
+    "mpc_node": "ready",
+    "force_distribution_node": "ready",
+    "wbc_node": "ready",
     "sim_bridge_node": "ready",
 }
 """A line of the child's log that says it is up."""
+GRAPHS = ("split", "single")
+"""``split``: every component its own node (the pipeline of
+:mod:`~closedloop_walking.nodes.pipeline`); ``single``: the whole controller in
+``walking_controller_node``."""
+PIPELINE_NODES = (
+    "footstep_planner_node", "feasibility_node", "mpc_node", "force_distribution_node",
+    "wbc_node",
+)  # fmt: skip
+PIPELINE_TOPICS = ("/pendulum/state", "/footsteps", "/footsteps/feasible", "/footsteps/optimized",
+                   "/mpc/prediction", "/force_distribution/references")  # fmt: skip
+MODULES = {
+    "footstep_planner_node": "closedloop_walking.nodes.footstep_planner_node",
+    "feasibility_node": "closedloop_walking.nodes.feasibility_node",
+    "mpc_node": "closedloop_walking.nodes.mpc_node",
+    "force_distribution_node": "closedloop_walking.nodes.force_distribution_node",
+    "wbc_node": "closedloop_walking.nodes.wbc_node",
+    "walking_controller_node": "closedloop_walking.nodes.walking_controller_node",
+}
 
 
 @dataclass(frozen=True)
@@ -115,6 +138,19 @@ class BringupSpec:
     step_in_place: bool = False
     robot_file: str | None = None
     record: Path | None = None
+    graph: str = "split"
+    respawn: tuple[str, ...] = ()
+    """Nodes restarted (with the same command line) when they die during the walk, instead of
+    ending the run; each restart is reported and counted in the summary."""
+
+    @property
+    def controller_nodes(self) -> tuple[str, ...]:
+        """The controller's nodes, in start order; the last one talks to the bridge."""
+        return PIPELINE_NODES if self.graph == "split" else ("walking_controller_node",)
+
+    @property
+    def whole_body_node(self) -> str:
+        return self.controller_nodes[-1]
 
     def simulation_spec(self) -> SimulationSpec:
         """The in-process spec of the same scenario (for its commanded path, comparisons)."""
@@ -168,13 +204,26 @@ def node_commands(spec: BringupSpec) -> dict[str, list[str]]:
         commands["recorder_node"] = [
             *recorder, "--ros-args", "-p", "use_sim_time:=true", "-p", f"output:={spec.record}",
         ]  # fmt: skip
-    commands["walking_controller_node"] = [
-        *node_executable(
-            "walking_controller_node", "closedloop_walking.nodes.walking_controller_node"
-        ),
-        *common,
-        *params(controller),
-    ]
+    if spec.graph == "single":
+        commands["walking_controller_node"] = [
+            *node_executable("walking_controller_node", MODULES["walking_controller_node"]),
+            *common, *params(controller),
+        ]  # fmt: skip
+    else:
+        if spec.scheme != "closed-loop":
+            raise ValueError("the split graph runs the closed-loop scheme only (graph 'single')")
+        if not spec.force_distribution:
+            raise ValueError("the split graph always runs the force distribution")
+        own = {
+            "footstep_planner_node": {"lockstep": "true", "recovery": _bool(spec.recovery),
+                                      "step_in_place": _bool(spec.step_in_place)},
+            "feasibility_node": {"adapt": _bool(spec.adapt)},
+            "mpc_node": {"lockstep": "true"},
+            "force_distribution_node": {},
+            "wbc_node": {"robot_file": spec.robot_file or "''"},
+        }  # fmt: skip
+        for name in PIPELINE_NODES:
+            commands[name] = [*node_executable(name, MODULES[name]), *common, *params(own[name])]
     commands["sim_bridge_node"] = [
         *node_executable("sim_bridge_node", "sim_bridge.sim_bridge_node"),
         *common,
@@ -369,6 +418,8 @@ class _Run:
         self.env = ros_environment()
         self.children: dict[str, Child] = {}
         self.died: list[dict] = []
+        self.respawned: list[dict] = []
+        self.commands: dict[str, list[str]] = {}
         from sim_bridge.simulator import Simulator
 
         sim = Simulator(spec.robot, spec.terrain, spec.seed, robot_file=spec.robot_file)
@@ -404,22 +455,37 @@ class _Run:
             self.observer.spin(0.02)
 
     def check_children(self) -> None:
-        for child in self.children.values():
+        for child in list(self.children.values()):
+            if child.exited_early() and child.name in self.spec.respawn and self.walking:
+                t = self.observer.clock_ns
+                code = child.process.returncode
+                self.respawned.append({"node": child.name, "exit_code": code,
+                                       "sim_time_s": None if t is None else t / 1e9})  # fmt: skip
+                self.say(f"{child.name} died (exit code {code}): respawning it")
+                self.start(child.name, self.commands[child.name])
+                continue
             if child.exited_early() and all(d["node"] != child.name for d in self.died):
                 t = self.observer.clock_ns
                 self.died.append({"node": child.name, "exit_code": child.process.returncode,
                                   "sim_time_s": None if t is None else t / 1e9})  # fmt: skip
                 self.say(f"{child.name} died (exit code {child.process.returncode})")
 
+    walking = False
+
     def walk(self) -> None:
-        commands = node_commands(self.spec)
-        for name in ("recorder_node", "walking_controller_node"):
+        self.commands = commands = node_commands(self.spec)
+        for name in ("recorder_node", *self.spec.controller_nodes):
             if name in commands:
                 self.start(name, commands[name])
-        self.wait_for_command_readers(len(self.children))
+        # /cmd_vel readers: the recorder, the planner (split) and the whole-body node
+        readers = ("recorder_node" in self.children) + len(
+            {"footstep_planner_node", self.spec.whole_body_node} & set(self.children)
+        )
+        self.wait_for_command_readers(readers)
         self.start("sim_bridge_node", commands["sim_bridge_node"])
         self.wait_for_graph()
         self.observer.release(*self.posture)
+        self.walking = True
         self.say(f"walking: {self.spec.duration_s:g} s of sim time")
         while not self.observer.done():
             self.check_children()
@@ -440,13 +506,16 @@ class _Run:
         margin. The bridge published tick 0 before anyone matched (lost) and is waiting for
         its command."""
         o, recorder = self.observer, self.children.get("recorder_node")
-        controller = self.children["walking_controller_node"]
+        controller = self.children[self.spec.whole_body_node]
         readers = 1 + (recorder is not None)
+        recorded_topics = (*BRIDGE_TOPICS, "/footsteps/optimized")
+        if self.spec.graph == "split":
+            recorded_topics = (*BRIDGE_TOPICS, *PIPELINE_TOPICS)
 
         def matched() -> bool:
             recorded = recorder is None or all(
                 any(f"subscribed to {topic} [" in line for line in recorder.lines)
-                for topic in (*BRIDGE_TOPICS, "/footsteps/optimized")
+                for topic in recorded_topics
             )
             return (
                 recorded
@@ -473,7 +542,8 @@ class _Run:
         interrupted by the SIGINT shutdown and then exits 1."""
         signal.signal(signal.SIGINT, signal.SIG_IGN)  # a second Ctrl-C: no orphans either
         codes = {}
-        for name in ("sim_bridge_node", None, "walking_controller_node", "recorder_node"):
+        controllers = tuple(reversed(self.spec.controller_nodes))
+        for name in ("sim_bridge_node", None, *controllers, "recorder_node"):
             if name is None:
                 self.observer.close()
             elif name in self.children:
@@ -511,6 +581,7 @@ def run_bringup(spec: BringupSpec, out=None) -> tuple[int, dict]:
         codes = run.stop()
     summary = build_summary(spec, run.observer, codes, run.died, time.monotonic() - wall_start)
     summary["interrupted"], summary["start_failure"] = interrupted, failure
+    summary["respawned"] = run.respawned
     code = 1 if run.died or failure else (130 if interrupted else 0)
     return code, summary
 
@@ -521,7 +592,7 @@ def _raise_interrupt(signum, frame) -> None:
 
 def build_summary(spec: BringupSpec, observer: Observer, codes, died, wall_s: float) -> dict:
     """``summary.json`` of a run (module docstring)."""
-    summary = {"robot": spec.robot.name, "scheme": spec.scheme, "graph": "dds",
+    summary = {"robot": spec.robot.name, "scheme": spec.scheme, "graph": f"dds-{spec.graph}",
                "fell": observer.fell_at_s is not None, "fell_at_s": observer.fell_at_s}  # fmt: skip
     if observer.start_base is not None and observer.final is not None:
         start, (stamp_ns, final) = observer.start_base, observer.final

@@ -351,8 +351,13 @@ def cmd_bringup(args) -> int:
         stop_s=args.stop, terrain=terrain, seed=args.seed, scheme=args.scheme,
         adapt=args.adapt, recovery=args.recovery, force_distribution=args.force_distribution,
         step_in_place=args.step_in_place, robot_file=args.robot_file, record=record,
+        graph=args.graph, respawn=tuple(args.respawn),
     )  # fmt: skip
-    code, summary = run_bringup(spec)
+    try:
+        code, summary = run_bringup(spec)
+    except ValueError as error:  # a combination the graph cannot run
+        print(f"closedloop-walking bringup: {error}", file=sys.stderr)
+        return 2
     out = Path(args.out) if args.out else record
     if out is not None:
         print(f"wrote {write_summary(summary, out)}")
@@ -586,6 +591,19 @@ def build_parser() -> argparse.ArgumentParser:
     _add_humanoid_walk(p, "run length, sim time [s]")
     p.add_argument("--record", help="record an MCAP bag into this directory (must not exist)")
     p.add_argument("--out", help="directory of summary.json (default: the bag directory)")
+    p.add_argument(
+        "--graph",
+        choices=("split", "single"),
+        default="split",
+        help="split: one node per component (default); single: one controller node",
+    )
+    p.add_argument(
+        "--respawn",
+        action="append",
+        default=[],
+        metavar="NODE",
+        help="restart this node if it dies during the walk (repeatable)",
+    )
     p.set_defaults(func=cmd_bringup)
 
     p = sub.add_parser(

@@ -11,6 +11,7 @@ the first-tick anchoring against the simulator's sole poses, the command's lead,
 Isolation as in the other node tests: this run's ROS domain, UDP-only Fast DDS.
 """
 
+import dataclasses
 import json
 import os
 import signal
@@ -24,7 +25,7 @@ import pytest
 from dds_isolation import dds_settings
 from rosbags.highlevel import AnyReader
 
-from closedloop_walking.bringup import BringupSpec, command_at, node_commands
+from closedloop_walking.bringup import PIPELINE_NODES, BringupSpec, command_at, node_commands
 from closedloop_walking.core.config import ConfigError, load_robot_config, robot_config_path
 from closedloop_walking.core.footstep_planner import VelocityCommand
 from closedloop_walking.core.footsteps import Foot
@@ -108,11 +109,17 @@ def test_jvrc1_walks_forward_over_dds_in_lockstep(walk):
     # the controller answered from the first published tick on; lockstep never timed out
     assert summary["first_tick_s"] == TICK_NS / 1e9
     bridge = summary["diagnostics"]["sim_bridge_node: MuJoCo simulation"]
-    controller = summary["diagnostics"]["walking_controller_node: walking controller"]
+    wbc = summary["diagnostics"]["wbc_node: state estimation and whole-body control"]
     assert bridge["timeouts"] == "0" and bridge["rejected_commands"] == "0"
-    assert controller["sensor_gaps"] == "0" and controller["controller_errors"] == "0"
+    assert wbc["sensor_gaps"] == "0" and wbc["controller_errors"] == "0"
+    # (the last diagnostics before the end) no IS-MPC update held or waited for a re-send
+    assert int(wbc["updates"]) > 0 and wbc["held_updates"] == "0"
+    assert wbc["resent_states"] == "0"
+    for stage in ("feasibility_node", "force_distribution_node"):
+        (values,) = [v for k, v in summary["diagnostics"].items() if k.startswith(stage)]
+        assert values["failures"] == "0" and values["malformed"] == "0"
     assert summary["exit_codes"] == dict.fromkeys(
-        ("sim_bridge_node", "walking_controller_node", "recorder_node"), 0
+        ("sim_bridge_node", *PIPELINE_NODES, "recorder_node"), 0
     )
 
 
@@ -155,7 +162,11 @@ def test_the_dds_walk_is_the_in_process_loop_started_one_tick_late(walk):
     """Why the two differ: the bridge's tick 0 goes out before anyone has matched, so the
     bridge steps it with the half-sitting command (bringup's release) and the controller
     starts at t = δ. The in-process loop started that way, anchored as the node anchors,
-    with the command bringup sends, ends where the DDS walk ends: the transport is exact."""
+    with the command bringup sends, ends where the DDS walk ends. The transport is exact
+    (every float64 travels bit for bit); the split graph is not bit-exact because the IS-MPC
+    runs in another process, where proxsuite's optimized step positions differ by ~1e-15 m,
+    and at 3.905 s (a contact's end falling on an update) that flips a decision of the
+    pendulum layer: 2 mm of ZMP reference, ~1.8 mm at the end (measured)."""
     _, summary, _ = walk
     spec = BringupSpec(ROBOT, robot_config_path("jvrc1"), DURATION_S, VX_MPS, stop_s=STOP_S)
     sim, controller = Simulator(ROBOT), WalkingController(ROBOT)
@@ -170,7 +181,7 @@ def test_the_dds_walk_is_the_in_process_loop_started_one_tick_late(walk):
         obs = sim.step(mapping.command(obs, out.joint_positions_rad))
     difference = np.array(summary["final_base_xy"]) - obs.base.position_m[:2]
     print(f"DDS - in process started at t = δ: {difference} m")
-    assert np.linalg.norm(difference) < 1e-6  # proxsuite: ~1e-12 between workspaces
+    assert np.linalg.norm(difference) < 5e-3
     sim.close()
 
 
@@ -225,12 +236,44 @@ def running(dds_env, tmp_path):
 
 def test_a_child_killed_mid_run_makes_bringup_exit_nonzero_and_name_it(running):
     process, lines, pids = running()
-    assert set(pids) == {"walking_controller_node", "sim_bridge_node"}
-    os.kill(pids["walking_controller_node"], signal.SIGKILL)
+    assert set(pids) == {*PIPELINE_NODES, "sim_bridge_node"}
+    os.kill(pids["feasibility_node"], signal.SIGKILL)
     _, stderr = process.communicate(timeout=TIMEOUT_S)
     assert process.returncode == 1
-    assert "walking_controller_node died (exit code -9)" in stderr
+    assert "feasibility_node died (exit code -9)" in stderr
     assert not any(_alive(pid) for pid in pids.values())
+
+
+def test_the_mpc_node_killed_mid_walk_and_respawned_the_walk_goes_on(dds_env, tmp_path):
+    """Item 7: the IS-MPC node SIGKILLed while walking, restarted by bringup (--respawn).
+    In lockstep sim time waits for the pipeline (the whole-body node re-sends the state it
+    waits for, the stages that answered it answer again), so the robot neither falls nor
+    gets a NaN command; the restarted MPC has no warm start, so the walk is not the same to
+    the bit but ends within 2 cm of the uninterrupted one."""
+    process = subprocess.Popen(
+        cli("--duration", str(DURATION_S), "--stop", str(STOP_S), "--vx", str(VX_MPS),
+            "--respawn", "mpc_node", "--out", str(tmp_path)),
+        cwd=tmp_path, env=dds_env, text=True, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+    )  # fmt: skip
+    try:
+        lines: list[str] = []
+        _wait_for_line(process, "first tick", lines)
+        time.sleep(3.0)  # walking by now (about 1 s of sim time)
+        os.kill(_pids(lines)["mpc_node"], signal.SIGKILL)
+        _, stderr = process.communicate(timeout=TIMEOUT_S)
+    finally:
+        if process.poll() is None:
+            os.kill(process.pid, signal.SIGKILL)
+            process.wait()
+    assert process.returncode == 0, stderr[-3000:]
+    assert "mpc_node died (exit code -9): respawning it" in stderr
+    summary = json.loads((tmp_path / "summary.json").read_text())
+    (respawn,) = summary["respawned"]
+    assert respawn["node"] == "mpc_node" and respawn["sim_time_s"] > 0.5
+    assert not summary["fell"] and summary["max_base_tilt_deg"] < 5.0
+    spec = SimulationSpec(robot=ROBOT, vx_mps=VX_MPS, duration_s=DURATION_S, stop_s=STOP_S)
+    uninterrupted = np.array(run_simulation(spec).summary["final_base_xy"])
+    assert np.linalg.norm(np.array(summary["final_base_xy"]) - uninterrupted) < 0.02
 
 
 def test_ctrl_c_stops_every_child_and_finalizes_the_bag(running, tmp_path):
@@ -293,10 +336,16 @@ def test_the_zero_command_goes_out_half_a_planner_period_before_the_stop():
     assert command_at(spec, STOP_S - half_dt - 1e-6).vx_mps == VX_MPS
     assert command_at(spec, STOP_S - half_dt).is_zero
     commands = node_commands(spec)
-    assert list(commands) == ["walking_controller_node", "sim_bridge_node"]
+    assert list(commands) == [*PIPELINE_NODES, "sim_bridge_node"]
     for name in commands:
         assert str(robot_config_path("jvrc1")) in commands[name]
         assert "use_sim_time:=true" in commands[name]
+    for name in ("footstep_planner_node", "mpc_node"):  # both run as pipeline stages
+        assert "lockstep:=true" in commands[name]
+    single = node_commands(dataclasses.replace(spec, graph="single"))
+    assert list(single) == ["walking_controller_node", "sim_bridge_node"]
+    with pytest.raises(ValueError, match="closed-loop scheme only"):
+        node_commands(dataclasses.replace(spec, scheme="open-loop-stabilizer"))
 
 
 def test_node_settings_are_validated_naming_the_key():

@@ -127,11 +127,13 @@ def assert_update_invariants(t_s: float, previous: FootstepPlan, plan: FootstepP
     assert kinematic_violations(plan, steps) == []
     assert duration_violations(plan, steps) == []
     if plan.steps and not plan.ends_standing:  # walking: the plan covers T_p
-        assert plan.steps[-1].t_s_s >= t_s + T_P
+        assert plan.steps[-1].t_s_s >= t_s + T_P - 1e-9  # the planner's time tolerance
     if plan.steps and not plan.starts_from_stance:  # trimmed: nothing older than p_f^{-1}
-        assert plan.steps[0].t_s_s <= t_s
-        assert len(plan.steps) <= 2 or plan.steps[1].t_s_s > t_s
-    # replanning rule: landed and swinging contacts are kept bit for bit
+        assert plan.steps[0].t_s_s <= t_s + 1e-9
+        assert len(plan.steps) <= 2 or plan.steps[1].t_s_s > t_s - 1e-9
+    # replanning rule: landed and swinging contacts are kept bit for bit (a phase time within
+    # the planner's tolerance of 1e-9 s after t_s counts as reached)
+    t_s = t_s + 1e-9
     assert latest_soles(plan, t_s) == latest_soles(previous, t_s)
     previous_ended = previous.ends_standing and t_s >= previous.end_s  # standing again
     if plan.steps and previous.steps and not previous_ended:

@@ -356,17 +356,48 @@ def test_prediction_carries_the_solution(solution):
     assert np.array_equal(prediction.com_xy_m, solution.com_xy_m)
     assert np.array_equal(prediction.dcm_xy_m, solution.dcm_xy_m)
     msg = m.prediction_to_msg(prediction)
-    assert list(msg.joint_names) == ["zmp_x", "zmp_y", "com_x", "com_y", "dcm_x", "dcm_y"]
+    assert list(msg.joint_names) == [
+        "zmp_x", "zmp_y", "com_x", "com_y", "dcm_x", "dcm_y",
+        "zmp_input_x", "zmp_input_y", "zmp_reference_x", "zmp_reference_y",
+    ]  # fmt: skip
     k = 7
     assert list(msg.points[k].positions) == [
         *solution.zmp_xy_m[k],
         *solution.com_xy_m[k],
         *solution.dcm_xy_m[k],
+        *solution.inputs_xy_m[k],
+        *solution.references_xy_m[k],
     ]
+    assert all(math.isnan(v) for v in msg.points[n].positions[6:])  # no input after C
     assert (msg.points[k].time_from_start.sec, msg.points[k].time_from_start.nanosec) == (
         0,
         375_000_000,
     )
+    back = m.prediction_from_msg(msg)  # what force_distribution_node and wbc_node read
+    assert np.array_equal(back.inputs_xy_m, solution.inputs_xy_m)
+    assert np.array_equal(back.references_xy_m[0], solution.zmp_reference_xy_m)
+    failed = m.prediction_from_msg(m.prediction_to_msg(m.failed_prediction(5)))
+    assert failed.failed and failed.inputs_xy_m is None and not prediction.failed
+
+
+def test_foot_references_round_trip_is_exact():
+    from closedloop_walking.core.walking_controller import FootReferences
+
+    rng = np.random.default_rng(3)
+    refs = FootReferences(
+        np.array([0.1, 0.15, 0.2]),
+        {Foot.LEFT: rng.normal(size=3) * 300, Foot.RIGHT: rng.normal(size=3) * 300},
+        {Foot.LEFT: rng.normal(size=(3, 2)) * 0.05, Foot.RIGHT: rng.normal(size=(3, 2)) * 0.05},
+    )
+    stamp, back = m.foot_references_from_msg(m.foot_references_to_msg(refs, 150_000_000))
+    assert stamp == 150_000_000 and np.array_equal(back.times_s, refs.times_s)
+    for foot in Foot:
+        assert np.array_equal(back.force_n[foot], refs.force_n[foot])
+        assert np.array_equal(back.cop_in_sole_xy_m[foot], refs.cop_in_sole_xy_m[foot])
+    # held between samples: before the second sample the first one, after the last the last
+    assert back.at(0.149)[Foot.LEFT].force_n[2] == refs.force_n[Foot.LEFT][0]
+    assert back.at(9.0)[Foot.RIGHT].force_n[2] == refs.force_n[Foot.RIGHT][2]
+    assert m.foot_references_from_msg(m.foot_references_to_msg(None, 5)) == (5, None)
 
 
 def test_optimized_plan_round_trip_is_exact(solution):

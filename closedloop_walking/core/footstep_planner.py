@@ -64,6 +64,11 @@ _BOX_MARGIN_M = 1e-9
 _YAW_MARGIN_RAD = 1e-12
 """Yaw changes are kept this far inside ``max_yaw_rad``, for the same reason."""
 _SIDE_BY_SIDE_TOLERANCE = 1e-9
+_TIME_TOLERANCE_S = 1e-9
+"""Phase times within this of the update time (or of the horizon) count as reached [s]: the
+plan's times come from solvers whose last bits differ between processes (and machines), and
+a tie decided by rounding noise changed the number of planned steps (seen: two processes
+1e-15 s apart, one step more, 18 cm apart after 8 s)."""
 """Two soles are side by side when their relative pose is (0, ±l, 0) to this [m], [rad]."""
 
 
@@ -246,8 +251,8 @@ class FootstepPlanner:
     ) -> tuple[FootstepPlan, tuple[str, ...]]:
         """Keep, trim and regenerate ``executed`` at ``t_s`` (a plan under way)."""
         steps = executed.steps
-        landed = _last_landed(executed, t_s)
-        swinging = landed + 1 < len(steps) and t_s >= steps[landed].t_ds_s
+        landed = _last_landed(executed, t_s + _TIME_TOLERANCE_S)
+        swinging = landed + 1 < len(steps) and t_s >= steps[landed].t_ds_s - _TIME_TOLERANCE_S
         kept_end = landed + 1 if swinging else landed
         from_stance = executed.starts_from_stance and landed == 0
         first = 0 if from_stance else max(landed - 1, 0)
@@ -281,7 +286,7 @@ class FootstepPlanner:
         """``steps`` followed by steps at ``command`` until the last t_s reaches t_s + T_p."""
         horizon_s = t_s + self.preview_horizon_s
         steps = list(steps)
-        while steps[-1].t_s_s < horizon_s:
+        while steps[-1].t_s_s < horizon_s - _TIME_TOLERANCE_S:
             steps.append(self._next_step(steps[-1], command))
         return steps
 

@@ -89,8 +89,8 @@ class PendulumController:
         self.last_feasibility: FeasibilityResult | None = None
         self.timings_ms: dict[str, float] = {}  # this tick's feasibility and MPC updates [ms]
 
-    def _mpc_state(self, m: PendulumMeasurement) -> MpcState:
-        """The state each scheme gives its MPC."""
+    def mpc_state(self, m: PendulumMeasurement) -> MpcState:
+        """The state each scheme gives its MPC (with the command in force)."""
         if self.scheme == "closed-loop" or self.solution is None:
             return MpcState(m.t_s, m.com_xy_m, m.com_velocity_xy_mps, m.zmp_xy_m, self.command)
         model = self.solution.next_state  # modelled state at this update, rows c, ċ, z
@@ -131,31 +131,58 @@ class PendulumController:
             self.next_update_s = (
                 m.t_s if math.isinf(self.next_update_s) else self.next_update_s
             ) + self.robot.mpc.dt_s
+            state = self.mpc_state(m)
             try:
-                known = external_force if self.scheme == "closed-loop" else None
-                state = self._mpc_state(m)
-                base = self._rebased(plan, m.t_s)
-                if self.feasibility is not None:
-                    start = time.perf_counter()
-                    base = self._adapt(base, state)
-                    self.timings_ms["feasibility"] = 1e3 * (time.perf_counter() - start)
-                start = time.perf_counter()
-                solution = self.mpc.solve(state, base, known)
-                self.timings_ms["mpc"] = 1e3 * (time.perf_counter() - start)
+                base = self.feasible_plan(state, plan)
             except (InfeasibleQpError, InvalidInputError) as exc:
                 error = str(exc)
                 self.failures += 1
             else:
-                self.solution = solution
-                self.executed = solution.plan
-                if self.stabilizer is None:
-                    self.command = solution.zmp_reference_xy_m
-        executed = self._rebased(plan, m.t_s if m is not None else -math.inf)
-        if self.executed is not None and _same_feet(self.executed, plan):
-            executed = self.executed
+                solution, error = self.solve(state, base, external_force)
+        executed = self.executed_plan(plan, m.t_s if m is not None else -math.inf)
         if self.stabilizer is not None and m is not None and self.solution is not None:
             self.command = self._stabilize(m, executed)
         return ControlOutput(self.command.copy(), executed, solution, error)
+
+    # The stages of one update, in order; the node graph runs each in its own node
+    # (feasibility_node, mpc_node) with the same code, so both loops compute the same numbers.
+    def feasible_plan(self, state: MpcState, reference: FootstepPlan) -> FootstepPlan:
+        """Stage 1 (Sec. IV): the reference P̂_f rebased on the plan being executed
+        (:attr:`executed`) and, with ``adapt``, its step positions and timings re-planned by
+        the feasibility solver. Raises InfeasibleQpError / InvalidInputError."""
+        base = self._rebased(reference, state.t_s)
+        if self.feasibility is not None:
+            start = time.perf_counter()
+            base = self._adapt(base, state)
+            self.timings_ms["feasibility"] = 1e3 * (time.perf_counter() - start)
+        return base
+
+    def solve(
+        self, state: MpcState, base: FootstepPlan, external_force: ExternalForce | None = None
+    ) -> tuple[MpcSolution | None, str | None]:
+        """Stage 2 (Sec. III): the IS-MPC (24)-(38) on ``base``; a solved update becomes the
+        plan being executed and (closed loop) the command. ``(solution, None)`` or ``(None,
+        reason)``: on failure the last command is held."""
+        known = external_force if self.scheme == "closed-loop" else None
+        start = time.perf_counter()
+        try:
+            solution = self.mpc.solve(state, base, known)
+        except (InfeasibleQpError, InvalidInputError) as exc:
+            self.failures += 1
+            return None, str(exc)
+        self.timings_ms["mpc"] = 1e3 * (time.perf_counter() - start)
+        self.solution = solution
+        self.executed = solution.plan
+        if self.stabilizer is None:
+            self.command = solution.zmp_reference_xy_m
+        return solution, None
+
+    def executed_plan(self, reference: FootstepPlan, t_s: float) -> FootstepPlan:
+        """The plan being executed for the reference ``reference`` at ``t_s``: the last solved
+        plan while it has the reference's feet, else the reference rebased on it."""
+        if self.executed is not None and _same_feet(self.executed, reference):
+            return self.executed
+        return self._rebased(reference, t_s)
 
     def _rebased(
         self, reference: FootstepPlan, t_s: float, coming: FootstepPlan | None = None

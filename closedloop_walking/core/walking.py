@@ -24,7 +24,11 @@ from dataclasses import dataclass
 import numpy as np
 
 from closedloop_walking.core.feasibility import FeasibilitySolver, steps_for_lagged_zmp
-from closedloop_walking.core.footstep_planner import FootstepPlanner, VelocityCommand
+from closedloop_walking.core.footstep_planner import (
+    DEFAULT_START_DELAY_S,
+    FootstepPlanner,
+    VelocityCommand,
+)
 from closedloop_walking.core.footsteps import FootstepPlan
 from closedloop_walking.core.force_distribution import (
     ContactModelState,
@@ -73,6 +77,110 @@ class LayerOutput:
     timings_ms: dict[str, float]
 
 
+class ReferenceStage:
+    """The footstep reference P̂_f, T̂_s of each update: the standing step recovery (Sec.
+    IV-E) when standing becomes infeasible, else the velocity-command planner (Sec. III-B)
+    from a standing start on ``stance`` (with ``planner``; without, the fixed ``plan``).
+    ``footstep_planner_node`` runs this stage over DDS."""
+
+    def __init__(
+        self,
+        robot,
+        plan: FootstepPlan,
+        lag_s: float,
+        zmp_model,
+        *,
+        recovery: bool = False,
+        recovery_margin_m: float = 0.0,
+        planner: bool = False,
+        start_delay_s: float = DEFAULT_START_DELAY_S,
+    ):
+        self.robot = robot
+        self.lag_s = lag_s
+        self.planner = (
+            FootstepPlanner(robot.steps, robot.mpc.preview_horizon_s, start_delay_s)
+            if planner
+            else None
+        )
+        self.reference = FootstepPlan.standing(plan.stance) if planner else plan
+        self.recovery = None
+        if recovery:
+            steps = steps_for_lagged_zmp(robot.steps, zmp_model)
+            solver = FeasibilitySolver(robot.omega_per_s, robot.feet, steps)
+            self.recovery = StandingRecovery(solver, steps, margin_m=recovery_margin_m)
+        self.recovering_until_s = -np.inf
+
+    def update(
+        self, m: PendulumMeasurement, executed: FootstepPlan, command: VelocityCommand | None
+    ) -> Recovery | None:
+        """One update at ``m.t_s`` given the plan being executed; the recovery it triggered,
+        if any. The new reference is :attr:`reference`."""
+        robot, t = self.robot, m.t_s
+        triggered = None
+        if self.recovery is not None and t >= self.reference.end_s:
+            stance = executed.final_stance() if executed.steps else executed.stance
+            dcm = m.com_xy_m + m.com_velocity_xy_mps / robot.omega_per_s
+            triggered = self.recovery.update(
+                t, stance, dcm, m.zmp_xy_m, robot.omega_per_s, self.lag_s
+            )
+            if triggered is not None:
+                self.reference = triggered.plan
+                self.recovering_until_s = triggered.plan.end_s
+        if self.planner is not None and not self.recovering(t):
+            velocity = command if command is not None else VelocityCommand()
+            self.reference = self.planner.update(t, executed, velocity).plan
+        return triggered
+
+    def recovering(self, t_s: float) -> bool:
+        """The recovery's steps are being made (the planner waits)."""
+        return t_s < self.recovering_until_s
+
+    def mode(self, plan: FootstepPlan, t_s: float, moving: bool) -> Mode:
+        """The mode (module docstring) of the executed ``plan`` at ``t_s``."""
+        if not plan.steps or t_s >= plan.end_s or (plan.starts_from_stance and t_s < plan.start_s):
+            return Mode.STANDING
+        if self.recovering(t_s):
+            return Mode.RECOVERY
+        if self.planner is not None and not moving:
+            return Mode.STOPPING
+        return Mode.WALKING
+
+
+class ForceDistributionStage:
+    """Sec. V-A on each update's MPC solution, with the contact model state carried from
+    one update to the next; ``force_distribution_node`` runs this stage over DDS."""
+
+    def __init__(self, robot, zmp_model):
+        self.robot = robot
+        self.zmp_model = zmp_model
+        self.distribution = ForceDistribution(robot)
+        self.contact_state = ContactModelState.standing(robot.body.mass_kg)
+
+    def update(
+        self,
+        plan: FootstepPlan,
+        inputs_xy_m: np.ndarray,
+        zmp_reference_xy_m: np.ndarray,
+        m: PendulumMeasurement,
+        command_xy_m: np.ndarray,
+    ) -> ForceDistributionSolution | None:
+        """Per-foot references over the next Δt for the MPC update at ``m`` (its plan, inputs
+        u^k (C, 2) and reference x_z,r [m]; ``command_xy_m`` the ZMP command in force before
+        it); None in single support."""
+        robot = self.robot
+        zmp = planned_zmp_samples(
+            m.zmp_xy_m, command_xy_m, inputs_xy_m, self.zmp_model, robot.mpc.dt_s,
+            self.distribution.zmp_samples,
+        )  # fmt: skip
+        phase = ContactPhase.from_plan(plan, m.t_s)
+        request = ForceDistributionInput(
+            m.t_s, phase, zmp, zmp_reference_xy_m, self.contact_state, robot.body.mass_kg
+        )
+        result = self.distribution.solve(request)
+        self.contact_state = result.next_state
+        return result if result.double_support else None
+
+
 class WalkingLayer:
     """Planner → recovery → feasibility → IS-MPC → force distribution, every Δt.
 
@@ -100,22 +208,19 @@ class WalkingLayer:
     ):
         self.robot = robot
         self.controller = controller or PendulumController(scheme, robot, adapt=adapt)
-        self.planner = (
-            FootstepPlanner(robot.steps, robot.mpc.preview_horizon_s) if planner else None
-        )
-        self.reference = FootstepPlan.standing(plan.stance) if planner else plan
-        self.plan = self.reference
         model = self.controller.mpc.model
-        self.recovery = None
-        if recovery:
-            steps = steps_for_lagged_zmp(robot.steps, model)
-            solver = FeasibilitySolver(robot.omega_per_s, robot.feet, steps)
-            self.recovery = StandingRecovery(solver, steps, margin_m=recovery_margin_m)
-        self.distribution = ForceDistribution(robot) if force_distribution else None
-        self.contact_state = ContactModelState.standing(robot.body.mass_kg)
+        self.references = ReferenceStage(
+            robot, plan, self.controller.lag_s, model, recovery=recovery,
+            recovery_margin_m=recovery_margin_m, planner=planner,
+        )  # fmt: skip
+        self.plan = self.references.reference
+        self.distribution = ForceDistributionStage(robot, model) if force_distribution else None
         self.feet: ForceDistributionSolution | None = None
-        self.mode = Mode.STANDING if self.reference.is_standing_plan else Mode.WALKING
-        self._recovering_until = -np.inf
+        self.mode = Mode.STANDING if self.plan.is_standing_plan else Mode.WALKING
+
+    @property
+    def reference(self) -> FootstepPlan:
+        return self.references.reference
 
     @property
     def period_s(self) -> float:
@@ -132,25 +237,13 @@ class WalkingLayer:
         ``command``: the velocity command (only with a planner; None holds zero).
         ``external_force``: a disturbance known to the closed-loop IS-MPC (40).
         """
-        robot, controller = self.robot, self.controller
+        controller = self.controller
         t = measurement.t_s
         updates = t >= controller.next_update_s - 1e-9
         triggered = None
-        if updates and self.recovery is not None and t >= self.reference.end_s:
-            plan = self.plan
-            stance = plan.final_stance() if plan.steps else plan.stance
-            dcm = measurement.com_xy_m + measurement.com_velocity_xy_mps / robot.omega_per_s
-            triggered = self.recovery.update(
-                t, stance, dcm, measurement.zmp_xy_m, robot.omega_per_s, controller.lag_s
-            )
-            if triggered is not None:
-                self.reference = triggered.plan
-                self._recovering_until = triggered.plan.end_s
+        if updates:
+            triggered = self.references.update(measurement, self.plan, command)
         moving = command is not None and not command.is_zero
-        recovering = t < self._recovering_until  # the recovery's steps, not the planner's
-        if updates and self.planner is not None and not recovering:
-            velocity = command if command is not None else VelocityCommand()
-            self.reference = self.planner.update(t, self.plan, velocity).plan
         previous_command = (
             measurement.zmp_xy_m if controller.command is None else controller.command
         )
@@ -159,9 +252,12 @@ class WalkingLayer:
         self.plan = out.plan
         if self.distribution is not None and out.solution is not None:
             start = time.perf_counter()
-            self.feet = self._distribute(out.solution, measurement, previous_command)
+            sol = out.solution
+            self.feet = self.distribution.update(
+                sol.plan, sol.inputs_xy_m, sol.zmp_reference_xy_m, measurement, previous_command
+            )
             timings["force_distribution"] = 1e3 * (time.perf_counter() - start)
-        self.mode = self._mode(t, moving)
+        self.mode = self.references.mode(self.plan, t, moving)
         return LayerOutput(
             t_s=t,
             mode=self.mode,
@@ -175,30 +271,3 @@ class WalkingLayer:
             recovery=triggered,
             timings_ms=timings,
         )
-
-    def _mode(self, t_s: float, moving: bool) -> Mode:
-        plan = self.plan
-        if not plan.steps or t_s >= plan.end_s or (plan.starts_from_stance and t_s < plan.start_s):
-            return Mode.STANDING
-        if t_s < self._recovering_until:
-            return Mode.RECOVERY
-        if self.planner is not None and not moving:
-            return Mode.STOPPING
-        return Mode.WALKING
-
-    def _distribute(self, solution: MpcSolution, m: PendulumMeasurement, command: np.ndarray):
-        """Sec. V-A on this update's MPC solution: per-foot references over the next Δt (None
-        in single support), and the contact model state carried to the next update."""
-        robot, model = self.robot, self.controller.mpc.model
-        zmp = planned_zmp_samples(
-            m.zmp_xy_m, command, solution.inputs_xy_m, model, robot.mpc.dt_s,
-            self.distribution.zmp_samples,
-        )  # fmt: skip
-        phase = ContactPhase.from_plan(solution.plan, m.t_s)
-        request = ForceDistributionInput(
-            m.t_s, phase, zmp, solution.zmp_reference_xy_m, self.contact_state,
-            robot.body.mass_kg,
-        )  # fmt: skip
-        result = self.distribution.solve(request)
-        self.contact_state = result.next_state
-        return result if result.double_support else None

@@ -37,6 +37,7 @@ from closedloop_walking.core.estimation import Estimate, EstimatorParams, Sensor
 from closedloop_walking.core.footstep_planner import VelocityCommand
 from closedloop_walking.core.footsteps import Foot, FootstepPlan, SolePose, Stance
 from closedloop_walking.core.force_control import SoleWrench
+from closedloop_walking.core.force_distribution import ForceDistributionSolution
 from closedloop_walking.core.lipm import delayed_zmp_lipm_transition
 from closedloop_walking.core.qp import InfeasibleQpError
 from closedloop_walking.core.robot_model import RobotModel, frame_yaw_rad, model_spec
@@ -76,6 +77,50 @@ class ControllerOutput:
     reference_wrenches: dict[Foot, SoleWrench]
     error: str | None
     timings_ms: dict[str, float]
+
+
+@dataclass(frozen=True)
+class FootReferences:
+    """The force distribution's per-foot references over one Δt (Sec. V-A): sample i is
+    held from ``times_s[i]`` [s]; vertical force [N] and CoP in the sole frame [m] per foot."""
+
+    times_s: np.ndarray
+    force_n: dict[Foot, np.ndarray]
+    cop_in_sole_xy_m: dict[Foot, np.ndarray]
+
+    @classmethod
+    def of(cls, solution: ForceDistributionSolution) -> FootReferences:
+        return cls(
+            solution.reference_times_s,
+            {f: solution.foot(f).force_reference_n for f in Foot},
+            {f: solution.foot(f).cop_reference_in_sole_xy_m for f in Foot},
+        )
+
+    def at(self, t_s: float) -> dict[Foot, SoleWrench]:
+        """The references held at ``t_s`` (the first before the first sample, the last after
+        the last)."""
+        k = max(int(np.searchsorted(self.times_s, t_s, "right")) - 1, 0)
+        k = min(k, len(self.force_n[Foot.LEFT]) - 1)
+        return {
+            f: SoleWrench.from_cop(float(self.force_n[f][k]), self.cop_in_sole_xy_m[f][k])
+            for f in Foot
+        }
+
+
+@dataclass(frozen=True)
+class PendulumCommand:
+    """What the whole-body layer takes from the pendulum layer at a tick: the plan being
+    executed, the ZMP command x_z^* in force, whether an IS-MPC update solved at this tick
+    (the CoM reference then restarts from the state it saw), the force distribution's
+    references (None: single support, or none run), the mode and the update's error."""
+
+    t_s: float
+    plan: FootstepPlan
+    zmp_command_xy_m: np.ndarray
+    solved: bool
+    feet: FootReferences | None
+    mode: Mode
+    error: str | None = None
 
 
 class WalkingController:
@@ -142,29 +187,60 @@ class WalkingController:
 
     # ------------------------------------------------------------------ one tick
     def step(self, sensors: Sensors, command: VelocityCommand | None = None) -> ControllerOutput:
-        """One whole-body period: the joint commands for ``sensors.t_s + δ``."""
+        """One whole-body period: the joint commands for ``sensors.t_s + δ`` (in process:
+        :meth:`estimate`, the pendulum layer, :meth:`act`)."""
+        timings: dict[str, float] = {}
+        estimate = self.estimate(sensors, timings)
+        if isinstance(estimate, ControllerOutput):
+            return estimate
+        measurement = self.measurement(estimate)
+        start = time.perf_counter()
+        layer = self.layer.step(measurement, command)
+        timings["pendulum"] = 1e3 * (time.perf_counter() - start)
+        pendulum = PendulumCommand(
+            layer.t_s, layer.plan, layer.zmp_command_xy_m, layer.solution is not None,
+            None if layer.feet is None else FootReferences.of(layer.feet), layer.mode,
+            layer.error,
+        )  # fmt: skip
+        return self.act(sensors, estimate, pendulum, timings, layer)
+
+    def estimate(self, sensors: Sensors, timings: dict[str, float]) -> Estimate | ControllerOutput:
+        """The state estimator on ``sensors``; a refused sample gives the held command."""
         if self.layer is None:
             raise RuntimeError("call reset() with the first sensor sample before step()")
-        timings: dict[str, float] = {}
         start = time.perf_counter()
         try:
             estimate = self.estimator.update(sensors)
         except InvalidInputError as exc:
             return self._hold(sensors.t_s, f"sensors refused: {exc}", timings)
         timings["estimator"] = 1e3 * (time.perf_counter() - start)
+        return estimate
 
-        start = time.perf_counter()
+    @staticmethod
+    def measurement(estimate: Estimate) -> PendulumMeasurement:
+        """The pendulum layer's input: measured CoM, CoM velocity and ZMP (the CoM where no
+        ZMP is measured, i.e. no contact force)."""
         zmp = estimate.zmp_xy_m if estimate.zmp_xy_m is not None else estimate.com_m[:2]
-        measurement = PendulumMeasurement(
+        return PendulumMeasurement(
             estimate.t_s, estimate.com_m[:2], estimate.com_velocity_mps[:2], zmp
         )
-        layer = self.layer.step(measurement, command)
-        timings["pendulum"] = 1e3 * (time.perf_counter() - start)
-        if layer.solution is not None:  # restart the model from the state the MPC saw
-            self._reference = self._mpc_state(measurement, layer)
-        com = self._com_reference(layer.zmp_command_xy_m)
-        references = self._reference_wrenches(layer, estimate)
-        swing = _swing_step(layer.plan, estimate.t_s, self._ground_m)
+
+    def act(
+        self,
+        sensors: Sensors,
+        estimate: Estimate,
+        pendulum: PendulumCommand,
+        timings: dict[str, float] | None = None,
+        layer: LayerOutput | None = None,
+    ) -> ControllerOutput:
+        """The whole-body layer for this tick, given the pendulum layer's output (in process
+        or from the node graph; ``layer``: the in-process details, for the record)."""
+        timings = {} if timings is None else timings
+        if pendulum.solved:  # restart the model from the state the MPC saw
+            self._reference = self._mpc_state(self.measurement(estimate), layer)
+        com = self._com_reference(pendulum.zmp_command_xy_m)
+        references = self._reference_wrenches(pendulum, estimate)
+        swing = _swing_step(pendulum.plan, estimate.t_s, self._ground_m)
 
         start = time.perf_counter()
         try:
@@ -184,9 +260,9 @@ class WalkingController:
         timings["wbc"] = 1e3 * (time.perf_counter() - start)
         self._update_ground(output)
         self.last = ControllerOutput(
-            estimate.t_s, self.joint_names, output.joint_positions_rad.copy(), layer.mode,
-            estimate, layer, output, com[0], layer.zmp_command_xy_m.copy(), references,
-            layer.error, timings,
+            estimate.t_s, self.joint_names, output.joint_positions_rad.copy(), pendulum.mode,
+            estimate, layer, output, com[0], pendulum.zmp_command_xy_m.copy(), references,
+            pendulum.error, timings,
         )  # fmt: skip
         return self.last
 
@@ -200,13 +276,12 @@ class WalkingController:
         )  # fmt: skip
 
     # ------------------------------------------------------------------ CoM reference
-    def _mpc_state(self, m: PendulumMeasurement, layer: LayerOutput) -> np.ndarray:
+    def _mpc_state(self, m: PendulumMeasurement, layer: LayerOutput | None) -> np.ndarray:
         """(c, ċ, z) the IS-MPC started from: measured for the closed loop, its own model
         otherwise (Sec. VI-B)."""
-        controller = self.layer.controller
         if self.scheme == "closed-loop":
             return np.stack([m.com_xy_m, m.com_velocity_xy_mps, m.zmp_xy_m])
-        previous = controller.solution
+        previous = self.layer.controller.solution
         if self.scheme == "dcm-closed-loop-stabilizer":
             return np.stack([m.com_xy_m, m.com_velocity_xy_mps, self._reference[2]])
         return previous.next_state.copy() if previous is not None else self._reference
@@ -237,26 +312,19 @@ class WalkingController:
             self._ground_m += blend * (float(np.mean(heights)) - self._ground_m)
 
     # ------------------------------------------------------------------ wrenches
-    def _reference_wrenches(self, layer: LayerOutput, estimate: Estimate) -> dict[Foot, SoleWrench]:
+    def _reference_wrenches(
+        self, pendulum: PendulumCommand, estimate: Estimate
+    ) -> dict[Foot, SoleWrench]:
         """Per support foot: the force distribution's vertical force and CoP in double
         support; the whole weight at the ZMP command in single support."""
-        contacts = layer.plan.contacts_at(layer.t_s)
+        contacts = pendulum.plan.contacts_at(pendulum.t_s)
         weight = estimate.mass_kg * GRAVITY_MPS2
-        feet = layer.feet
-        if len(contacts) == 2 and feet is not None:
-            k = max(int(np.searchsorted(feet.reference_times_s, layer.t_s, "right")) - 1, 0)
-            k = min(k, len(feet.left.force_reference_n) - 1)
-            return {
-                foot: SoleWrench.from_cop(
-                    float(feet.foot(foot).force_reference_n[k]),
-                    feet.foot(foot).cop_reference_in_sole_xy_m[k],
-                )
-                for foot in Foot
-            }
+        if len(contacts) == 2 and pendulum.feet is not None:
+            return pendulum.feet.at(pendulum.t_s)
         if len(contacts) == 2:  # no force distribution: split by the ZMP's position
-            return _split(layer.zmp_command_xy_m, estimate, weight, self.robot.feet)
+            return _split(pendulum.zmp_command_xy_m, estimate, weight, self.robot.feet)
         support = contacts[0].foot
-        cop = _in_sole(layer.zmp_command_xy_m, estimate.sole_poses[support], self.robot.feet)
+        cop = _in_sole(pendulum.zmp_command_xy_m, estimate.sole_poses[support], self.robot.feet)
         return {support: SoleWrench.from_cop(weight, cop)}
 
 

@@ -49,6 +49,7 @@ from rclpy.clock import Clock, ClockType
 from rclpy.exceptions import ParameterException
 from rclpy.node import Node
 from rclpy.parameter import Parameter
+from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import JointTrajectory
 
 from closedloop_walking.core.config import ConfigError, RobotConfig
@@ -61,6 +62,9 @@ from closedloop_walking.core.footstep_planner import (
     pose_from_frame,
 )
 from closedloop_walking.core.footsteps import Foot, FootstepPlan, SolePose, Stance
+from closedloop_walking.core.schemes import PendulumMeasurement
+from closedloop_walking.core.walking import Mode, ReferenceStage
+from closedloop_walking.core.zmp_dynamics import ZmpModel
 from closedloop_walking.nodes import messages as m
 from closedloop_walking.nodes.command_filter import (
     REJECTION_KINDS,
@@ -68,6 +72,7 @@ from closedloop_walking.nodes.command_filter import (
     CommandLimits,
     FilteredCommand,
 )
+from closedloop_walking.nodes.pipeline import Input, StampJoin, repeat, run_pending
 from closedloop_walking.nodes.process import freeze_parameters, node_main
 
 NODE_NAME = "footstep_planner_node"
@@ -93,6 +98,8 @@ NODE_PARAMETERS: dict[str, tuple[object, str]] = {
         "initial stance: sole centres apart [m]; 0: steps.lateral_offset_m",
     ),
     "optimized_plan_timeout_s": (0.25, "older /footsteps/optimized plans are not used [s]"),
+    "lockstep": (False, "plan on each /pendulum/state, a stage of the lockstep pipeline"),
+    "recovery": (True, "lockstep: standing step recovery (Sec. IV-E)"),
     "diagnostics_period_s": (1.0, "steady-clock period of /diagnostics [s]"),
 }
 """The node's own parameters: name → (default, description); the rest is the robot file."""
@@ -107,6 +114,7 @@ COUNTERS = (
     "missed_ticks",
     "optimized_plans_used",
     "planner_errors",
+    "recoveries",
 )
 
 
@@ -119,6 +127,8 @@ class PlannerNodeSettings:
     initial_stance: Stance
     optimized_plan_timeout_s: float
     diagnostics_period_s: float
+    lockstep: bool = False
+    recovery: bool = True
 
 
 def _value(name: str, values: dict[str, object]) -> object:
@@ -167,6 +177,8 @@ def settings_from_parameters(values: dict[str, object], robot: RobotConfig) -> P
         ),
         optimized_plan_timeout_s=v["optimized_plan_timeout_s"],
         diagnostics_period_s=v["diagnostics_period_s"],
+        lockstep=v["lockstep"],
+        recovery=v["recovery"],
     )
 
 
@@ -220,22 +232,130 @@ class FootstepPlannerNode(Node):
         self._was_stale = True
         self._reported_rejections = 0
 
-        self.plan_pub = self.create_publisher(JointTrajectory, m.FOOTSTEPS_TOPIC, m.PLAN_QOS)
+        plan_qos = m.PIPELINE_QOS if s.lockstep else m.PLAN_QOS
+        self.plan_pub = self.create_publisher(JointTrajectory, m.FOOTSTEPS_TOPIC, plan_qos)
         self.diagnostics_pub = self.create_publisher(
             DiagnosticArray, m.DIAGNOSTICS_TOPIC, m.OUTPUT_QOS
         )
         self.create_subscription(Twist, m.CMD_VEL_TOPIC, self._on_cmd_vel, m.CMD_VEL_QOS)
-        self.create_subscription(
-            JointTrajectory, m.OPTIMIZED_FOOTSTEPS_TOPIC, self._on_optimized, m.PLAN_QOS
-        )
-        self.create_timer(r.mpc.dt_s, self._on_tick)  # the node's clock: sim time
         steady = Clock(clock_type=ClockType.STEADY_TIME)
         self.create_timer(s.diagnostics_period_s, self._publish_diagnostics, clock=steady)
+        if s.lockstep:
+            self._create_pipeline()
+            self.get_logger().info(
+                f"footstep planner for {r.name} ready (lockstep, recovery={s.recovery}): a "
+                f"plan on {m.FOOTSTEPS_TOPIC} for each {m.PENDULUM_STATE_TOPIC}, from "
+                f"{m.CMD_VEL_TOPIC} (timeout {s.limits.timeout_s:g} s)"
+            )
+            return
+        self.create_subscription(
+            JointTrajectory, m.OPTIMIZED_FOOTSTEPS_TOPIC, self._on_optimized, plan_qos
+        )
+        self.create_timer(r.mpc.dt_s, self._on_tick)  # the node's clock: sim time
         sim = "sim time" if self.get_parameter("use_sim_time").value else "system time"
         self.get_logger().info(
             f"footstep planner for {r.name} ready: a plan every {r.mpc.dt_s:g} s ({sim}) on "
             f"{m.FOOTSTEPS_TOPIC} from {m.CMD_VEL_TOPIC} (timeout {s.limits.timeout_s:g} s)"
         )
+
+    # ------------------------------------------------------------------ lockstep
+    def _create_pipeline(self) -> None:
+        """Lockstep (module docstring): the reference stage of the in-process layer on each
+        state, once the whole-body node has said where the robot stands."""
+        self.stage: ReferenceStage | None = None
+        self.mode = Mode.STANDING
+        self.join = StampJoin(
+            [Input(m.PENDULUM_STATE_TOPIC), Input(m.OPTIMIZED_FOOTSTEPS_TOPIC, previous=True)]
+        )
+        qos = m.PIPELINE_QOS
+        self.create_subscription(JointTrajectory, m.STANCE_TOPIC, self._on_stance, m.PLAN_QOS)
+        self.create_subscription(
+            JointState, m.PENDULUM_STATE_TOPIC, self._lockstep_input(m.PENDULUM_STATE_TOPIC,
+                                                                     m.mpc_state_from_msg), qos,
+        )  # fmt: skip
+        self.create_subscription(
+            JointTrajectory, m.OPTIMIZED_FOOTSTEPS_TOPIC,
+            self._lockstep_input(m.OPTIMIZED_FOOTSTEPS_TOPIC, m.plan_from_msg), qos,
+        )  # fmt: skip
+
+    def _on_stance(self, msg: JointTrajectory) -> None:
+        try:
+            standing = m.plan_from_msg(msg)
+        except m.MessageError as error:
+            self._planner_error(f"on {m.STANCE_TOPIC}: {error}")
+            return
+        r, s = self.robot, self.settings
+        model = ZmpModel(r.zmp_model.lambda_per_s, r.zmp_model.delay_s)
+        self.stage = ReferenceStage(
+            r, standing, model.response_s, model, recovery=s.recovery, planner=True,
+            start_delay_s=s.start_delay_s,
+        )  # fmt: skip
+        self.plan = standing
+        self.get_logger().info(f"standing on the stance of {m.STANCE_TOPIC}; planning")
+        self._run_lockstep()
+
+    def _lockstep_input(self, topic: str, decode):
+        def receive(msg) -> None:
+            stamp_ns = m.time_from_msg(msg.header.stamp)
+            if topic == m.PENDULUM_STATE_TOPIC and repeat(self.join, stamp_ns, _publish):
+                return
+            try:
+                value = decode(msg)
+            except m.MessageError as error:
+                self._planner_error(f"malformed {topic}: {error}")
+                value = None
+            self.join.add(topic, stamp_ns, value)
+            self._run_lockstep()
+
+        return receive
+
+    def _run_lockstep(self) -> None:
+        if self.stage is not None:
+            run_pending(self.join, self._lockstep_answer, _publish)
+
+    def _lockstep_answer(self, stamp_ns: int, inputs: dict) -> list:
+        """The reference of the update at ``stamp_ns``: recovery, then the planner, from
+        the plan executed since the update before (module docstring: lockstep)."""
+        state, executed = inputs[m.PENDULUM_STATE_TOPIC], inputs[m.OPTIMIZED_FOOTSTEPS_TOPIC]
+        if executed is not None:
+            self.plan = executed
+        self.last_tick_ns = stamp_ns
+        command = self._lockstep_command(stamp_ns)
+        if state is not None:
+            measured = PendulumMeasurement(
+                state.t_s, state.com_xy_m, state.com_velocity_xy_mps, state.zmp_xy_m
+            )
+            try:
+                triggered = self.stage.update(measured, self.plan, command)
+            except InvalidInputError as error:
+                self._planner_error(f"{error}; the reference holds")
+            else:
+                if triggered is not None:
+                    self.counters["recoveries"] += 1
+                    self.get_logger().info(
+                        f"t = {state.t_s:.3f} s: standing recovery, "
+                        f"{len(triggered.plan.steps)} steps"
+                    )
+                self.mode = self.stage.mode(self.plan, state.t_s, not command.is_zero)
+        self.counters["updates"] += 1
+        self.counters["plans_published"] += 1
+        return [(self.plan_pub, m.plan_to_msg(self.stage.reference, stamp_ns))]
+
+    def _lockstep_command(self, t_ns: int) -> VelocityCommand:
+        """The newest accepted command (zero once stale), as the in-process loop gives it:
+        no ramp; the planner clamps it to the robot's range."""
+        stale = self.filter.is_stale(t_ns)
+        if stale and not self._was_stale:
+            self.counters["stale_stops"] += 1
+            self.get_logger().warning(
+                f"no valid {m.CMD_VEL_TOPIC} for {self.settings.limits.timeout_s:g} s at "
+                f"t = {t_ns / 1e9:.3f} s: the robot stops standing"
+            )
+        self._was_stale = stale
+        c = self.filter.accepted
+        if stale or c is None:
+            return VelocityCommand()
+        return VelocityCommand(c.vx_mps, c.vy_mps, c.wz_radps, self.settings.limits.step_in_place)
 
     # ------------------------------------------------------------------ parameters
     def _read_parameters(self, source_name: str) -> tuple[RobotConfig, PlannerNodeSettings]:
@@ -260,7 +380,11 @@ class FootstepPlannerNode(Node):
         self.counters["commands"] += 1
         command = m.velocity_command_from_twist(msg)
         self.last_received = command
-        refused = self.filter.receive(command, self.get_clock().now().nanoseconds)
+        now_ns = (
+            (self.last_tick_ns or 0) if self.settings.lockstep
+            else self.get_clock().now().nanoseconds
+        )  # fmt: skip
+        refused = self.filter.receive(command, now_ns)
         self._refused_now = refused is not None
         if refused is None:
             return
@@ -388,6 +512,7 @@ class FootstepPlannerNode(Node):
             *self.counters.items(),
             ("stale", self._was_stale),
             ("executed_plan", self.executed_source),
+            ("mode", self.mode.value if self.settings.lockstep else ""),
             ("standing", self.plan.is_standing_plan),
             *_command_values("received", self.last_received),
             *_command_values("used", used.command if used is not None else None),
@@ -403,6 +528,10 @@ class FootstepPlannerNode(Node):
         array = DiagnosticArray(status=[status])
         array.header.stamp = self.get_clock().now().to_msg()
         self.diagnostics_pub.publish(array)
+
+
+def _publish(publisher, message) -> None:
+    publisher.publish(message)
 
 
 def main(args: list[str] | None = None) -> int:

@@ -148,6 +148,9 @@ WORLD_FRAME = "world"
 PENDULUM_STATE_TOPIC = "/pendulum/state"
 FOOTSTEPS_TOPIC = "/footsteps"
 OPTIMIZED_FOOTSTEPS_TOPIC = "/footsteps/optimized"
+FEASIBLE_FOOTSTEPS_TOPIC = "/footsteps/feasible"
+STANCE_TOPIC = "/footsteps/stance"
+FOOT_REFERENCES_TOPIC = "/force_distribution/references"
 ZMP_REFERENCE_TOPIC = "/mpc/zmp_reference"
 PREDICTION_TOPIC = "/mpc/prediction"
 DIAGNOSTICS_TOPIC = "/diagnostics"
@@ -185,14 +188,22 @@ a transient-local subscriber."""
 
 OUTPUT_QOS = QoSProfile(
     history=HistoryPolicy.KEEP_LAST,
-    depth=200,
+    depth=1000,
     reliability=ReliabilityPolicy.RELIABLE,
     durability=DurabilityPolicy.VOLATILE,
 )
-"""Stamped outputs (sensors, commands, ZMP reference, prediction, diagnostics): reliable,
-with one second of the bridge's ticks as slack for a slow reader such as a recorder (with
-a depth of 10 a recorder starved for 0.1 s on a loaded CI machine lost 18 ticks: a reliable
-writer only resends what its history still holds)."""
+"""Stamped outputs (sensors, commands, pipeline messages, diagnostics): reliable, with five
+seconds of the bridge's ticks as slack for a slow reader such as a recorder (a reliable
+writer only resends what its history still holds: with a depth of 10 a recorder starved for
+0.1 s on a loaded CI machine lost 18 ticks; with 200, one starved for ~1 s by concurrent
+builds lost 22)."""
+
+
+PIPELINE_QOS = OUTPUT_QOS
+"""Every topic of the lockstep pipeline (:mod:`~closedloop_walking.nodes.pipeline`): each
+stamp's message is needed, by the next stage and by a recorder, so reliable and deep; volatile,
+because a restarted stage must not answer old states (the whole-body node re-sends the one it
+waits for)."""
 
 
 class MessageError(ValueError):
@@ -423,6 +434,9 @@ def zmp_reference_from_msg(msg: PointStamped) -> tuple[int, np.ndarray]:
 
 
 PREDICTION_CHANNELS = ("zmp_x", "zmp_y", "com_x", "com_y", "dcm_x", "dcm_y")
+INPUT_CHANNELS = ("zmp_input_x", "zmp_input_y", "zmp_reference_x", "zmp_reference_y")
+"""Optional channels of /mpc/prediction: the inputs u^k and references x_z,r^k of (22),
+k = 0..C−1 (the last point, k = C, holds NaN: there is no input after the horizon)."""
 
 
 @dataclass(frozen=True)
@@ -438,6 +452,15 @@ class MpcPrediction:
     zmp_xy_m: np.ndarray
     com_xy_m: np.ndarray
     dcm_xy_m: np.ndarray
+    inputs_xy_m: np.ndarray | None = None
+    """(C, 2) inputs u^k [m] (with :data:`INPUT_CHANNELS`), else None."""
+    references_xy_m: np.ndarray | None = None
+    """(C, 2) ZMP references x_z,r^k [m]; row 0 is the command of the update."""
+
+    @property
+    def failed(self) -> bool:
+        """The empty prediction of a failed update (no points: the last command holds)."""
+        return not self.sample_offsets_ns
 
     @property
     def sample_times_s(self) -> np.ndarray:
@@ -457,20 +480,33 @@ def prediction_from_solution(solution: MpcSolution) -> MpcPrediction:
         zmp_xy_m=np.array(solution.zmp_xy_m, dtype=float),
         com_xy_m=np.array(solution.com_xy_m, dtype=float),
         dcm_xy_m=np.array(solution.dcm_xy_m, dtype=float),
+        inputs_xy_m=np.array(solution.inputs_xy_m, dtype=float),
+        references_xy_m=np.array(solution.references_xy_m, dtype=float),
     )
+
+
+def failed_prediction(stamp_ns: int) -> MpcPrediction:
+    """The /mpc/prediction of an update that failed at ``stamp_ns``: no points."""
+    empty = np.zeros((0, 2))
+    return MpcPrediction(stamp_ns, (), empty, empty, empty)
 
 
 def prediction_to_msg(prediction: MpcPrediction) -> JointTrajectory:
     """``/mpc/prediction`` of an :class:`MpcPrediction`; see the module table."""
     p = prediction
     columns = np.hstack([p.zmp_xy_m, p.com_xy_m, p.dcm_xy_m])  # order of PREDICTION_CHANNELS
+    names = list(PREDICTION_CHANNELS)
+    if p.inputs_xy_m is not None:
+        pad = np.full((1, 4), np.nan)
+        columns = np.hstack(
+            [columns, np.vstack([np.hstack([p.inputs_xy_m, p.references_xy_m]), pad])]
+        )
+        names += INPUT_CHANNELS
     points = [
         JointTrajectoryPoint(positions=_floats(row), time_from_start=duration_to_msg(offset))
         for row, offset in zip(columns, p.sample_offsets_ns, strict=True)
     ]
-    return JointTrajectory(
-        header=_header(p.stamp_ns), joint_names=list(PREDICTION_CHANNELS), points=points
-    )
+    return JointTrajectory(header=_header(p.stamp_ns), joint_names=names, points=points)
 
 
 def prediction_from_msg(msg: JointTrajectory) -> MpcPrediction:
@@ -487,13 +523,60 @@ def prediction_from_msg(msg: JointTrajectory) -> MpcPrediction:
     def pair(prefix: str) -> np.ndarray:
         return values[:, [index[f"{prefix}_x"], index[f"{prefix}_y"]]]
 
+    inputs = references = None
+    if all(name in index for name in INPUT_CHANNELS) and len(values):
+        inputs, references = pair("zmp_input")[:-1], pair("zmp_reference")[:-1]
     return MpcPrediction(
         stamp_ns=time_from_msg(msg.header.stamp),
         sample_offsets_ns=tuple(duration_from_msg(p.time_from_start) for p in msg.points),
         zmp_xy_m=pair("zmp"),
         com_xy_m=pair("com"),
         dcm_xy_m=pair("dcm"),
+        inputs_xy_m=inputs,
+        references_xy_m=references,
     )
+
+
+# --- force distribution -----------------------------------------------------------------------
+
+FOOT_REFERENCE_CHANNELS = (
+    "t", "left_force_z", "left_cop_x", "left_cop_y", "right_force_z", "right_cop_x",
+    "right_cop_y",
+)  # fmt: skip
+
+
+def foot_references_to_msg(references, stamp_ns: int) -> JointTrajectory:
+    """``/force_distribution/references`` of a
+    :class:`~closedloop_walking.core.walking_controller.FootReferences` (None: single
+    support, no points); see the module table."""
+    msg = JointTrajectory(header=_header(stamp_ns), joint_names=list(FOOT_REFERENCE_CHANNELS))
+    if references is None:
+        return msg
+    columns = [references.times_s]
+    for foot in Foot:
+        columns += [references.force_n[foot], *references.cop_in_sole_xy_m[foot].T]
+    msg.points = [_row(row) for row in np.column_stack(columns)]
+    return msg
+
+
+def foot_references_from_msg(msg: JointTrajectory):
+    """``(stamp [ns], FootReferences or None)`` of a ``/force_distribution/references``."""
+    from closedloop_walking.core.walking_controller import FootReferences
+
+    _check_frame(msg.header, FOOT_REFERENCES_TOPIC)
+    stamp_ns = time_from_msg(msg.header.stamp)
+    if list(msg.joint_names) != list(FOOT_REFERENCE_CHANNELS):
+        raise MessageError(
+            f"{FOOT_REFERENCES_TOPIC}: joint_names must be {', '.join(FOOT_REFERENCE_CHANNELS)}"
+        )
+    if not msg.points:
+        return stamp_ns, None
+    if any(len(p.positions) != len(FOOT_REFERENCE_CHANNELS) for p in msg.points):
+        raise MessageError(f"{FOOT_REFERENCES_TOPIC}: every point needs one value per channel")
+    v = np.array([p.positions for p in msg.points], dtype=float)
+    force = {Foot.LEFT: v[:, 1].copy(), Foot.RIGHT: v[:, 4].copy()}
+    cop = {Foot.LEFT: v[:, 2:4].copy(), Foot.RIGHT: v[:, 5:7].copy()}
+    return stamp_ns, FootReferences(v[:, 0].copy(), force, cop)
 
 
 # --- simulation -----------------------------------------------------------------------------
@@ -792,6 +875,28 @@ def robot_config_from_parameters(
         return config_from_dict(robot_parameters(robot), source_name)
     except ConfigError as error:
         raise error.in_file(source_name) from None
+
+
+# --- diagnostics ----------------------------------------------------------------------------
+
+
+def diagnostics_to_msg(
+    name: str, problem: str | None, hardware_id: str, values: Mapping[str, object], stamp_ns: int
+):
+    """``/diagnostics`` of one node: WARN with ``problem`` as its message, else OK ("ok");
+    ``values`` as KeyValue strings; stamped ``stamp_ns`` (the node's last tick or update)."""
+    from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+
+    status = DiagnosticStatus(
+        level=DiagnosticStatus.WARN if problem else DiagnosticStatus.OK,
+        name=name,
+        message=problem or "ok",
+        hardware_id=hardware_id,
+        values=[KeyValue(key=str(key), value=str(value)) for key, value in values.items()],
+    )
+    array = DiagnosticArray(status=[status])
+    array.header.stamp = time_to_msg(stamp_ns)
+    return array
 
 
 # --- velocity command -----------------------------------------------------------------------

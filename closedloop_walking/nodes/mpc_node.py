@@ -16,6 +16,18 @@ state (the plan is transient-local). Message layouts: :mod:`closedloop_walking.n
 A state it cannot use (NaN, malformed) or an infeasible QP: one throttled warning, the last
 valid reference re-published with the state's stamp (never NaN), and the failure counters
 on ``/diagnostics`` (also published every second).
+
+**Lockstep** (parameter ``lockstep: true``, as ``bringup`` runs it): a stage of the pipeline
+of :mod:`~closedloop_walking.nodes.pipeline`, the second stage of
+:class:`~closedloop_walking.core.schemes.PendulumController` (:meth:`solve`, with the
+stability condition relaxed when the hard problem is infeasible, as on the robot in
+process). The state of t_k is solved on the feasibility stage's ``/footsteps/feasible`` of
+t_k; ``/footsteps/optimized`` of t_k is the plan being executed (the solution's, or the
+reference ``/footsteps`` of t_k rebased after a failure); ``/mpc/prediction`` carries the
+inputs and references too (:data:`~closedloop_walking.nodes.messages.INPUT_CHANNELS`), and
+has no points after a failed update; ``/mpc/zmp_reference`` is the command in force (the
+state's own command after a failure). All on PIPELINE_QOS. A restarted node has no plan
+executed: it starts from the next solution.
 """
 
 from __future__ import annotations
@@ -34,14 +46,17 @@ from closedloop_walking.core.config import ConfigError, RobotConfig, config_from
 from closedloop_walking.core.errors import InvalidInputError
 from closedloop_walking.core.ismpc import IsMpc, MpcSolution
 from closedloop_walking.core.qp import InfeasibleQpError
+from closedloop_walking.core.schemes import PendulumController
 from closedloop_walking.core.zmp_dynamics import ZmpModel
 from closedloop_walking.nodes import messages as m
+from closedloop_walking.nodes.pipeline import Input, StampJoin, repeat, run_pending
 from closedloop_walking.nodes.process import node_main
 
 NODE_NAME = "mpc_node"
 DIAGNOSTICS_PERIOD_S = 1.0
 WARNING_THROTTLE_S = 1.0
 FAILURE_KINDS = ("invalid_state", "infeasible_qp", "malformed_message")
+NODE_PARAMETERS = {"lockstep": (False, "a stage of the lockstep pipeline (module docstring)")}
 
 
 class MpcNode(Node):
@@ -59,6 +74,7 @@ class MpcNode(Node):
             self.destroy_node()
             raise
         r = self.robot
+        self.lockstep = bool(self.get_parameter("lockstep").value)
         model = ZmpModel(r.zmp_model.lambda_per_s, r.zmp_model.delay_s)
         self.mpc = IsMpc(r.mpc, r.omega_per_s, model, r.feet, r.steps)
         self.plan = None
@@ -69,30 +85,106 @@ class MpcNode(Node):
         self.last_update_failed = False
         self._waiting_logged = False
 
+        qos = m.PIPELINE_QOS if self.lockstep else m.OUTPUT_QOS
+        plan_qos = m.PIPELINE_QOS if self.lockstep else m.PLAN_QOS
         self.optimized_pub = self.create_publisher(
-            JointTrajectory, m.OPTIMIZED_FOOTSTEPS_TOPIC, m.PLAN_QOS
+            JointTrajectory, m.OPTIMIZED_FOOTSTEPS_TOPIC, plan_qos
         )
-        self.prediction_pub = self.create_publisher(
-            JointTrajectory, m.PREDICTION_TOPIC, m.OUTPUT_QOS
-        )
-        self.reference_pub = self.create_publisher(
-            PointStamped, m.ZMP_REFERENCE_TOPIC, m.OUTPUT_QOS
-        )
+        self.prediction_pub = self.create_publisher(JointTrajectory, m.PREDICTION_TOPIC, qos)
+        self.reference_pub = self.create_publisher(PointStamped, m.ZMP_REFERENCE_TOPIC, qos)
         self.diagnostics_pub = self.create_publisher(
             DiagnosticArray, m.DIAGNOSTICS_TOPIC, m.OUTPUT_QOS
         )
-        self.create_subscription(JointTrajectory, m.FOOTSTEPS_TOPIC, self._on_plan, m.PLAN_QOS)
-        self.create_subscription(JointState, m.PENDULUM_STATE_TOPIC, self._on_state, m.STATE_QOS)
+        if self.lockstep:
+            self._create_pipeline()
+        else:
+            self.create_subscription(JointTrajectory, m.FOOTSTEPS_TOPIC, self._on_plan, m.PLAN_QOS)
+            self.create_subscription(
+                JointState, m.PENDULUM_STATE_TOPIC, self._on_state, m.STATE_QOS
+            )
         self.create_timer(DIAGNOSTICS_PERIOD_S, self._publish_diagnostics)
+        plan_topic = m.FEASIBLE_FOOTSTEPS_TOPIC if self.lockstep else m.FOOTSTEPS_TOPIC
         self.get_logger().info(
             f"IS-MPC for {r.name} ready (Δt = {r.mpc.dt_s:g} s, C = {r.mpc.control_samples}, "
-            f"tail {r.mpc.tail}): waiting for {m.FOOTSTEPS_TOPIC} and {m.PENDULUM_STATE_TOPIC}"
+            f"tail {r.mpc.tail}, lockstep {self.lockstep}): waiting for {plan_topic} and "
+            f"{m.PENDULUM_STATE_TOPIC}"
         )
+
+    def _create_pipeline(self) -> None:
+        self.controller = PendulumController("closed-loop", self.robot)
+        self.controller.mpc.relax_when_infeasible = True  # as on the robot in process
+        self.mpc = self.controller.mpc
+        topics = (m.PENDULUM_STATE_TOPIC, m.FEASIBLE_FOOTSTEPS_TOPIC, m.FOOTSTEPS_TOPIC)
+        self.join = StampJoin([Input(topic) for topic in topics])
+        decoders = (m.mpc_state_from_msg, m.plan_from_msg, m.plan_from_msg)
+        kinds = (JointState, JointTrajectory, JointTrajectory)
+        for index, (topic, kind, decode) in enumerate(zip(topics, kinds, decoders, strict=True)):
+            self.create_subscription(
+                kind, topic, self._pipeline_receiver(topic, decode, index == 0), m.PIPELINE_QOS
+            )
+
+    def _pipeline_receiver(self, topic: str, decode, trigger: bool):
+        def receive(msg) -> None:
+            stamp_ns = m.time_from_msg(msg.header.stamp)
+            if trigger and repeat(self.join, stamp_ns, lambda pub, x: pub.publish(x)):
+                return
+            try:
+                value = decode(msg)
+            except m.MessageError as error:
+                self._count_failure("malformed_message", str(error))
+                value = None
+            self.join.add(topic, stamp_ns, value)
+            run_pending(self.join, self._answer, lambda pub, x: pub.publish(x))
+
+        return receive
+
+    def _answer(self, stamp_ns: int, inputs: dict) -> list:
+        """One update of the pipeline (module docstring: lockstep)."""
+        state = inputs[m.PENDULUM_STATE_TOPIC]
+        base = inputs[m.FEASIBLE_FOOTSTEPS_TOPIC]
+        reference = inputs[m.FOOTSTEPS_TOPIC] or base
+        solution, error = None, "malformed input"
+        if state is not None and base is not None:
+            solution, error = self.controller.solve(state, base)
+        if solution is not None:
+            self.updates += 1
+            self.last_update_failed = False
+            self.last_reference_xy_m = solution.zmp_reference_xy_m.copy()
+            prediction = m.prediction_from_solution(solution)
+        else:
+            kind = "invalid_state" if error and "non-finite" in error else "infeasible_qp"
+            self._count_failure(kind, error or "")
+            self.get_logger().warning(
+                f"IS-MPC update at t = {stamp_ns / 1e9:.3f} s failed: {error}; holding the "
+                "command in force",
+                throttle_duration_sec=WARNING_THROTTLE_S,
+            )
+            prediction = m.failed_prediction(stamp_ns)
+        if state is not None:
+            command = self.controller.command if solution is not None else state.zmp_command_xy_m
+        else:
+            command = self.last_reference_xy_m
+        messages = []
+        if reference is not None:
+            t_s = m.seconds_from_nanoseconds(stamp_ns)
+            plan = self.controller.executed_plan(reference, t_s)
+            messages.append((self.optimized_pub, m.plan_to_msg(plan, stamp_ns)))
+        messages.append((self.prediction_pub, m.prediction_to_msg(prediction)))
+        if command is not None:
+            messages.append((self.reference_pub, m.zmp_reference_to_msg(command, stamp_ns)))
+        return messages
 
     # ------------------------------------------------------------------ parameters
     def _robot_config(self, source_name: str) -> RobotConfig:
         """The robot configuration from the node's parameters, which become read-only."""
+        for name, (default, _) in NODE_PARAMETERS.items():
+            if not self.has_parameter(name):
+                self.declare_parameter(name, default)
         flat = {name: p.value for name, p in self.get_parameters_by_prefix("").items()}
+        if type(flat["lockstep"]) is not bool:
+            error = ConfigError("lockstep", f"expected a bool, got {flat['lockstep']!r}")
+            raise error.in_file(source_name)
+        flat = {k: v for k, v in flat.items() if k not in NODE_PARAMETERS}
         try:
             if not isinstance(flat["use_sim_time"], bool):  # rclpy only logs it and goes on
                 reason = f"expected a bool, got {type(flat['use_sim_time']).__name__}"

@@ -72,7 +72,7 @@ from dataclasses import dataclass
 
 import numpy as np
 import pinocchio as pin
-from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import Twist, WrenchStamped
 from nav_msgs.msg import Odometry
 from rclpy.clock import Clock, ClockType
@@ -191,8 +191,13 @@ class WalkingControllerNode(Node):
     arguments go to :class:`rclpy.node.Node` (``context``, ``parameter_overrides``, ...).
     """
 
+    NAME = NODE_NAME
+    PARAMETERS = NODE_PARAMETERS
+    PUBLISHES_PLAN = True
+    TITLE = "walking controller"
+
     def __init__(self, source_name: str = "", **kwargs) -> None:
-        super().__init__(NODE_NAME, automatically_declare_parameters_from_overrides=True, **kwargs)
+        super().__init__(self.NAME, automatically_declare_parameters_from_overrides=True, **kwargs)
         source_name = source_name or self.get_fully_qualified_name()
         try:
             self.robot, self.settings = self._read_parameters(source_name)
@@ -251,17 +256,20 @@ class WalkingControllerNode(Node):
     # ------------------------------------------------------------------ parameters
     def _read_parameters(self, source_name: str) -> tuple[RobotConfig, ControllerNodeSettings]:
         """The robot configuration and the node's settings; every parameter becomes read-only."""
-        for name, (default, _) in NODE_PARAMETERS.items():
+        for name, (default, _) in self.PARAMETERS.items():
             if not self.has_parameter(name):
                 self.declare_parameter(name, default)
         flat = {name: p.value for name, p in self.get_parameters_by_prefix("").items()}
-        robot = m.robot_config_from_parameters(flat, source_name, NODE_PARAMETERS)
+        robot = m.robot_config_from_parameters(flat, source_name, self.PARAMETERS)
         try:
-            settings = settings_from_parameters(flat)
+            settings = self._settings(flat)
         except ConfigError as error:
             raise error.in_file(source_name) from None
-        freeze_parameters(self, NODE_PARAMETERS, m.NODE_PARAMETERS)
+        freeze_parameters(self, self.PARAMETERS, m.NODE_PARAMETERS)
         return robot, settings
+
+    def _settings(self, flat: dict[str, object]) -> ControllerNodeSettings:
+        return settings_from_parameters(flat)
 
     def _check_connection(self) -> None:
         """Log once that ``/joint_states`` has a publisher and ``/joint_commands`` a
@@ -352,12 +360,21 @@ class WalkingControllerNode(Node):
             sensors = self._mapping.sensors(obs)
             if not self.started:
                 self._start(sensors, sample)
-            out = self.controller.step(sensors, self._velocity_command(sample.stamp_ns))
+            out = self._step(sensors, sample)
         except InvalidInputError as error:
             self.counters["bad_ticks"] += 1
             self._bad("sensors", str(error))
             self._send_held(sample.stamp_ns)
             return
+        if out is not None:  # None: the command comes later (wbc_node waits for the pipeline)
+            self._finish(sample, obs, out)
+
+    def _step(self, sensors, sample: TickSample) -> ControllerOutput | None:
+        """The controller's output for this tick (the whole controller, in this process)."""
+        return self.controller.step(sensors, self._velocity_command(sample.stamp_ns))
+
+    def _finish(self, sample: TickSample, obs, out: ControllerOutput) -> None:
+        """Send the joint command of ``out`` for the tick of ``sample`` (held if non-finite)."""
         self._report(out)
         command = self._mapping.command(obs, out.joint_positions_rad)
         if not np.all(np.isfinite(command)):
@@ -366,7 +383,7 @@ class WalkingControllerNode(Node):
             return
         self._held = (sample.joints.names, command)
         self._send_held(sample.stamp_ns)
-        if out.layer is not None and out.layer.updated:
+        if self.PUBLISHES_PLAN and out.layer is not None and out.layer.updated:
             self.plan_pub.publish(m.plan_to_msg(out.layer.plan, sample.stamp_ns))
 
     def _start(self, sensors, sample: TickSample) -> None:
@@ -424,30 +441,28 @@ class WalkingControllerNode(Node):
             "first_tick_s": "" if self.first_tick_ns is None else self.first_tick_ns / 1e9,
             "last_tick_s": "" if self.last_tick_ns is None else self.last_tick_ns / 1e9,
             "cmd_vel_stale": self.commands.is_stale(self.last_tick_ns or 0),
-            "mode": self.controller.layer.mode.value if self.controller.layer else "waiting",
+            "mode": self._mode(),
             **{
                 f"{key}_ms_median": f"{np.median(ms):.3f}" if ms else ""
                 for key, ms in self.wall_ms.items()
             },
             "last_problem": self.last_problem,
         }
-        status = DiagnosticStatus(
-            level=DiagnosticStatus.WARN if self._problem_now else DiagnosticStatus.OK,
-            name=f"{NODE_NAME}: walking controller",
-            message=self.last_problem if self._problem_now else "ok",
-            hardware_id=self.robot.name,
-            values=[KeyValue(key=str(key), value=str(value)) for key, value in values.items()],
+        problem = self.last_problem if self._problem_now else None
+        array = m.diagnostics_to_msg(
+            f"{self.NAME}: {self.TITLE}", problem, self.robot.name, values, self.last_tick_ns or 0
         )
-        array = DiagnosticArray(status=[status])
-        array.header.stamp = m.time_to_msg(self.last_tick_ns or 0)
         self.diagnostics_pub.publish(array)
+
+    def _mode(self) -> str:
+        return self.controller.layer.mode.value if self.controller.layer else "waiting"
 
     def close(self) -> str:
         """One line summing up the run."""
         c = self.counters
         last = "-" if self.last_tick_ns is None else f"{self.last_tick_ns / 1e9:.3f}"
         return (
-            f"{NODE_NAME} stopped at t = {last} s after {c['ticks']} ticks ({c['sensor_gaps']} "
+            f"{self.NAME} stopped at t = {last} s after {c['ticks']} ticks ({c['sensor_gaps']} "
             f"gaps, {c['bad_ticks']} bad, {c['controller_errors']} controller errors, "
             f"{c['cmd_vel']} /cmd_vel, {c['cmd_vel_refused']} refused)"
         )

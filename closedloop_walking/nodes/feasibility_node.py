@@ -1,0 +1,98 @@
+"""The step-timing and position feasibility stage (Sec. IV) as a ROS 2 node.
+
+A thin shell over the first stage of
+:class:`~closedloop_walking.core.schemes.PendulumController` (:meth:`feasible_plan`): the
+planner's reference P̂_f, T̂_s rebased on the plan being executed, and its coming steps'
+positions and timings re-planned by the feasibility solver when the measured DCM has left
+the feasibility region (Sec. IV-C). One stage of the lockstep pipeline
+(:mod:`~closedloop_walking.nodes.pipeline`):
+
+    in   /pendulum/state        sensor_msgs/JointState       t_k (trigger)
+    in   /footsteps             trajectory_msgs/JointTrajectory  t_k (the reference)
+    in   /footsteps/optimized   trajectory_msgs/JointTrajectory  t_(k-1) (plan executed)
+    out  /footsteps/feasible    trajectory_msgs/JointTrajectory  t_k
+
+A state or plan it cannot use: the reference goes on unchanged (the MPC then refuses a bad
+state and holds its command), counted and logged. Parameters: the robot's file
+(``--ros-args --params-file config/robots/jvrc1.yaml``) and ``adapt`` (false: the reference
+is only rebased), read-only; a bad value ends the process with one line naming the key and
+exit code 1; Ctrl-C or SIGTERM: exit code 0.
+"""
+
+from __future__ import annotations
+
+import sys
+
+from rclpy.exceptions import ParameterException
+from sensor_msgs.msg import JointState
+from trajectory_msgs.msg import JointTrajectory
+
+from closedloop_walking.core.config import ConfigError
+from closedloop_walking.core.errors import InvalidInputError
+from closedloop_walking.core.qp import InfeasibleQpError
+from closedloop_walking.core.schemes import PendulumController
+from closedloop_walking.nodes import messages as m
+from closedloop_walking.nodes.pipeline import StageNode
+from closedloop_walking.nodes.process import node_main
+
+NODE_NAME = "feasibility_node"
+NODE_PARAMETERS = {"adapt": (True, "re-plan step positions and timings (Sec. IV)")}
+
+
+class FeasibilityNode(StageNode):
+    NAME = NODE_NAME
+    TITLE = "step feasibility (Sec. IV)"
+
+    def __init__(self, source_name: str = "", **kwargs) -> None:
+        qos = m.PIPELINE_QOS
+        inputs = [
+            (m.PENDULUM_STATE_TOPIC, JointState, qos, m.mpc_state_from_msg, False),
+            (m.FOOTSTEPS_TOPIC, JointTrajectory, qos, m.plan_from_msg, False),
+            (m.OPTIMIZED_FOOTSTEPS_TOPIC, JointTrajectory, qos, m.plan_from_msg, True),
+        ]
+        super().__init__(source_name, inputs, NODE_PARAMETERS, **kwargs)
+        self.controller = PendulumController("closed-loop", self.robot, adapt=self.values["adapt"])
+        self.feasible_pub = self.create_publisher(JointTrajectory, m.FEASIBLE_FOOTSTEPS_TOPIC, qos)
+        self.counters["adapted"] = 0
+        self.get_logger().info(
+            f"feasibility stage for {self.robot.name} ready (adapt={self.values['adapt']}): "
+            f"{m.PENDULUM_STATE_TOPIC} + {m.FOOTSTEPS_TOPIC} -> {m.FEASIBLE_FOOTSTEPS_TOPIC}"
+        )
+
+    def answer(self, stamp_ns: int, inputs: dict) -> list:
+        state = inputs[m.PENDULUM_STATE_TOPIC]
+        reference = inputs[m.FOOTSTEPS_TOPIC]
+        executed = inputs[m.OPTIMIZED_FOOTSTEPS_TOPIC]
+        if executed is not None:
+            self.controller.executed = executed
+        if reference is None:  # malformed: nothing to send on but the plan executed
+            reference = self.controller.executed
+            if reference is None:
+                self.counters["failures"] += 1
+                return []
+        plan = reference
+        self.controller.last_feasibility = None
+        if state is not None:
+            try:
+                plan = self.controller.feasible_plan(state, reference)
+            except (InvalidInputError, InfeasibleQpError) as error:
+                self.counters["failures"] += 1
+                self.problem(f"t = {stamp_ns / 1e9:.3f} s: {error}; the reference goes on")
+            else:
+                self.ok()
+        result = self.controller.last_feasibility
+        if result is not None and result.changed:
+            self.counters["adapted"] += 1
+        return [(self.feasible_pub, m.plan_to_msg(plan, stamp_ns))]
+
+
+def main(args: list[str] | None = None) -> int:
+    """Entry point of ``feasibility_node``: 0 after Ctrl-C or SIGTERM, 1 on bad parameters."""
+    return node_main(
+        NODE_NAME, lambda source: FeasibilityNode(source_name=source),
+        (ConfigError, ParameterException), args, on_exit=FeasibilityNode.close,
+    )  # fmt: skip
+
+
+if __name__ == "__main__":
+    sys.exit(main())

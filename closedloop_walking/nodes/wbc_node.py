@@ -1,0 +1,233 @@
+"""The state estimator and the whole-body force control (Sec. VII) as a ROS 2 node, with the
+pendulum layer in other nodes: the whole-body end of the lockstep pipeline.
+
+The node of ``walking_controller_node`` (sensor ticks by stamp, first-tick anchoring, bad
+input held, ``/joint_commands`` answering every tick; see that module) with the pendulum
+layer taken out: :meth:`WalkingController.estimate` and :meth:`WalkingController.act` run
+here, the stages between them in ``footstep_planner_node``, ``feasibility_node``,
+``mpc_node`` and ``force_distribution_node`` (:mod:`~closedloop_walking.nodes.pipeline`).
+
+**One tick t_k.** The estimate of the sensors; if t_k is an IS-MPC update (the first tick,
+then every Δt, with the in-process rule of
+:class:`~closedloop_walking.core.schemes.PendulumController`), the node publishes the
+measured pendulum state ``/pendulum/state`` (CoM, CoM velocity, ZMP and the ZMP command in
+force) stamped t_k and waits for the pipeline's outputs of t_k — ``/mpc/prediction`` (the
+new command, or no points: hold), ``/footsteps/optimized`` (the plan being executed: swing
+steps and contacts) and ``/force_distribution/references`` (per-foot wrench references in
+double support) — before it runs the whole-body QP and answers the tick. Between updates
+it holds them, as the in-process layer does. The bridge waits for the answer (lockstep), so
+the walk is the in-process one whatever the latency. At the first tick it publishes the
+stance it anchored on (``/footsteps/stance``, a standing plan, transient-local) for the
+planner.
+
+**A stage that stops answering** (killed, restarting): sim time stands still with the
+bridge; every ``pendulum_resend_s`` of wall time the state is sent again, and the stages
+that answered it already send their answers again, so that a restarted stage picks up the
+update it missed. Waiting is logged (WARN on ``/diagnostics`` with the time waited). The
+pendulum layer runs the closed-loop scheme only (Sec. III); the baselines run in
+``walking_controller_node`` or in process.
+"""
+
+from __future__ import annotations
+
+import math
+import sys
+import time
+
+from rclpy.clock import Clock, ClockType
+from rclpy.exceptions import ParameterException
+from sensor_msgs.msg import JointState
+from trajectory_msgs.msg import JointTrajectory
+
+from closedloop_walking.core.config import ConfigError
+from closedloop_walking.core.errors import InvalidInputError
+from closedloop_walking.core.footsteps import FootstepPlan
+from closedloop_walking.core.ismpc import MpcState
+from closedloop_walking.core.walking import Mode
+from closedloop_walking.core.walking_controller import ControllerOutput, PendulumCommand
+from closedloop_walking.nodes import messages as m
+from closedloop_walking.nodes.pipeline import Input, StampJoin
+from closedloop_walking.nodes.process import node_main
+from closedloop_walking.nodes.walking_controller_node import (
+    NODE_PARAMETERS as CONTROLLER_PARAMETERS,
+)
+from closedloop_walking.nodes.walking_controller_node import (
+    ControllerNodeSettings,
+    WalkingControllerNode,
+)
+
+NODE_NAME = "wbc_node"
+NODE_PARAMETERS = {
+    **CONTROLLER_PARAMETERS,
+    "pendulum_resend_s": (1.0, "wall time between re-sends of a state not answered [s]"),
+}
+PIPELINE_OUTPUTS = (m.PREDICTION_TOPIC, m.OPTIMIZED_FOOTSTEPS_TOPIC, m.FOOT_REFERENCES_TOPIC)
+
+
+class WbcNode(WalkingControllerNode):
+    """``wbc_node``: estimator and whole-body QP; the pendulum layer over DDS."""
+
+    NAME = NODE_NAME
+    PARAMETERS = NODE_PARAMETERS
+    PUBLISHES_PLAN = False
+    TITLE = "state estimation and whole-body control"
+
+    def __init__(self, source_name: str = "", **kwargs) -> None:
+        super().__init__(source_name, **kwargs)
+        qos = m.PIPELINE_QOS
+        self.state_pub = self.create_publisher(JointState, m.PENDULUM_STATE_TOPIC, qos)
+        self.stance_pub = self.create_publisher(JointTrajectory, m.STANCE_TOPIC, m.PLAN_QOS)
+        self.outputs = StampJoin([Input(topic) for topic in PIPELINE_OUTPUTS])
+        decoders = (
+            m.prediction_from_msg,
+            m.plan_from_msg,
+            lambda msg: m.foot_references_from_msg(msg)[1],
+        )
+        for topic, decode in zip(PIPELINE_OUTPUTS, decoders, strict=True):
+            self.create_subscription(JointTrajectory, topic, self._output(topic, decode), qos)
+        self.next_update_s = -math.inf
+        self.command_xy_m = None
+        self.plan: FootstepPlan | None = None
+        self.feet = None
+        self.waiting = None  # (sample, obs, sensors, estimate, state message, since [wall s])
+        self.counters |= {"updates": 0, "held_updates": 0, "resent_states": 0}
+        self.pendulum_wait_ms: list[float] = []
+        steady = Clock(clock_type=ClockType.STEADY_TIME)
+        self.create_timer(self.values_resend_s, self._resend, clock=steady)
+
+    def _settings(self, flat: dict[str, object]) -> ControllerNodeSettings:
+        settings = super()._settings(flat)
+        if settings.scheme != "closed-loop":
+            raise ConfigError("scheme", "the node graph runs the closed-loop scheme only")
+        resend = flat["pendulum_resend_s"]
+        if not isinstance(resend, (int, float)) or isinstance(resend, bool) or resend <= 0:
+            raise ConfigError("pendulum_resend_s", f"must be a number > 0, got {resend!r}")
+        self.values_resend_s = float(resend)
+        return settings
+
+    # ------------------------------------------------------------------ the tick
+    def _start(self, sensors, sample) -> None:
+        super()._start(sensors, sample)
+        standing = self.controller.layer.plan  # standing on the anchored soles
+        self.plan = standing
+        self.stance_pub.publish(m.plan_to_msg(standing, sample.stamp_ns))
+
+    def _step(self, sensors, sample) -> ControllerOutput | None:
+        timings: dict[str, float] = {}
+        estimate = self.controller.estimate(sensors, timings)
+        if isinstance(estimate, ControllerOutput):
+            return estimate
+        measured = self.controller.measurement(estimate)
+        t = measured.t_s
+        if self.command_xy_m is None:
+            self.command_xy_m = measured.zmp_xy_m.copy()
+        if t >= self.next_update_s - 1e-9:
+            base = t if math.isinf(self.next_update_s) else self.next_update_s
+            self.next_update_s = base + self.robot.mpc.dt_s
+            state = MpcState(
+                t, measured.com_xy_m, measured.com_velocity_xy_mps, measured.zmp_xy_m,
+                self.command_xy_m,
+            )  # fmt: skip
+            message = m.mpc_state_to_msg(state)
+            self.waiting = (sample, sensors, estimate, message, time.monotonic(), timings)
+            self.state_pub.publish(message)
+            self._try_outputs()
+            return None
+        pendulum = PendulumCommand(
+            t, self.plan, self.command_xy_m, False, self.feet, self._plan_mode(t)
+        )
+        return self.controller.act(sensors, estimate, pendulum, timings)
+
+    def _output(self, topic: str, decode):
+        def receive(msg) -> None:
+            stamp_ns = m.time_from_msg(msg.header.stamp)
+            try:
+                value = decode(msg)
+            except m.MessageError as error:
+                self._bad(topic, str(error))
+                value = None
+            self.outputs.add(topic, stamp_ns, value)
+            self._try_outputs()
+
+        return receive
+
+    def _try_outputs(self) -> None:
+        """Finish the waiting tick once the pipeline's outputs of its stamp are in."""
+        if self.waiting is None:
+            return
+        sample, sensors, estimate, _, since, timings = self.waiting
+        found = self.outputs.ready(sample.stamp_ns)
+        if found is None:
+            return
+        self.waiting = None
+        self.pendulum_wait_ms = [*self.pendulum_wait_ms[-999:], 1e3 * (time.monotonic() - since)]
+        prediction = found[m.PREDICTION_TOPIC]
+        plan = found[m.OPTIMIZED_FOOTSTEPS_TOPIC]
+        solved = prediction is not None and not prediction.failed
+        self.counters["updates"] += 1
+        if solved and prediction.references_xy_m is not None:
+            self.command_xy_m = prediction.references_xy_m[0].copy()
+        else:
+            self.counters["held_updates"] += 1
+            solved = False
+        if plan is not None:
+            self.plan = plan
+        self.feet = found[m.FOOT_REFERENCES_TOPIC]
+        t = estimate.t_s
+        pendulum = PendulumCommand(
+            t, self.plan, self.command_xy_m, solved, self.feet, self._plan_mode(t)
+        )
+        try:
+            out = self.controller.act(sensors, estimate, pendulum, timings)
+        except InvalidInputError as error:
+            self._bad("pipeline", str(error))
+            self._send_held(sample.stamp_ns)
+            return
+        obs = self._observation(sample)
+        self._finish(sample, obs, out)
+        self._sent_at = time.perf_counter()
+
+    def _observation(self, sample):
+        from closedloop_walking.nodes.tick_assembly import observation_of
+
+        held = self._held[1] if self._held is not None else self._posture
+        return observation_of(sample, held)
+
+    def _resend(self) -> None:
+        if self.waiting is None:
+            return
+        sample, _, _, message, since, _ = self.waiting
+        waited = time.monotonic() - since
+        if waited < self.values_resend_s:
+            return
+        self.counters["resent_states"] += 1
+        self._note(
+            f"t = {sample.stamp_ns / 1e9:.3f} s: no answer from the pendulum pipeline for "
+            f"{waited:.1f} s; sending the state again (sim time waits)"
+        )
+        self.state_pub.publish(message)
+
+    def _plan_mode(self, t_s: float) -> Mode:
+        plan = self.plan
+        if plan is None or not plan.steps or t_s >= plan.end_s:
+            return Mode.STANDING
+        if plan.starts_from_stance and t_s < plan.start_s:
+            return Mode.STANDING
+        return Mode.WALKING
+
+    def _mode(self) -> str:
+        t = (self.last_tick_ns or 0) / 1e9
+        return self._plan_mode(t).value if self.started else "waiting"
+
+
+def main(args: list[str] | None = None) -> int:
+    """Entry point of ``wbc_node``: 0 after Ctrl-C or SIGTERM, 1 on bad parameters."""
+    fatal = (ConfigError, ParameterException, InvalidInputError)
+    return node_main(
+        NODE_NAME, lambda source: WbcNode(source_name=source), fatal, args,
+        on_exit=WbcNode.close,
+    )  # fmt: skip
+
+
+if __name__ == "__main__":
+    sys.exit(main())
