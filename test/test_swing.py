@@ -1,5 +1,6 @@
 """Swing-foot trajectory: boundary conditions, apex, derivatives against finite differences,
-peak speeds against the quintic's closed form, late-touchdown descent."""
+peak speeds against the quintic's closed form, late-touchdown descent, take-off, landing and
+apex plateau phases."""
 
 import math
 
@@ -120,10 +121,82 @@ def test_retargeting_mid_swing_is_smooth_and_lands_on_the_new_target(swing):
     np.testing.assert_allclose(late.sample(1.7).position_m, TARGET_M, atol=1e-12)
 
 
+TAKEOFF_S, LANDING_S, PLATEAU_S = 0.1, 0.2, 0.14
+
+
+@pytest.fixture
+def phased():
+    return SwingTrajectory(
+        START_M, 0.1, TARGET_M, -0.2, T0_S, T1_S, APEX_H_M, 0.02, TAKEOFF_S, LANDING_S, PLATEAU_S
+    )
+
+
+def test_the_sole_lifts_before_it_moves_and_lands_from_above(phased):
+    """Horizontal position and yaw held during the take-off, at the target from t_1 − T_l;
+    the apex held over the plateau; the boundary conditions still exact."""
+    for t in np.linspace(T0_S, T0_S + TAKEOFF_S, 11):
+        sample = phased.sample(t)
+        np.testing.assert_allclose(sample.position_m[:2], START_M[:2], atol=1e-15)
+        assert sample.yaw_rad == pytest.approx(0.1, abs=1e-15)
+    for t in np.linspace(T1_S - LANDING_S, T1_S, 11):
+        sample = phased.sample(t)
+        np.testing.assert_allclose(sample.position_m[:2], TARGET_M[:2], atol=1e-12)
+        np.testing.assert_allclose(sample.velocity_mps[:2], 0.0, atol=1e-10)
+        assert sample.yaw_rad == pytest.approx(-0.2, abs=1e-12)
+    rise_s = 0.5 * (T1_S - T0_S - PLATEAU_S)
+    assert phased.apex_s == pytest.approx(T1_S - rise_s)
+    for t in np.linspace(T0_S + rise_s, phased.apex_s, 11):
+        assert phased.sample(t).position_m[2] == pytest.approx(phased.apex_m, abs=1e-12)
+    landing = phased.sample(T1_S)
+    np.testing.assert_allclose(landing.position_m, TARGET_M, atol=1e-12)
+    np.testing.assert_allclose(landing.velocity_mps, 0.0, atol=1e-12)
+    # at the start of the landing the sole is still above its target by most of the apex
+    start_of_landing = phased.sample(T1_S - LANDING_S).position_m[2] - TARGET_M[2]
+    tau = (rise_s - LANDING_S) / rise_s  # the fall's quintic at the start of the landing
+    s = 10 * tau**3 - 15 * tau**4 + 6 * tau**5
+    assert start_of_landing == pytest.approx(APEX_H_M * (1 - s), abs=1e-12)
+
+
+def test_phased_speeds_and_derivatives(phased):
+    h = 1e-6
+    for t in np.linspace(T0_S + 0.01, T1_S - 0.01, 23):
+        plus, minus, now = phased.sample(t + h), phased.sample(t - h), phased.sample(t)
+        velocity = (plus.position_m - minus.position_m) / (2 * h)
+        np.testing.assert_allclose(now.velocity_mps, velocity, atol=1e-6)
+    _, samples = _dense(phased)
+    horizontal = max(np.linalg.norm(s.velocity_mps[:2]) for s in samples)
+    distance = np.linalg.norm(TARGET_M[:2] - START_M[:2])
+    moving_s = T1_S - T0_S - TAKEOFF_S - LANDING_S
+    assert horizontal == pytest.approx(1.875 * distance / moving_s, rel=1e-6)
+
+
+def test_descending_through_the_target_height_keeps_the_velocity_continuous():
+    through = SwingTrajectory(
+        START_M, 0.1, TARGET_M, -0.2, T0_S, T1_S, APEX_H_M, 0.02, descends_through=True
+    )
+    at, late = through.sample(T1_S), through.sample(T1_S + 0.25)
+    np.testing.assert_allclose(at.position_m, TARGET_M, atol=1e-12)
+    np.testing.assert_allclose(at.velocity_mps, [0.0, 0.0, -0.02], atol=1e-12)
+    np.testing.assert_allclose(late.position_m, TARGET_M - [0.0, 0.0, 0.02 * 0.25], atol=1e-12)
+    heights = [through.sample(t).position_m[2] for t in np.linspace(through.apex_s, T1_S, 501)]
+    assert np.all(np.diff(heights) <= 0.0)  # the fall stays monotone
+
+
+def test_retargeting_keeps_the_phase_shares(phased):
+    moved = phased.retargeted(1.3, TARGET_M + [0.02, 0.0, 0.0], -0.2, 1.84)
+    scale = (1.84 - T0_S) / (T1_S - T0_S)
+    assert moved.landing_s == pytest.approx(scale * LANDING_S)
+    assert moved.plateau_s == pytest.approx(scale * PLATEAU_S)
+    for t in np.linspace(1.84 - moved.landing_s, 1.84, 5):
+        np.testing.assert_allclose(moved.sample(t).position_m[:2], TARGET_M[:2] + [0.02, 0.0],
+                                   atol=1e-12)  # fmt: skip
+
+
 @pytest.mark.parametrize(
     "kwargs",
-    [{"end_s": T0_S}, {"apex_height_m": -0.01}, {"start_m": [0.0, math.nan, 0.0]}],
-)
+    [{"end_s": T0_S}, {"apex_height_m": -0.01}, {"start_m": [0.0, math.nan, 0.0]},
+     {"takeoff_s": 0.4, "landing_s": 0.3}, {"plateau_s": 0.7}, {"landing_s": -0.1}],
+)  # fmt: skip
 def test_bad_trajectories_are_refused(kwargs):
     args = {"start_m": START_M, "start_yaw_rad": 0.0, "target_m": TARGET_M,
             "target_yaw_rad": 0.0, "start_s": T0_S, "end_s": T1_S,

@@ -2,17 +2,29 @@
 task 4 of the whole-body QP: "swing foot position, speed and acceleration during
 single-support phases").
 
-Over [t_0, t_1] (lift-off t_ds, touchdown t_s of the plan, Fig. 5), with τ = (t − t_0)/T:
+Over [t_0, t_1] (lift-off t_ds, touchdown t_s of the plan, Fig. 5), T = t_1 − t_0, with
+a take-off T_t, a landing T_l and an apex plateau T_p (all 0 by default):
 
 - horizontal position and yaw follow the minimum-jerk quintic s(τ) = 10τ³ − 15τ⁴ + 6τ⁵
-  from the start to the target (yaw along the shortest arc);
-- the height rises with the same quintic over the first half, from the start height to the
-  apex z_a = max(z_0, z_1) + h, and falls with it over the second half to the target height.
+  from the start to the target (yaw along the shortest arc) over [t_0 + T_t, t_1 − T_l];
+- the height rises with the same quintic over [t_0, t_0 + T_r], T_r = (T − T_p) / 2, from
+  the start height to the apex z_a = max(z_0, z_1) + h, stays there for T_p, and falls with
+  it over the last T_r to the target height.
 
 Position, velocity and acceleration are therefore continuous, zero velocity and acceleration
 at lift-off, at the apex (vertically) and at touchdown, and the apex is exactly z_a (each
-half is monotone). The largest horizontal speed is 1.875 D / T (D the horizontal distance),
-the largest vertical one 3.75 (z_a − z_i) / T.
+piece is monotone). The largest horizontal speed is 1.875 D / (T − T_t − T_l) (D the
+horizontal distance), the largest vertical one 1.875 (z_a − z_i) / T_r.
+
+Why take-off, landing and plateau: on ground the robot does not see, a sole meets a bump
+higher than its target during the descent and stops there (early touchdown: the whole-body
+controller switches it to support on the measured force). Moving horizontally to the end,
+JVRC-1's soles stopped 2-3 cm short of their planned steps on 3 cm obstacles (5, 9, then
+39 cm on a 5° slope), where the IS-MPC did not expect them. With a landing phase the sole
+is above its landing spot while still well above its target height (with T_t, T_l, T_p =
+0.15, 0.25, 0.2 T: 5-7 mm short on the obstacles, within 13 mm on the slope); a take-off
+keeps a sole that then moves faster forward from catching an obstacle with its toe. The
+phases are off in :class:`~closedloop_walking.core.wbc.WbcConfig` (see there why).
 
 Re-planned steps (the feasibility solver moves a step or its time while it swings):
 :meth:`SwingTrajectory.retargeted` continues from the current reference position, velocity
@@ -99,6 +111,15 @@ class SwingTrajectory:
     end_s: float
     apex_height_m: float
     descent_speed_mps: float = 0.0
+    takeoff_s: float = 0.0
+    """T_t [s]: the first part of the swing, lifting without moving horizontally."""
+    landing_s: float = 0.0
+    """T_l [s]: the last part of the swing, descending above the target."""
+    plateau_s: float = 0.0
+    """T_p [s]: how long the sole stays at the apex height, centred on mid-swing."""
+    descends_through: bool = False
+    """The fall reaches the target height still descending at ``descent_speed_mps`` (and
+    goes on at that speed, the velocity continuous); False: at rest, then the descent."""
     segments: tuple[Quintic, ...] = field(default=(), repr=False, compare=False)
     """Horizontal and yaw quintic, then the height's (built from rest at ``start_s``)."""
 
@@ -113,6 +134,13 @@ class SwingTrajectory:
             )
         if self.apex_height_m < 0.0 or self.descent_speed_mps < 0.0:
             raise InvalidInputError("swing apex height and descent speed must be >= 0")
+        phases = (self.takeoff_s, self.landing_s, self.plateau_s)
+        duration = self.end_s - self.start_s
+        if min(phases) < 0.0 or phases[0] + phases[1] >= duration or phases[2] >= duration:
+            raise InvalidInputError(
+                f"swing take-off, landing (together) and plateau must be in [0, {duration:g})"
+                f" s, got {phases}"
+            )
         if not self.segments:
             start = np.r_[self.start_m, self.start_yaw_rad]
             rest = (start, np.zeros(4), np.zeros(4))
@@ -128,25 +156,44 @@ class SwingTrajectory:
         return max(self.start_m[2], self.target_m[2]) + self.apex_height_m
 
     @property
+    def touchdown_speed_mps(self) -> float:
+        """Vertical speed [m/s] downwards at t_1."""
+        return self.descent_speed_mps if self.descends_through else 0.0
+
+    @property
+    def rise_s(self) -> float:
+        """T_r [s]: the duration of the rise to the apex, and of the fall from it."""
+        return 0.5 * (self.duration_s - self.plateau_s)
+
+    @property
     def apex_s(self) -> float:
-        """When the sole passes the apex: mid-swing [s]."""
-        return 0.5 * (self.start_s + self.end_s)
+        """When the sole leaves the apex height and starts descending (mid-swing without a
+        plateau) [s]."""
+        return self.end_s - self.rise_s
 
     def _segments_from(self, t_s: float, state) -> tuple[Quintic, ...]:
         """Quintics from ``state`` = (p, ṗ, p̈) of (x, y, z, yaw) at ``t_s`` to the target at
-        rest at ``end_s``, through the apex at rest at ``apex_s`` if not yet past it."""
+        rest at ``end_s``: horizontally from the end of the take-off (or ``t_s``) to the
+        start of the landing; vertically through the apex at rest, held until ``apex_s``,
+        if not yet past it."""
         p, v, a = state
         yaw_target = p[3] + math.remainder(self.target_yaw_rad - p[3], 2.0 * math.pi)
         end = max(self.end_s, t_s + _SHORTEST_SEGMENT_S)
+        planar_start = max(t_s, self.start_s + self.takeoff_s)
+        planar_end = max(self.end_s - self.landing_s, planar_start + _SHORTEST_SEGMENT_S)
         planar = Quintic.between(
-            t_s, end, (p[[0, 1, 3]], v[[0, 1, 3]], a[[0, 1, 3]]),
+            planar_start, planar_end, (p[[0, 1, 3]], v[[0, 1, 3]], a[[0, 1, 3]]),
             (np.r_[self.target_m[:2], yaw_target], np.zeros(3), np.zeros(3)),
         )  # fmt: skip
-        landing = (self.target_m[2], 0.0, 0.0)
+        landing = (self.target_m[2], -self.touchdown_speed_mps, 0.0)
         if t_s < self.apex_s - _SHORTEST_SEGMENT_S:
             apex = (max(self.apex_m, p[2]), 0.0, 0.0)
-            rise = Quintic.between(t_s, self.apex_s, (p[2], v[2], a[2]), apex)
-            return planar, rise, Quintic.between(self.apex_s, end, apex, landing)
+            top_s = max(self.start_s + self.rise_s, t_s + _SHORTEST_SEGMENT_S)
+            rise = Quintic.between(t_s, min(top_s, self.apex_s), (p[2], v[2], a[2]), apex)
+            fall = Quintic.between(self.apex_s, end, apex, landing)
+            if rise.t1_s >= self.apex_s - _SHORTEST_SEGMENT_S:
+                return planar, rise, fall
+            return planar, rise, Quintic.between(rise.t1_s, self.apex_s, apex, apex), fall
         return planar, Quintic.between(t_s, end, (p[2], v[2], a[2]), landing)
 
     def retargeted(
@@ -160,9 +207,12 @@ class SwingTrajectory:
             np.r_[sample.velocity_mps, sample.yaw_rate_radps],
             np.r_[sample.acceleration_mps2, sample.yaw_acceleration_radps2],
         )
+        end_s = max(end_s, t_s + _SHORTEST_SEGMENT_S)
+        scale = (end_s - self.start_s) / self.duration_s  # the phases keep their share
         moved = replace(
             self, target_m=np.asarray(target_m, dtype=float), target_yaw_rad=target_yaw_rad,
-            end_s=max(end_s, t_s + _SHORTEST_SEGMENT_S), segments=(None,),
+            end_s=end_s, takeoff_s=scale * self.takeoff_s, landing_s=scale * self.landing_s,
+            plateau_s=scale * self.plateau_s, segments=(None,),
         )  # fmt: skip
         object.__setattr__(moved, "segments", moved._segments_from(t_s, state))
         return moved

@@ -126,6 +126,21 @@ class WbcConfig:
     """K_p [1/s²] holding a support sole's x, y, yaw (and normal in single support)."""
     swing_apex_height_m: float = 0.05
     """h [m]: swing apex above the higher of lift-off and landing heights."""
+    swing_takeoff_fraction: float = 0.0
+    swing_landing_fraction: float = 0.0
+    swing_plateau_fraction: float = 0.0
+    """Fractions of the swing duration: take-off (the sole lifts without moving forward),
+    landing (it descends above its landing spot) and apex plateau of
+    :class:`~closedloop_walking.core.swing.SwingTrajectory` (0: the plain quintics). Off by
+    default: on JVRC-1 (0.2 m/s) with 0.15, 0.25, 0.2 an early touchdown on a 17 mm
+    obstacle landed 5-7 mm instead of 29 mm short of its planned position, but the flat
+    walk's tilt rose from 1.0° to 2.7° (faster swing, the real sole lagging the control
+    robot's by up to 4 cm) and the 3 cm uneven ground and 5° slope still fell (5.3 s,
+    7.5 s)."""
+    swing_descends_through: bool = False
+    """The swing reaches its target height still descending at
+    ``late_touchdown_descent_mps`` (velocity continuous into the late-touchdown descent).
+    Off: with 0.15 m/s (and the phases above) JVRC-1 fell on flat ground at 13 s."""
     touchdown_force_ratio: float = 0.1
     """Touchdown when the swing sole's measured normal force exceeds this fraction of m g."""
     late_touchdown_descent_mps: float = 0.05
@@ -141,6 +156,9 @@ class WbcConfig:
             raise ValueError("contact stiffness, touchdown ratio > 0 and 0 < ρ <= 1 required")
         if self.swing_apex_height_m < 0.0 or self.late_touchdown_descent_mps < 0.0:
             raise ValueError("swing apex height and descent speed must be >= 0")
+        phases = (self.swing_takeoff_fraction, self.swing_landing_fraction)
+        if min(phases) < 0.0 or sum(phases) >= 1.0 or not 0 <= self.swing_plateau_fraction < 1:
+            raise ValueError("swing take-off + landing and plateau fractions must be in [0, 1)")
 
 
 # ---------------------------------------------------------------------------- contact states
@@ -178,6 +196,12 @@ class WholeBodyController:
         self.ffdc_gain = float(ffdc_gain)
         self.config = config or WbcConfig()
         self._touchdown_force_n = self.config.touchdown_force_ratio * model.mass_kg * GRAVITY_MPS2
+        c = self.config
+        self._swing_fractions = (
+            c.swing_takeoff_fraction,
+            c.swing_landing_fraction,
+            c.swing_plateau_fraction,
+        )
         self._build_constant_blocks()
         self._qps: dict[int, DenseQp] = {}
         self.reset()
@@ -294,6 +318,8 @@ class WholeBodyController:
             sole.translation.copy(), frame_yaw_rad(sole), _target_m(step), step.target.yaw_rad,
             step.lift_off_s, step.touchdown_s, self.config.swing_apex_height_m,
             self.config.late_touchdown_descent_mps,
+            *(f * (step.touchdown_s - step.lift_off_s) for f in self._swing_fractions),
+            self.config.swing_descends_through,
         )  # fmt: skip
         return _Swing(step, trajectory)
 
