@@ -139,6 +139,9 @@ class BringupSpec:
     robot_file: str | None = None
     record: Path | None = None
     graph: str = "split"
+    external_command: bool = False
+    """Publish no /cmd_vel: another process (``teleop_keyboard``, any Twist publisher) drives
+    the walk; ``vx_mps`` etc. are then only the summary's commanded path."""
     respawn: tuple[str, ...] = ()
     """Nodes restarted (with the same command line) when they die during the walk, instead of
     ending the run; each restart is reported and counted in the summary."""
@@ -340,6 +343,8 @@ class Observer:
         self.executor.spin_once(timeout_sec=seconds)
 
     def _publish_command(self) -> None:
+        if self.spec.external_command:
+            return
         t_s = 0.0 if self.clock_ns is None else self.clock_ns / 1e9
         self.cmd_pub.publish(self._m.velocity_command_to_twist(command_at(self.spec, t_s)))
 

@@ -351,7 +351,7 @@ def cmd_bringup(args) -> int:
         stop_s=args.stop, terrain=terrain, seed=args.seed, scheme=args.scheme,
         adapt=args.adapt, recovery=args.recovery, force_distribution=args.force_distribution,
         step_in_place=args.step_in_place, robot_file=args.robot_file, record=record,
-        graph=args.graph, respawn=tuple(args.respawn),
+        graph=args.graph, respawn=tuple(args.respawn), external_command=args.external_cmd_vel,
     )  # fmt: skip
     try:
         code, summary = run_bringup(spec)
@@ -603,6 +603,11 @@ def build_parser() -> argparse.ArgumentParser:
         default=[],
         metavar="NODE",
         help="restart this node if it dies during the walk (repeatable)",
+    )
+    p.add_argument(
+        "--external-cmd-vel",
+        action="store_true",
+        help="publish no /cmd_vel: teleop_keyboard or any Twist publisher drives the walk",
     )
     p.set_defaults(func=cmd_bringup)
 

@@ -504,6 +504,15 @@ class FootstepPlannerNode(Node):
         self._was_stale = filtered.stale
 
     # ------------------------------------------------------------------ diagnostics
+    def close(self) -> str:
+        """One line summing up the run."""
+        c = self.counters
+        when = "-" if self.last_tick_ns is None else f"{self.last_tick_ns / 1e9:.3f}"
+        return (
+            f"{NODE_NAME} stopped at t = {when} s after {c['plans_published']} plans "
+            f"({c['commands']} /cmd_vel, {c['rejected']} refused, {c['recoveries']} recoveries)"
+        )
+
     def _publish_diagnostics(self) -> None:
         stale_warning = self._was_stale and self.filter.accepted is not None
         warn = self._refused_now or self._clamped_now or stale_warning
@@ -539,7 +548,7 @@ def main(args: list[str] | None = None) -> int:
     parameter file or value."""
     return node_main(
         NODE_NAME, lambda source: FootstepPlannerNode(source_name=source),
-        (ConfigError, ParameterException), args,
+        (ConfigError, ParameterException), args, on_exit=FootstepPlannerNode.close,
     )  # fmt: skip
 
 

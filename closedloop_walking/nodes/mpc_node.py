@@ -258,6 +258,17 @@ class MpcNode(Node):
             self.reference_pub.publish(m.zmp_reference_to_msg(held, stamp_ns))
         self._publish_diagnostics()
 
+    def close(self) -> str:
+        """One line summing up the run (answers: every state solved or held)."""
+        failed = sum(self.failures.values())
+        last = getattr(self, "join", None)
+        stamp = None if last is None else last.last_answered_ns
+        when = "-" if stamp is None else f"{stamp / 1e9:.3f}"
+        return (
+            f"{NODE_NAME} stopped at t = {when} s after {self.updates + failed} answers "
+            f"({self.updates} solved, {failed} failed)"
+        )
+
     def _count_failure(self, kind: str, reason: str) -> None:
         self.failures[kind] += 1
         self.last_failure = f"{kind}: {reason}"
@@ -291,7 +302,7 @@ def main(args: list[str] | None = None) -> int:
     """Entry point of ``mpc_node``: 0 after Ctrl-C or SIGTERM, 1 on a bad parameter file."""
     return node_main(
         NODE_NAME, lambda source: MpcNode(source_name=source), (ConfigError, ParameterException),
-        args,
+        args, on_exit=MpcNode.close,
     )  # fmt: skip
 
 
