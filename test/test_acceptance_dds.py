@@ -20,10 +20,10 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from bag_reading import bag_messages
 from dds_isolation import dds_settings
 from geometry_msgs.msg import Twist
 from node_graph import GraphClient
-from rosbags.highlevel import AnyReader
 from rosgraph_msgs.msg import Clock
 
 from closedloop_walking.core.config import load_robot_config
@@ -83,7 +83,7 @@ class Teleoperator:
 @pytest.fixture(scope="module")
 def run(tmp_path_factory):
     """The recorded run: (summary, bag, the children's exit lines, teleoperator)."""
-    settings = dds_settings(70, tmp_path_factory.mktemp("ros_log"))
+    settings = dds_settings(10, tmp_path_factory.mktemp("ros_log"))
     out = tmp_path_factory.mktemp("acceptance")
     with pytest.MonkeyPatch.context() as patch:
         for key, value in settings.items():
@@ -106,20 +106,7 @@ def run(tmp_path_factory):
 
 
 def read_bag(bag: Path) -> tuple[dict[str, list[int]], dict[str, list]]:
-    """Stamps per topic and the messages of the topics this test reads, with rosbags."""
-    stamps: dict[str, list[int]] = {}
-    messages: dict[str, list] = {}
-    keep = {m.ODOM_TOPIC, *m.FOOT_WRENCH_TOPICS, m.JOINT_COMMANDS_TOPIC}
-    with AnyReader([bag]) as reader:
-        for conn, _, raw in reader.messages():
-            msg = reader.deserialize(raw, conn.msgtype)
-            stamp = msg.clock if conn.topic == m.CLOCK_TOPIC else getattr(msg, "header", None)
-            stamp = getattr(stamp, "stamp", stamp)
-            if stamp is not None:
-                stamps.setdefault(conn.topic, []).append(stamp.sec * 10**9 + stamp.nanosec)
-            if conn.topic in keep:
-                messages.setdefault(conn.topic, []).append(msg)
-    return stamps, messages
+    return bag_messages(bag, {m.ODOM_TOPIC, *m.FOOT_WRENCH_TOPICS})
 
 
 def test_the_teleoperated_robot_walks_1_5_m_and_stops_standing(run):

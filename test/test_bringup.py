@@ -22,8 +22,8 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from bag_reading import bag_messages
 from dds_isolation import dds_settings
-from rosbags.highlevel import AnyReader
 
 from closedloop_walking.bringup import PIPELINE_NODES, BringupSpec, command_at, node_commands
 from closedloop_walking.core.config import ConfigError, load_robot_config, robot_config_path
@@ -85,15 +85,7 @@ def walk(dds_env, tmp_path_factory):
 
 def bag_stamps(bag: Path) -> dict[str, list[int]]:
     """Header stamps (clock: the clock) per topic, read with rosbags."""
-    stamps: dict[str, list[int]] = {}
-    with AnyReader([bag]) as reader:
-        for conn, _, raw in reader.messages():
-            msg = reader.deserialize(raw, conn.msgtype)
-            stamp = msg.clock if conn.topic == m.CLOCK_TOPIC else getattr(msg, "header", None)
-            stamp = getattr(stamp, "stamp", stamp)
-            if stamp is not None:
-                stamps.setdefault(conn.topic, []).append(stamp.sec * 10**9 + stamp.nanosec)
-    return stamps
+    return bag_messages(bag)[0]
 
 
 # --- end to end -------------------------------------------------------------------------------
@@ -168,6 +160,14 @@ def test_the_dds_walk_is_the_in_process_loop_started_one_tick_late(walk):
     and at 3.905 s (a contact's end falling on an update) that flips a decision of the
     pendulum layer: 2 mm of ZMP reference, ~1.8 mm at the end (measured)."""
     _, summary, _ = walk
+    difference = np.array(summary["final_base_xy"]) - in_process_started_one_tick_late()
+    print(f"DDS - in process started at t = δ: {difference} m")
+    assert np.linalg.norm(difference) < 5e-3
+
+
+def in_process_started_one_tick_late() -> np.ndarray:
+    """The final base xy of the in-process loop started as the graph starts (the docstring
+    above)."""
     spec = BringupSpec(ROBOT, robot_config_path("jvrc1"), DURATION_S, VX_MPS, stop_s=STOP_S)
     sim, controller = Simulator(ROBOT), WalkingController(ROBOT)
     mapping = SensorMap(sim.joint_names, controller.joint_names)
@@ -179,10 +179,25 @@ def test_the_dds_walk_is_the_in_process_loop_started_one_tick_late(walk):
         sensors = mapping.sensors(obs)
         out = controller.step(sensors, command_at(spec, sensors.t_s))
         obs = sim.step(mapping.command(obs, out.joint_positions_rad))
-    difference = np.array(summary["final_base_xy"]) - obs.base.position_m[:2]
-    print(f"DDS - in process started at t = δ: {difference} m")
-    assert np.linalg.norm(difference) < 5e-3
     sim.close()
+    return np.array(obs.base.position_m[:2])
+
+
+def test_the_single_node_graph_is_the_in_process_loop_bit_for_bit(dds_env, tmp_path):
+    """``--graph single``: the whole controller in one node, so the only difference from
+    the in-process loop is the transport, which carries every float64 bit for bit: the two
+    end where proxsuite's ~1e-12 differences between workspaces leave them."""
+    done = subprocess.run(
+        cli("--graph", "single", "--duration", str(DURATION_S), "--stop", str(STOP_S),
+            "--vx", str(VX_MPS), "--out", str(tmp_path)),
+        cwd=REPO_ROOT, env=dds_env, capture_output=True, text=True, timeout=TIMEOUT_S,
+    )  # fmt: skip
+    assert done.returncode == 0, done.stderr[-4000:]
+    summary = json.loads((tmp_path / "summary.json").read_text())
+    assert summary["graph"] == "dds-single"
+    assert summary["exit_codes"] == {"walking_controller_node": 0, "sim_bridge_node": 0}
+    difference = np.array(summary["final_base_xy"]) - in_process_started_one_tick_late()
+    assert np.linalg.norm(difference) < 1e-6
 
 
 def _wait_for_line(process: subprocess.Popen, text: str, lines: list[str]) -> None:
@@ -274,6 +289,44 @@ def test_the_mpc_node_killed_mid_walk_and_respawned_the_walk_goes_on(dds_env, tm
     spec = SimulationSpec(robot=ROBOT, vx_mps=VX_MPS, duration_s=DURATION_S, stop_s=STOP_S)
     uninterrupted = np.array(run_simulation(spec).summary["final_base_xy"])
     assert np.linalg.norm(np.array(summary["final_base_xy"]) - uninterrupted) < 0.02
+
+
+def test_sensor_messages_that_stop_make_the_wbc_hold_its_command_and_say_so(dds_env, tmp_path):
+    """Item 7: the bridge frozen (SIGSTOP) for 3 s mid-walk: no sensor message comes. The
+    whole-body node says so once and re-sends the command in force, stamped with the last
+    tick (the bridge counts those as late: they release nothing); when the sensors come back
+    the walk goes on as if nothing happened (lockstep: sim time stood still)."""
+    process = subprocess.Popen(
+        cli("--duration", str(DURATION_S), "--stop", str(STOP_S), "--vx", str(VX_MPS),
+            "--record", str(tmp_path / "bag")),
+        cwd=tmp_path, env=dds_env, text=True, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+    )  # fmt: skip
+    try:
+        lines: list[str] = []
+        _wait_for_line(process, "first tick", lines)
+        time.sleep(2.0)
+        bridge = _pids(lines)["sim_bridge_node"]
+        os.kill(bridge, signal.SIGSTOP)
+        time.sleep(3.0)
+        os.kill(bridge, signal.SIGCONT)
+        _, stderr = process.communicate(timeout=TIMEOUT_S)
+    finally:
+        if process.poll() is None:
+            os.kill(process.pid, signal.SIGKILL)
+            process.wait()
+    assert process.returncode == 0, stderr[-3000:]
+    warnings = [line for line in stderr.splitlines() if "no sensor tick for 1 s" in line]
+    assert len(warnings) == 1 and warnings[0].startswith("[wbc_node]"), warnings
+    assert "holding the last command" in warnings[0]
+    commands = bag_stamps(tmp_path / "bag")[m.JOINT_COMMANDS_TOPIC]
+    repeated = {stamp for stamp in commands if commands.count(stamp) > 1 and stamp != 1}
+    assert len(repeated) == 1  # the held command, re-sent during the outage
+    assert commands.count(repeated.pop()) >= 3  # the answer + one re-send per second (3 s)
+    summary = json.loads((tmp_path / "bag" / "summary.json").read_text())
+    assert not summary["fell"]
+    spec = SimulationSpec(robot=ROBOT, vx_mps=VX_MPS, duration_s=DURATION_S, stop_s=STOP_S)
+    in_process = np.array(run_simulation(spec).summary["final_base_xy"])
+    assert np.linalg.norm(np.array(summary["final_base_xy"]) - in_process) < 0.02
 
 
 def test_ctrl_c_stops_every_child_and_finalizes_the_bag(running, tmp_path):

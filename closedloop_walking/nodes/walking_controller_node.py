@@ -112,9 +112,11 @@ NODE_PARAMETERS: dict[str, tuple[object, str]] = {
     "robot_file": ("", "model file replacing the packaged one ('' = packaged)"),
     "cmd_vel_timeout_s": (0.5, "sim time without an accepted /cmd_vel before zero [s]"),
     "diagnostics_period_s": (1.0, "wall-time period of /diagnostics [s]"),
+    "sensor_timeout_s": (1.0, "wall time without a sensor tick before holding and warning [s]"),
 }
 """The node's own parameters: name → (default, description); the rest is the robot file."""
-COUNTERS = ("ticks", "sensor_gaps", "bad_ticks", "controller_errors", "cmd_vel", "cmd_vel_refused")
+COUNTERS = ("ticks", "sensor_gaps", "bad_ticks", "controller_errors", "cmd_vel", "cmd_vel_refused",
+            "sensor_timeouts", "held_resends")  # fmt: skip
 WALL_SAMPLES = 2000
 """Ticks over which the wall-time medians of /diagnostics are taken."""
 CONNECTED_LINE = "connected to the simulation"
@@ -131,6 +133,7 @@ class ControllerNodeSettings:
     robot_file: str | None
     cmd_vel_timeout_s: float
     diagnostics_period_s: float
+    sensor_timeout_s: float = 1.0
 
 
 def settings_from_parameters(values: dict[str, object]) -> ControllerNodeSettings:
@@ -146,7 +149,7 @@ def settings_from_parameters(values: dict[str, object]) -> ControllerNodeSetting
         v[name] = value
     if v["scheme"] not in SCHEMES:
         raise ConfigError("scheme", f"expected one of {', '.join(SCHEMES)}, got {v['scheme']!r}")
-    for name in ("cmd_vel_timeout_s", "diagnostics_period_s"):
+    for name in ("cmd_vel_timeout_s", "diagnostics_period_s", "sensor_timeout_s"):
         if not 0.0 < v[name] < float("inf"):
             raise ConfigError(name, f"must be finite and > 0, got {v[name]}")
     options = ControllerOptions(
@@ -159,6 +162,7 @@ def settings_from_parameters(values: dict[str, object]) -> ControllerNodeSetting
         robot_file=v["robot_file"] or None,
         cmd_vel_timeout_s=v["cmd_vel_timeout_s"],
         diagnostics_period_s=v["diagnostics_period_s"],
+        sensor_timeout_s=v["sensor_timeout_s"],
     )
 
 
@@ -230,6 +234,10 @@ class WalkingControllerNode(Node):
         steady = Clock(clock_type=ClockType.STEADY_TIME)
         self.create_timer(s.diagnostics_period_s, self._publish_diagnostics, clock=steady)
         self._connection_timer = self.create_timer(0.05, self._check_connection, clock=steady)
+        self._tick_wall_s = time.monotonic()
+        self._sensors_stale = False
+        self._last_resend_s = 0.0
+        self.create_timer(0.1, self._watch_sensors, clock=steady)
         self.get_logger().info(
             f"walking controller for {r.name} ready ({s.scheme}, adapt={s.options.adapt}, "
             f"recovery={s.options.recovery}, force distribution={s.options.force_distribution}"
@@ -336,6 +344,10 @@ class WalkingControllerNode(Node):
         if self._sent_at is not None:
             self.wall_ms["wait"].append(1e3 * (start - self._sent_at))
         stamp_ns, sample, skipped = ready
+        self._tick_wall_s = time.monotonic()
+        if self._sensors_stale:
+            self._sensors_stale = False
+            self.get_logger().info(f"sensor ticks again from t = {stamp_ns / 1e9:.3f} s")
         self.counters["sensor_gaps"] += skipped
         self.counters["ticks"] += 1
         self.last_tick_ns = stamp_ns
@@ -346,6 +358,35 @@ class WalkingControllerNode(Node):
             self._control(sample)
         self._sent_at = time.perf_counter()
         self.wall_ms["tick"].append(1e3 * (self._sent_at - start))
+
+    def _awaiting_sensors(self) -> bool:
+        """A command was sent and the next tick's sensors are due (not: the node itself is
+        still working on a tick)."""
+        return self.started
+
+    def _watch_sensors(self) -> None:
+        """Sensor messages that stop (the robot, the bridge or DDS gone): after
+        ``sensor_timeout_s`` without a complete tick, hold the last command — re-sent every
+        ``sensor_timeout_s``, stamped with the last tick, so that a driver that needs a stream
+        keeps the posture — and say so (WARN on /diagnostics, one log line per outage)."""
+        timeout = self.settings.sensor_timeout_s
+        now = time.monotonic()
+        if not self._awaiting_sensors() or now - self._tick_wall_s < timeout:
+            return
+        if not self._sensors_stale:
+            self._sensors_stale = True
+            self.counters["sensor_timeouts"] += 1
+            last = (self.last_tick_ns or 0) / 1e9
+            self.last_problem = (
+                f"no sensor tick for {timeout:g} s since t = {last:.3f} s: holding the last command"
+            )
+            self._problem_now = True
+            self.get_logger().warning(self.last_problem)
+            self._publish_diagnostics()
+        if now - self._last_resend_s >= timeout and self.last_tick_ns is not None:
+            self._last_resend_s = now
+            self.counters["held_resends"] += 1
+            self._send_held(self.last_tick_ns)
 
     def _velocity_command(self, t_ns: int) -> VelocityCommand:
         if self.commands.is_stale(t_ns):

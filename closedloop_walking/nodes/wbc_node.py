@@ -186,6 +186,7 @@ class WbcNode(WalkingControllerNode):
         obs = self._observation(sample)
         self._finish(sample, obs, out)
         self._sent_at = time.perf_counter()
+        self._tick_wall_s = time.monotonic()  # the sensors' timeout runs from the answer
 
     def _observation(self, sample):
         from closedloop_walking.nodes.tick_assembly import observation_of
@@ -206,6 +207,9 @@ class WbcNode(WalkingControllerNode):
             f"{waited:.1f} s; sending the state again (sim time waits)"
         )
         self.state_pub.publish(message)
+
+    def _awaiting_sensors(self) -> bool:
+        return self.started and self.waiting is None  # waiting for the pipeline is not a stall
 
     def _plan_mode(self, t_s: float) -> Mode:
         plan = self.plan
