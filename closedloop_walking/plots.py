@@ -12,32 +12,33 @@ from matplotlib.patches import Polygon
 from closedloop_walking.core.footsteps import FootstepPlan
 from closedloop_walking.core.support_polygon import rectangle_corners
 
+_DCM_ZMP_CURVES = (
+    ("dcm_xy_m", {"color": "tab:red", "lw": 1.4, "label": "DCM (measured)"}),
+    ("zmp_xy_m", {"color": "tab:blue", "lw": 1.4, "label": "ZMP (measured)"}),
+    ("zmp_command_xy_m", {"color": "tab:green", "lw": 1.0, "ls": "--",
+                          "label": "ZMP reference sent"}),
+    ("zmp_centre_xy_m", {"color": "0.5", "lw": 0.8, "ls": ":", "label": "ZMP rectangle centre"}),
+)  # fmt: skip
+"""Series key and style of each curve of :func:`plot_dcm_zmp`."""
+_PATHS = (
+    ("com_xy_m", {"color": "k", "lw": 1.0, "label": "CoM"}),
+    ("dcm_xy_m", {"color": "tab:red", "lw": 1.0, "label": "DCM"}),
+    ("zmp_xy_m", {"color": "tab:blue", "lw": 0.8, "label": "ZMP"}),
+)
+"""Series key and style of each path of :func:`plot_soles`."""
+
 
 def plot_dcm_zmp(series: dict[str, np.ndarray], title: str, path: Path) -> Path:
     """Fig. 11 style: x and y of the measured DCM, measured ZMP, the ZMP reference sent and
-    the MPC's reference, with the ZMP rectangle's bounds along each world axis."""
+    the MPC's reference, with the ZMP rectangle's bounds along each world axis. A curve
+    whose series is absent (a run recorded without it) is left out."""
     t = series["t_s"]
     fig = Figure(figsize=(10, 6.5), layout="constrained")
     axes = fig.subplots(2, 1, sharex=True)
     for a, (ax, name) in enumerate(zip(axes, ("x", "y"), strict=True)):
-        ax.plot(t, series["dcm_xy_m"][:, a], color="tab:red", lw=1.4, label="DCM (measured)")
-        ax.plot(t, series["zmp_xy_m"][:, a], color="tab:blue", lw=1.4, label="ZMP (measured)")
-        ax.plot(
-            t,
-            series["zmp_command_xy_m"][:, a],
-            color="tab:green",
-            lw=1.0,
-            ls="--",
-            label="ZMP reference sent",
-        )
-        ax.plot(
-            t,
-            series["zmp_centre_xy_m"][:, a],
-            color="0.5",
-            lw=0.8,
-            ls=":",
-            label="ZMP rectangle centre",
-        )
+        for key, style in _DCM_ZMP_CURVES:
+            if key in series:
+                ax.plot(t, series[key][:, a], **style)
         ax.set_ylabel(f"{name} [m]")
         ax.grid(alpha=0.3)
     axes[0].legend(loc="upper left", fontsize=8, ncols=2)
@@ -71,16 +72,16 @@ def plot_soles(
     path: Path,
 ) -> Path:
     """Fig. 16 style: the soles (``(SolePose, "left"|"right")`` pairs), with the CoM, DCM and
-    ZMP paths of ``series`` (top view)."""
+    ZMP paths of ``series`` (top view); a path whose series is absent is left out."""
     fig = Figure(figsize=(9, 5), layout="constrained")
     ax = fig.subplots()
     for pose, foot in soles:
         corners = rectangle_corners(pose.xy, pose.yaw_rad, sole_length_m, sole_width_m)
         colour = "tab:orange" if foot == "left" else "tab:purple"
         ax.add_patch(Polygon(corners, closed=True, fill=False, ec=colour, lw=1.0))
-    ax.plot(*series["com_xy_m"].T, color="k", lw=1.0, label="CoM")
-    ax.plot(*series["dcm_xy_m"].T, color="tab:red", lw=1.0, label="DCM")
-    ax.plot(*series["zmp_xy_m"].T, color="tab:blue", lw=0.8, label="ZMP")
+    for key, style in _PATHS:
+        if key in series:
+            ax.plot(*series[key].T, **style)
     ax.set_aspect("equal")
     ax.set_xlabel("x [m]")
     ax.set_ylabel("y [m]")

@@ -15,6 +15,7 @@ from __future__ import annotations
 import math
 import sys
 import time
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -33,6 +34,8 @@ from sim_bridge.terrain import Terrain
 
 FALL_HEIGHT_RATIO = 0.6
 FALL_TILT_DEG = 30.0
+LOADED_FORCE_N = 1.0
+"""A sole counts in the measured ZMP when its normal force exceeds this [N]."""
 
 
 @dataclass(frozen=True)
@@ -155,16 +158,36 @@ def _tilt_deg(quat_wxyz) -> float:
 def commanded_final_xy(spec: SimulationSpec, start_xy: np.ndarray, start_yaw: float) -> np.ndarray:
     """Where the velocity command leads from the start (unicycle integration of the command,
     clamped to the robot's limits, over [0, command end])."""
-    steps = spec.robot.steps
-    vx = float(np.clip(spec.vx_mps, -steps.max_vx_mps, steps.max_vx_mps))
-    vy = float(np.clip(spec.vy_mps, -steps.max_vy_mps, steps.max_vy_mps))
-    wz = float(np.clip(spec.wz_radps, -steps.max_wz_radps, steps.max_wz_radps))
+    command = VelocityCommand(spec.vx_mps, spec.vy_mps, spec.wz_radps)
+    duration_s = max(min(spec.command_end_s, spec.duration_s), 0.0)
+    return integrate_commands([(duration_s, command)], spec.robot.steps, start_xy, start_yaw)
+
+
+def integrate_commands(
+    segments: Sequence[tuple[float, VelocityCommand]],
+    steps,
+    start_xy: np.ndarray,
+    start_yaw: float,
+) -> np.ndarray:
+    """Where a sequence of velocity commands leads from ``start_xy`` [m] heading
+    ``start_yaw`` [rad]: unicycle integration at 1 ms of each ``(duration [s], command)`` in
+    turn, each command clamped to the robot's limits (``steps``, a StepConfig)."""
     xy, yaw, dt = np.array(start_xy, dtype=float), start_yaw, 0.001
-    for _ in range(round(max(min(spec.command_end_s, spec.duration_s), 0.0) / dt)):
-        c, s = math.cos(yaw), math.sin(yaw)
-        xy += dt * np.array([c * vx - s * vy, s * vx + c * vy])
-        yaw += dt * wz
+    for duration_s, command in segments:
+        vx = float(np.clip(command.vx_mps, -steps.max_vx_mps, steps.max_vx_mps))
+        vy = float(np.clip(command.vy_mps, -steps.max_vy_mps, steps.max_vy_mps))
+        wz = float(np.clip(command.wz_radps, -steps.max_wz_radps, steps.max_wz_radps))
+        for _ in range(round(duration_s / dt)):
+            c, s = math.cos(yaw), math.sin(yaw)
+            xy += dt * np.array([c * vx - s * vy, s * vx + c * vy])
+            yaw += dt * wz
     return xy
+
+
+def is_fall(base_z_m: float, start_z_m: float, tilt_deg: float) -> bool:
+    """The fall rule of the module docstring: the base below FALL_HEIGHT_RATIO of its
+    starting height, or tilted more than FALL_TILT_DEG."""
+    return base_z_m < FALL_HEIGHT_RATIO * start_z_m or tilt_deg > FALL_TILT_DEG
 
 
 def run_simulation(spec: SimulationSpec, progress: bool = False) -> SimulationResult:
@@ -186,7 +209,7 @@ def run_simulation(spec: SimulationSpec, progress: bool = False) -> SimulationRe
                                                         "wbc", "estimator")}  # fmt: skip
     soles = [(_planar(_sole_pose(s)), f.value) for f, s in _feet(obs).items()]
     errors: list[str] = []
-    fell, touchdowns, relaxed, max_tilt, max_outside = False, 0, 0, 0.0, 0.0
+    fell, touchdowns, relaxed = False, 0, 0
     n_ticks = round(spec.duration_s / controller.period_s)
     wall_start, next_report = time.perf_counter(), 5.0
     for _ in range(n_ticks):
@@ -209,11 +232,9 @@ def run_simulation(spec: SimulationSpec, progress: bool = False) -> SimulationRe
             if out.wbc is not None and out.wbc.touchdown is foot:
                 soles.append((_planar(_sole_pose(_feet(obs)[foot])), foot.value))
         tilt = _tilt_deg(obs.base.quat_wxyz)
-        max_tilt = max(max_tilt, tilt)
         zmp_true, outside = _true_zmp(obs, contacts, robot.feet)
-        max_outside = max(max_outside, outside)
-        _record(rows, obs, out, sim, zmp_true, tilt)
-        if obs.base.position_m[2] < FALL_HEIGHT_RATIO * start_z or tilt > FALL_TILT_DEG:
+        _record(rows, obs, out, sim, zmp_true, outside, tilt)
+        if is_fall(obs.base.position_m[2], start_z, tilt):
             fell = True
             break
         if progress and time.perf_counter() - wall_start > next_report:
@@ -223,20 +244,11 @@ def run_simulation(spec: SimulationSpec, progress: bool = False) -> SimulationRe
             next_report += 5.0
     wall = time.perf_counter() - wall_start
     series = {key: np.array(value) for key, value in rows.items()}
-    final_xy = np.array(obs.base.position_m[:2])
     commanded = commanded_final_xy(spec, start_xy, start_yaw)
     summary = {
         "robot": robot.name,
         "scheme": spec.scheme,
-        "fell": fell,
-        "duration_s": obs.time_ns * 1e-9,
-        "distance_m": float(np.linalg.norm(final_xy - start_xy)),
-        "final_base_xy": final_xy.tolist(),
-        "commanded_final_xy": commanded.tolist(),
-        "final_error_m": float(np.linalg.norm(final_xy - commanded)),
-        "max_base_tilt_deg": max_tilt,
-        "steps_completed": touchdowns,
-        "max_zmp_outside_support_m": max_outside,
+        **walk_summary(series, start_xy, commanded, fell, touchdowns),
         "timings_ms": {key: _stats(value) for key, value in timings.items()},
         "real_time_factor": obs.time_ns * 1e-9 / wall if wall > 0 else math.inf,
         "command": {
@@ -258,30 +270,65 @@ def run_simulation(spec: SimulationSpec, progress: bool = False) -> SimulationRe
 
 _SERIES = (
     "t_s", "base_xyz_m", "base_rpy_rad", "base_tilt_deg", "com_xyz_m", "com_truth_xyz_m",
-    "com_xy_m", "dcm_xy_m", "zmp_xy_m", "zmp_estimated_xy_m", "zmp_command_xy_m", "zmp_centre_xy_m",
-    "com_reference_m", "mode", "support", "normal_forces_n", "in_contact",
+    "com_xy_m", "dcm_xy_m", "zmp_xy_m", "zmp_outside_support_m", "zmp_estimated_xy_m",
+    "zmp_command_xy_m", "zmp_centre_xy_m", "com_reference_m", "mode", "support",
+    "normal_forces_n", "in_contact",
 )  # fmt: skip
 
 
-def _record(rows, obs: Observation, out, sim: Simulator, zmp_true, tilt) -> None:
+def walk_summary(
+    series: dict[str, np.ndarray],
+    start_xy: np.ndarray,
+    commanded_xy: np.ndarray,
+    fell: bool,
+    steps_completed: int,
+) -> dict:
+    """The summary entries that follow from a run's series (rows of ``t_s``,
+    ``base_xyz_m``, ``base_tilt_deg``, ``zmp_outside_support_m``), the base's start ``start_xy``
+    [m] and where the command leads, ``commanded_xy`` [m]; no rows: still at the start."""
+    rows = len(series["t_s"])
+    final_xy = series["base_xyz_m"][-1, :2] if rows else np.asarray(start_xy, dtype=float)
+    return {
+        "fell": fell,
+        "duration_s": float(series["t_s"][-1]) if rows else 0.0,
+        "distance_m": float(np.linalg.norm(final_xy - start_xy)),
+        "final_base_xy": final_xy.tolist(),
+        "commanded_final_xy": np.asarray(commanded_xy).tolist(),
+        "final_error_m": float(np.linalg.norm(final_xy - commanded_xy)),
+        "max_base_tilt_deg": float(np.max(series["base_tilt_deg"], initial=0.0)),
+        "steps_completed": steps_completed,
+        "max_zmp_outside_support_m": float(np.max(series["zmp_outside_support_m"], initial=0.0)),
+    }
+
+
+def base_rpy_rad(quat_wxyz) -> np.ndarray:
+    """Roll, pitch, yaw [rad] of a base orientation (w, x, y, z)."""
+    return pin.rpy.matrixToRpy(_rotation(quat_wxyz))
+
+
+def zmp_rectangle_centre(plan, t_s: float) -> np.ndarray:
+    """Centre of the plan's ZMP rectangle at ``t_s`` [s] (world, [m])."""
+    w, _, _ = plan.zmp_rectangles(np.array([t_s]))
+    return (w @ plan.points_xy())[0]
+
+
+def _record(rows, obs: Observation, out, sim: Simulator, zmp_true, outside, tilt) -> None:
     est = out.estimate
     com = est.com_m if est is not None else np.full(3, np.nan)
     dcm = est.dcm_xy_m if est is not None else np.full(2, np.nan)
     zmp_est = est.zmp_xy_m if est is not None and est.zmp_xy_m is not None else np.full(2, np.nan)
     plan = out.layer.plan if out.layer is not None else None
-    centre = np.full(2, np.nan)
-    if plan is not None:
-        w, _, _ = plan.zmp_rectangles(np.array([out.t_s]))
-        centre = (w @ plan.points_xy())[0]
+    centre = zmp_rectangle_centre(plan, out.t_s) if plan is not None else np.full(2, np.nan)
     rows["t_s"].append(obs.time_ns * 1e-9)
     rows["base_xyz_m"].append(np.array(obs.base.position_m))
-    rows["base_rpy_rad"].append(pin.rpy.matrixToRpy(_rotation(obs.base.quat_wxyz)))
+    rows["base_rpy_rad"].append(base_rpy_rad(obs.base.quat_wxyz))
     rows["base_tilt_deg"].append(tilt)
     rows["com_xyz_m"].append(com)
     rows["com_truth_xyz_m"].append(np.array(sim.data.subtree_com[0]))
     rows["com_xy_m"].append(com[:2])
     rows["dcm_xy_m"].append(dcm)
     rows["zmp_xy_m"].append(zmp_true if zmp_true is not None else np.full(2, np.nan))
+    rows["zmp_outside_support_m"].append(outside)
     rows["zmp_estimated_xy_m"].append(zmp_est)
     rows["zmp_command_xy_m"].append(out.zmp_command_xy_m)
     rows["zmp_centre_xy_m"].append(centre)
@@ -299,7 +346,17 @@ def _true_zmp(obs: Observation, contacts: list[Foot], feet) -> tuple[np.ndarray 
     poses = {f: _sole_pose(s) for f, s in _feet(obs).items()}
     wrenches = {f: SoleWrench(np.array(s.force_n), np.array(s.torque_nm))
                 for f, s in _feet(obs).items()}  # fmt: skip
-    loaded = [f for f in contacts if wrenches[f].normal_force_n > 1.0]
+    return measured_zmp(poses, wrenches, contacts, feet)
+
+
+def measured_zmp(
+    poses: dict[Foot, pin.SE3], wrenches: dict[Foot, SoleWrench], contacts, feet
+) -> tuple[np.ndarray | None, float]:
+    """ZMP [m] (world) of the soles' ground reaction ``wrenches`` (sole frames) at their
+    world ``poses``, over the soles of ``contacts`` that carry more than LOADED_FORCE_N, and
+    how far it lies outside those soles (``feet``: the robot's FeetConfig) [m]; (None, 0)
+    when no sole is loaded."""
+    loaded = [f for f in contacts if wrenches[f].normal_force_n > LOADED_FORCE_N]
     zmp = zmp_of_wrenches(poses, wrenches, loaded)
     if zmp is None:
         return None, 0.0
