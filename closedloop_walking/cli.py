@@ -4,8 +4,9 @@ Subcommands: ``toy`` (Sec. III-A), ``lipm`` (one pendulum walk), ``lipm-sweep`` 
 survived push per scheme), ``feasibility-plot`` (Fig. 6), ``bench`` (component timings),
 ``sim-check`` (a MuJoCo humanoid standing under PD), ``simulate`` (the humanoid closed loop),
 ``identify`` (Sec. VII-A in simulation), ``push-sweep`` (the humanoid's largest survived
-push per scheme), ``bringup`` (the node graph as processes over DDS), ``demo`` (what ``make
-run`` runs).
+push per scheme), ``bringup`` (the node graph as processes over DDS), ``plot`` and
+``summary`` (the plots and the summary of ``simulate`` from a recorded bag), ``demo`` (what
+``make run`` runs).
 """
 
 from __future__ import annotations
@@ -367,6 +368,53 @@ _BRINGUP_LINE = ("robot", "fell", "duration_s", "distance_m", "final_base_xy", "
                  "max_base_tilt_deg", "real_time_factor")  # fmt: skip
 
 
+# ------------------------------------------------------------------------ plot, summary
+def _bag_run(args, command: str):
+    """``(robot, result)`` of the bag ``args.bag``; None after a one-line error."""
+    from closedloop_walking.humanoid.bag_report import BagReportError, load_bag_run
+
+    robot = None
+    if args.robot_config or args.robot:
+        robot = load_robot_config(args.robot_config or args.robot)
+    try:
+        return load_bag_run(Path(args.bag), robot, args.until, args.robot_file)
+    except BagReportError as error:
+        print(f"closedloop-walking {command}: {error}", file=sys.stderr)
+        return None
+
+
+def cmd_plot(args) -> int:
+    """The plots of ``simulate`` from a recorded bag, and the series they show."""
+    from closedloop_walking.humanoid.report import summary_line, write_plots, write_series
+
+    run = _bag_run(args, "plot")
+    if run is None:
+        return 1
+    robot, result = run
+    out = Path(args.out)
+    paths = write_plots(result, robot, out) | {"series": write_series(result.series, out)}
+    print(summary_line(result.summary))
+    print(f"wrote {', '.join(str(p) for p in paths.values())}")
+    return 0
+
+
+def cmd_summary(args) -> int:
+    """The summary of ``simulate`` from a recorded bag: one line, then the JSON (or
+    ``summary.json`` under ``--out``)."""
+    from closedloop_walking.humanoid.report import summary_line, write_summary
+
+    run = _bag_run(args, "summary")
+    if run is None:
+        return 1
+    summary = run[1].summary
+    print(summary_line(summary))
+    if args.out:
+        print(f"wrote {write_summary(summary, Path(args.out))}")
+    else:
+        print(json.dumps(summary, indent=2))
+    return 0
+
+
 # --------------------------------------------------------------------------------- demo
 def cmd_demo(args) -> int:
     """The toy example of Sec. III-A, the scheme comparison of Sec. VI-B, JVRC-1 walking in
@@ -465,6 +513,17 @@ def _add_humanoid_walk(p: argparse.ArgumentParser, duration_help: str) -> None:
                        ("force-distribution", "force distribution (Sec. V-A)")):  # fmt: skip
         p.add_argument(f"--{name}", action=argparse.BooleanOptionalAction, default=True,
                        help=text)  # fmt: skip
+
+
+def _add_bag(p: argparse.ArgumentParser) -> None:
+    """The bag and its robot, for ``plot`` and ``summary``."""
+    p.add_argument("bag", help="the bag directory (rosbag2, MCAP), e.g. of bringup --record")
+    p.add_argument("--robot", help="robot name (default: the one the bag's /diagnostics name)")
+    p.add_argument("--robot-config", help="path to a robot YAML (overrides --robot)")
+    _add_robot_file(p)
+    p.add_argument(
+        "--until", type=float, help="end of the rows, sim time [s] (default: the bag's end)"
+    )
 
 
 def _add_model(p: argparse.ArgumentParser) -> None:
@@ -587,6 +646,16 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--record", help="record an MCAP bag into this directory (must not exist)")
     p.add_argument("--out", help="directory of summary.json (default: the bag directory)")
     p.set_defaults(func=cmd_bringup)
+
+    p = sub.add_parser("plot", help="the plots of `simulate` from a recorded bag")
+    _add_bag(p)
+    p.add_argument("--out", required=True, help="directory of the plots and series.npz")
+    p.set_defaults(func=cmd_plot)
+
+    p = sub.add_parser("summary", help="the summary of `simulate` from a recorded bag")
+    _add_bag(p)
+    p.add_argument("--out", help="directory of summary.json (default: print it)")
+    p.set_defaults(func=cmd_summary)
 
     p = sub.add_parser(
         "demo", help="what `make run` runs: toy example, pendulum comparison, JVRC-1 walking"
