@@ -123,3 +123,20 @@ def test_same_seed_same_run(jvrc1):
     for key in ("fell", "steps_completed", "controller_errors", "mujoco_warnings"):
         assert a.summary[key] == b.summary[key], key
     assert a.summary["distance_m"] == pytest.approx(b.summary["distance_m"], abs=1e-7)
+
+
+def test_a_forward_push_while_standing_is_caught_by_recovery_steps(jvrc1):
+    """28 N s forward (280 N for 0.1 s on the pelvis at 2 s) while standing: beyond what the
+    ankles absorb (about 20 N s), so the standing recovery (Sec. IV-E) steps; the robot
+    ends standing where its steps put it (the midpoint of the soles' last touchdowns)."""
+    push = SimPush(2.0, (280.0, 0.0, 0.0), 0.1)
+    result = run_simulation(SimulationSpec(robot=jvrc1, duration_s=6.0, pushes=(push,)))
+    s, series = result.summary, result.series
+    assert math.isclose(s["pushes"][0]["impulse_n_s"], 28.0)
+    assert not s["fell"] and s["max_base_tilt_deg"] < 10.0, s
+    assert "recovery" in runs(series["mode"]) and s["steps_completed"] >= 1, s
+    assert series["mode"][-1] == "standing"
+    last = {foot: np.array([p.x_m, p.y_m]) for p, foot in result.soles}  # the last of each
+    midpoint = 0.5 * (last["left"] + last["right"])
+    assert np.linalg.norm(np.array(s["final_base_xy"]) - midpoint) < 0.3, (s, midpoint)
+    assert midpoint[0] > 0.1  # it stepped forward

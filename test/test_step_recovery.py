@@ -41,7 +41,8 @@ def test_no_recovery_while_the_dcm_is_inside_the_standing_region():
     triggered = recovery.update(0.0, STANCE, dcm, np.zeros(2), robot.omega_per_s)
     assert triggered is not None and triggered.frontal
     assert triggered.plan.ends_standing and len(triggered.plan.steps) == 3
-    assert triggered.result.feasible and triggered.result.region_after.contains(dcm)
+    # the solver stops on the region's boundary (exact penalty): inside to rounding (1e-9 m)
+    assert triggered.result.feasible and triggered.result.region_after.contains(dcm, -1e-9)
     assert triggered.plan.steps[1].pose.x_m > 0.05  # the recovery step goes forward
 
 

@@ -24,6 +24,11 @@ from closedloop_walking.core.errors import require_finite
 from closedloop_walking.core.feasibility import FeasibilityResult, FeasibilitySolver
 from closedloop_walking.core.footsteps import Foot, Footstep, FootstepPlan, Stance
 
+# Two feet this close to equally far from the DCM [m] are a tie, resolved to the left foot:
+# a straight forward push leaves the DCM midway up to rounding (1e-15 m), whose sign must not
+# pick the foot.
+TIE_M = 1e-3
+
 
 @dataclass(frozen=True)
 class Recovery:
@@ -43,12 +48,13 @@ def choose_support_foot(
 ) -> tuple[Foot, bool]:
     """Support foot for a recovery step (Sec. VII-C) from the region's row violations
     (rows x+, y−, x−, y+ of (26)): frontal → the foot closest to the DCM, else the furthest.
-    Returns the foot and whether the violation was frontal."""
+    Returns the foot and whether the violation was frontal; distances within
+    :data:`TIE_M` count as equal (the left foot is then the closest)."""
     frontal = max(violation_m[0], violation_m[2]) >= max(violation_m[1], violation_m[3])
     dcm = np.asarray(dcm_xy_m, dtype=float)
     left = np.linalg.norm(dcm - stance.left.xy)
     right = np.linalg.norm(dcm - stance.right.xy)
-    closest = Foot.LEFT if left <= right else Foot.RIGHT
+    closest = Foot.LEFT if left <= right + TIE_M else Foot.RIGHT
     return (closest if frontal else closest.other), frontal
 
 
@@ -67,9 +73,15 @@ class StandingRecovery:
 
     def reference_plan(self, stance: Stance, t_s: float, support: Foot) -> FootstepPlan:
         """Step in place from ``t_s``: a double support onto ``support``, the other foot
-        swings back to where it is, then ``support`` steps beside it; ends standing."""
+        swings back to where it is, then ``support`` steps beside it; ends standing.
+
+        The phases are as short as the bounds (48) allow, not the nominal ones: from the
+        moment the ZMP is on the support sole the DCM diverges sideways, away from it, and
+        the swing foot must land before it leaves the sole's lateral reach. With the nominal
+        single support the solver only shortens it once the measured DCM is already too far
+        (seen on JVRC-1 in MuJoCo: a 0.59 s single support, 0.2 m of lateral divergence)."""
         ds = self.steps.double_support_min_s
-        ss = self.steps.nominal_single_support_s
+        ss = max(self.steps.single_support_min_s, self.steps.step_min_s - ds)
         swing = support.other
         t_ds0 = t_s + ds
         t_s0 = t_ds0 + ss

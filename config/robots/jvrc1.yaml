@@ -32,9 +32,12 @@
       max_yaw_rad: 0.4
       double_support_min_s: 0.1
       double_support_max_s: 0.5
-      single_support_min_s: 0.4
+      # 0.3 s (0.4 s a step): a forward push while standing must be caught by a quick step;
+      # with 0.4 s (0.5 s a step) the lateral DCM diverges 0.2 m away from the support sole
+      # before the swing foot lands, beyond the lateral reach of box_y_m (a 25 N s push fell)
+      single_support_min_s: 0.3
       single_support_max_s: 1.2
-      step_min_s: 0.5
+      step_min_s: 0.4
       step_max_s: 1.5
       nominal_double_support_s: 0.2
       nominal_single_support_s: 0.7
