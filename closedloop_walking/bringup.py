@@ -9,13 +9,13 @@ and watches ``/clock``, ``/ground_truth/odom`` and ``/diagnostics``. The childre
 is streamed line by line, prefixed with their names. The ROS domain is ``ROS_DOMAIN_ID`` if
 set, else one derived from this process's id (so two bringups do not see each other).
 
-**The start.** The bridge publishes tick 0 as it starts, before any reader has matched, so
-nobody receives it; in lockstep it then waits for a command. Once every endpoint is seen
-(:meth:`_Run.wait_for_graph`: the controller's "connected" line, the recorder subscribed to
-each topic, this process receiving the bridge) and a margin has passed, this process sends
-the half-sitting command for tick 0 (the "release"); the controller starts at t = δ. So the
-DDS walk is the in-process loop started one tick late (equal to it bit for bit, tested), not
-the in-process loop itself (0.8 mm apart after 8 s for JVRC-1).
+**The start.** The bridge runs with ``wait_for_release``: it publishes nothing until
+released. Once every endpoint is seen (:meth:`_Run.wait_for_graph`: the whole-body node's
+"connected" line, the recorder subscribed to each topic, this process receiving the bridge)
+and a margin has passed, this process sends the release (the half-sitting command, stamped
+before tick 0, so that a late copy steps nothing); the bridge then publishes tick 0 as soon
+as each sensor topic has its readers matched (``min_readers``: the whole-body node and the
+recorder). Every reader gets tick 0 and the controller starts at t = 0, as in process.
 
 **The command** (what :class:`~closedloop_walking.humanoid.simulate.SimulationSpec` runs in
 process): ``(vx, vy, wz)`` from the start, zero from ``stop_s`` (default 3 s before the end).
@@ -195,7 +195,8 @@ def node_commands(spec: BringupSpec) -> dict[str, list[str]]:
     bridge = {f"terrain.{f.name}": repr(getattr(spec.terrain, f.name))
               for f in dataclasses.fields(Terrain)}  # fmt: skip
     bridge |= {"terrain.kind": spec.terrain.kind, "seed": str(spec.seed), "lockstep": "true",
-               "command_timeout_s": repr(BRIDGE_COMMAND_TIMEOUT_S)}  # fmt: skip
+               "command_timeout_s": repr(BRIDGE_COMMAND_TIMEOUT_S), "wait_for_release": "true",
+               "min_readers": str(1 + (spec.record is not None))}  # fmt: skip
     bridge["robot_file"] = spec.robot_file or "''"
 
     def params(values: dict[str, str]) -> list[str]:
@@ -350,9 +351,9 @@ class Observer:
 
     def release(self, joint_names, positions_rad) -> None:
         """Send, every RELEASE_PERIOD_S until the first /clock, the command that releases the
-        bridge's tick 0. Stamped 1 ns, it answers tick 0 only: a copy that arrives after is
-        late and releases nothing (a stamp of 0 would release any tick)."""
-        msg = self._m.joint_command_to_msg(joint_names, positions_rad, 1)
+        bridge's tick 0. Stamped −1 ns, before tick 0: a copy that arrives after tick 0 went
+        out is late and steps nothing (a stamp of 0 would release any tick)."""
+        msg = self._m.joint_command_to_msg(joint_names, positions_rad, -1)
 
         def send() -> None:
             if self.clock_ns is None:

@@ -33,6 +33,12 @@ command, advances one tick, logs it (throttled) and counts it (``timeouts``); it
 doing so every ``command_timeout_s`` while no controller answers. A slow machine therefore
 gives a slower run, never a different one, as long as no timeout fires.
 
+**The start** (``wait_for_release: true``, as ``bringup`` runs it): tick 0 is not published
+at start-up (it would go out before anyone has matched, and be lost) but after the first
+command — the *release*, which steps nothing — once each sensor topic has ``min_readers``
+matched subscriptions; so every reader gets tick 0 and the walk starts at t = 0, as the
+in-process loop does. A release repeated before that counts as late.
+
 **Free running** (``lockstep: false``): a wall-clock timer every δ / ``real_time_factor``
 steps, with the latest valid command, the ticks that sim time owes the wall clock (so
 that timer jitter does not slow the run down); when more than ``MAX_CATCH_UP_TICKS`` are
@@ -122,6 +128,8 @@ NODE_PARAMETERS: dict[str, tuple[object, str]] = {
     "robot_file": ("", "model file replacing the packaged one ('' = packaged)"),
     "lockstep": (True, "step only when the tick's command came (else free running)"),
     "command_timeout_s": (0.5, "lockstep: wall time to wait for a tick's command [s]"),
+    "wait_for_release": (False, "lockstep: publish tick 0 only after a first command"),
+    "min_readers": (0, "with wait_for_release: matched readers each sensor topic needs first"),
     "real_time_factor": (1.0, "free running: sim seconds per wall second (0: no limit)"),
     "push_duration_s": (0.1, "duration of a /push [s]"),
     "diagnostics_period_s": (1.0, "wall-time period of /diagnostics [s]"),
@@ -156,6 +164,8 @@ class BridgeSettings:
     push_duration_s: float
     diagnostics_period_s: float
     periods_s: dict[str, float]
+    wait_for_release: bool = False
+    min_readers: int = 0
 
 
 def _typed(name: str, default: object, value: object) -> object:
@@ -179,6 +189,8 @@ def settings_from_parameters(values: dict[str, object]) -> BridgeSettings:
     for name in ("control_period_s", "real_time_factor", *(f"{g}_period_s" for g in PUBLISHED)):
         if not v[name] >= 0.0:
             raise ConfigError(name, f"must be >= 0, got {v[name]}")
+    if v["min_readers"] < 0:
+        raise ConfigError("min_readers", f"must be >= 0, got {v['min_readers']}")
     try:
         terrain = Terrain(**{name.split(".")[1]: v[name] for name in _TERRAIN_DEFAULTS})
     except InvalidInputError as error:
@@ -191,6 +203,8 @@ def settings_from_parameters(values: dict[str, object]) -> BridgeSettings:
         robot_file=v["robot_file"] or None,
         lockstep=v["lockstep"],
         command_timeout_s=v["command_timeout_s"],
+        wait_for_release=v["wait_for_release"],
+        min_readers=v["min_readers"],
         real_time_factor=v["real_time_factor"],
         push_duration_s=v["push_duration_s"],
         diagnostics_period_s=v["diagnostics_period_s"],
@@ -251,7 +265,15 @@ class SimBridgeNode(Node):
         self._imu_frame = self.robot.model.imu_body or self.robot.model.base_body or m.BASE_FRAME
         self._create_endpoints()
         mode = self._create_timers()
-        self._publish(self.sim.observe())
+        self._released = not (s.lockstep and s.wait_for_release)
+        if self._released:
+            self._publish(self.sim.observe())
+        else:
+            mode += ", tick 0 on release"
+            self._release_timer = self.create_timer(
+                0.02, self._publish_first_tick, clock=Clock(clock_type=ClockType.STEADY_TIME)
+            )
+            self._release_timer.cancel()
         self.get_logger().info(
             f"MuJoCo {self.robot.name} ready: {len(self.sim.joint_names)} joints, "
             f"{self.sim.mass_kg:.1f} kg, {s.terrain.kind} terrain, control period "
@@ -353,6 +375,8 @@ class SimBridgeNode(Node):
         self._anchor = (time.monotonic_ns(), self.sim.time_ns)
 
     def _on_timeout(self) -> None:
+        if not self._released or self._release_timer_active():
+            return  # tick 0 not out yet: there is nothing to answer
         self.counters["timeouts"] += 1
         self._note_problem(
             f"no command for t = {self.sim.time_ns / 1e9:.3f} s within "
@@ -425,11 +449,36 @@ class SimBridgeNode(Node):
         self._problem_now = False
         if not self.settings.lockstep:
             return
+        if not self._released:  # the release: publish tick 0 once the readers are matched
+            self._released = True
+            self._release_timer.reset()
+            return
+        if self._release_timer_active():
+            self.counters["late_commands"] += 1  # a release repeated before tick 0 went out
+            return
         stamp_ns = m.time_from_msg(msg.header.stamp)
         if stamp_ns == 0 or stamp_ns >= self.sim.time_ns:
             self._advance()
         else:
             self.counters["late_commands"] += 1
+
+    def _release_timer_active(self) -> bool:
+        timer = getattr(self, "_release_timer", None)
+        return timer is not None and not timer.is_canceled()
+
+    def _publish_first_tick(self) -> None:
+        """After the release: tick 0, once every sensor topic has ``min_readers`` matched
+        subscriptions (so that everyone receives it: the walk then starts at t = 0, as in
+        process, whatever the discovery took)."""
+        publishers = (self.clock_pub, *self.wrench_pubs, self.imu_pub, self.odom_pub,
+                      self.joint_states_pub)  # fmt: skip
+        if any(p.get_subscription_count() < self.settings.min_readers for p in publishers):
+            return
+        self._release_timer.cancel()
+        self._publish(self.sim.observe())
+        if self._timeout_timer is not None:
+            self._timeout_timer.reset()
+        self.get_logger().info("released: tick 0 published")
 
     # ------------------------------------------------------------------ pushes
     def _on_push(self, msg: WrenchStamped) -> None:

@@ -6,8 +6,9 @@ publishing geometry_msgs/Twist on ``/cmd_vel`` — 0.2 m/s until 10 s of sim tim
 (every /clock tick, as a joystick node would). Read back from the MCAP bag with rosbags (an
 independent reader): the robot walks ≥ 1.5 m and stops standing (both soles loaded, base at
 rest, the planner's mode ``standing``); every topic of the graph is in the bag with one
-message per tick or per IS-MPC update from the first tick on (losses only before it, during
-discovery), and the counts equal the publishing nodes' own counts (their exit lines).
+message per tick or per IS-MPC update from tick 0 on (losses only before it, during
+discovery: none, since the bridge waits for its readers before tick 0), and the counts equal
+the publishing nodes' own counts (their exit lines).
 """
 
 import json
@@ -143,13 +144,14 @@ def test_the_bag_holds_every_message_of_the_graph_from_the_first_tick_on(run):
     _, bag, stderr, _ = run
     stamps, _ = read_bag(bag)
     ticks = stamps[m.CLOCK_TOPIC]
-    assert ticks[0] == TICK_NS  # tick 0 goes out before discovery (test_bringup)
-    for topic in BRIDGE_TOPICS:  # one per tick, none missing
-        assert stamps[topic] == list(range(TICK_NS, ticks[-1] + 1, TICK_NS)), topic
-    answers = [stamp for stamp in stamps[m.JOINT_COMMANDS_TOPIC] if stamp != 1]  # 1: release
+    assert ticks[0] == 0  # the bridge publishes tick 0 once every reader matched
+    for topic in BRIDGE_TOPICS:  # one per tick, none missing (the last tick may be cut)
+        assert stamps[topic] == list(range(0, stamps[topic][-1] + 1, TICK_NS)), topic
+        assert stamps[topic][-1] >= ticks[-1] - TICK_NS, topic
+    answers = [stamp for stamp in stamps[m.JOINT_COMMANDS_TOPIC] if stamp != -1]  # -1: release
     assert answers == ticks[: len(answers)] and len(answers) >= len(ticks) - 1
     updates = stamps[m.PENDULUM_STATE_TOPIC]
-    assert updates == list(range(TICK_NS, updates[-1] + 1, UPDATE_NS))
+    assert updates == list(range(0, updates[-1] + 1, UPDATE_NS))
     assert updates[-1] >= DURATION_S * 1e9 - UPDATE_NS
     counts = _exit_counts(stderr)
     for topic, node in PIPELINE_TOPICS.items():  # one per update, as many as were sent
@@ -157,7 +159,7 @@ def test_the_bag_holds_every_message_of_the_graph_from_the_first_tick_on(run):
         if node != "wbc_node":
             assert counts[node] == len(updates), (topic, node, counts)
     assert counts["wbc_node"] == len(answers)  # the ticks it answered
-    assert stamps[m.STANCE_TOPIC] == [TICK_NS]
+    assert stamps[m.STANCE_TOPIC] == [0]
     metadata_counts = json.loads((bag.parent / "summary.json").read_text())["bag"]
     for topic, topic_stamps in stamps.items():
         assert metadata_counts["message_counts"][topic] == len(topic_stamps), topic

@@ -114,9 +114,9 @@ def test_the_summary_of_the_bag_is_bringups_summary(walk, tmp_path, capsys):
     expected = VX_MPS * (STOP_S - segments[1]["from_s"])
     assert abs(shortfall - expected) < (1e-9 if same_start else 1e-4)
     assert summary["bag"]["message_counts"] == live["bag"]["message_counts"]
-    assert set(summary["series_not_in_bag"]) == set(SERIES_NOT_IN_BAG) | {"zmp_command_xy_m"}
+    assert set(summary["series_not_in_bag"]) == set(SERIES_NOT_IN_BAG)  # mpc_node's reference
     assert "timings_ms" in summary["not_in_bag"] and summary["mujoco_warnings"] == {}
-    assert summary["diagnostics"]["walking_controller_node: walking controller"]["ticks"]
+    assert summary["diagnostics"]["wbc_node: state estimation and whole-body control"]["ticks"]
 
 
 def _messages(bag: Path, topics: list[str]) -> list[tuple[str, object]]:
@@ -205,9 +205,9 @@ def test_the_measured_zmp_has_no_horizontal_moment_of_the_raw_wrenches(walk, rep
 
 def test_the_rows_are_the_in_process_loop_started_where_the_controller_started(walk, report):
     """The DDS walk is the in-process loop that starts at the controller's first tick
-    (test_bringup.py: t = δ, bringup releasing tick 0; t = 0 when the controller happened to
-    receive tick 0 itself, as on a busy machine): the report's rows hold what that loop's
-    controller and simulator say, and its landings are the whole-body QP's touchdowns."""
+    (t = 0: the bridge publishes tick 0 once every reader matched): the report's rows hold
+    what that loop's controller and simulator say, and its landings are the whole-body QP's
+    touchdowns."""
     plans = [msg for _, msg in _messages(walk[0], [m.OPTIMIZED_FOOTSTEPS_TOPIC])]
     start_ns = _stamp_ns(plans[0]) % round(ROBOT.mpc.dt_s * 1e9)  # an update every Δt from it
     spec = BringupSpec(ROBOT, robot_config_path("jvrc1"), DURATION_S, VX_MPS, stop_s=STOP_S)
@@ -250,12 +250,14 @@ def test_the_rows_are_the_in_process_loop_started_where_the_controller_started(w
 
 
 def test_a_zmp_reference_holds_from_the_tick_it_answers_and_extra_topics_are_ignored(walk):
-    """``/mpc/zmp_reference`` (not in bringup's graph yet) becomes zmp_command_xy_m: the row
-    of t_k shows the reference in force at t_k − δ, the tick whose command made it."""
+    """``/mpc/zmp_reference`` becomes zmp_command_xy_m: the row of t_k shows the reference in
+    force at t_k − δ, the tick whose command made it (mpc_node's references replaced by
+    made-up ones, each saying when it was sent)."""
     bag, _ = walk
     messages, counts = read_bag(bag)
+    messages = [entry for entry in messages if entry[0] != m.ZMP_REFERENCE_TOPIC]
     dt_ns = round(ROBOT.mpc.dt_s * 1e9)
-    references = [(t, np.array([t * 1e-9, -1.0])) for t in range(TICK_NS, 3 * 10**9, dt_ns)]
+    references = [(t, np.array([t * 1e-9, -1.0])) for t in range(0, 3 * 10**9, dt_ns)]
     messages += [(m.ZMP_REFERENCE_TOPIC, t, m.zmp_reference_to_msg(xy, t)) for t, xy in references]
     messages += [("/pendulum/state", 0, object()), ("/footsteps/feasible", 0, object())]
     result = bag_result(recording_of(messages), ROBOT, counts, bag, DURATION_S)

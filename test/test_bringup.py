@@ -30,9 +30,7 @@ from closedloop_walking.core.config import ConfigError, load_robot_config, robot
 from closedloop_walking.core.footstep_planner import VelocityCommand
 from closedloop_walking.core.footsteps import Foot
 from closedloop_walking.core.robot_model import RobotModel, model_spec
-from closedloop_walking.core.walking_controller import WalkingController
 from closedloop_walking.humanoid.simulate import (
-    SensorMap,
     SimulationSpec,
     _feet,
     _sole_pose,
@@ -99,7 +97,7 @@ def test_jvrc1_walks_forward_over_dds_in_lockstep(walk):
     assert summary["distance_m"] >= 0.5 and x >= 0.5 and abs(y) < 0.1
     assert summary["max_base_tilt_deg"] < 5.0
     # the controller answered from the first published tick on; lockstep never timed out
-    assert summary["first_tick_s"] == TICK_NS / 1e9
+    assert summary["first_tick_s"] == 0.0  # released: everyone got tick 0
     bridge = summary["diagnostics"]["sim_bridge_node: MuJoCo simulation"]
     wbc = summary["diagnostics"]["wbc_node: state estimation and whole-body control"]
     assert bridge["timeouts"] == "0" and bridge["rejected_commands"] == "0"
@@ -118,21 +116,21 @@ def test_jvrc1_walks_forward_over_dds_in_lockstep(walk):
 def test_the_bag_has_one_message_per_tick_on_every_topic(walk):
     _, summary, bag = walk
     stamps = bag_stamps(bag)
-    ticks = list(range(TICK_NS, round(DURATION_S * 1e9) + 1, TICK_NS))  # tick 0: before discovery
+    ticks = list(range(0, round(DURATION_S * 1e9) + 1, TICK_NS))  # from tick 0 (released)
     for topic in BRIDGE_TOPICS:  # the run goes on for END_MARGIN_S after the end
         assert stamps[topic][: len(ticks)] == ticks, topic
         assert np.all(np.diff(stamps[topic]) == TICK_NS), topic
     # the controller's answer to each tick, and bringup's release of tick 0 (stamped 1 ns,
     # repeated until the first /clock; sent while the recorder may still be matching)
     commands = stamps[m.JOINT_COMMANDS_TOPIC]
-    answers = [stamp for stamp in commands if stamp != 1]
+    answers = [stamp for stamp in commands if stamp != -1]
     assert answers[: len(ticks)] == ticks
-    assert all(stamp == 1 for stamp in commands[: len(commands) - len(answers)])
+    assert all(stamp == -1 for stamp in commands[: len(commands) - len(answers)])
     counts = summary["bag"]["message_counts"]
     assert counts[m.JOINT_STATES_TOPIC] == len(stamps[m.JOINT_STATES_TOPIC]) >= len(ticks)
     assert counts[m.CMD_VEL_TOPIC] >= len(ticks)  # one per /clock at least
     plans = stamps[m.OPTIMIZED_FOOTSTEPS_TOPIC]  # one per IS-MPC update, every Δt from δ
-    assert plans[:160] == list(range(TICK_NS, round(DURATION_S * 1e9), 50_000_000))
+    assert plans[:160] == list(range(0, round(DURATION_S * 1e9), 50_000_000))
 
 
 def test_the_dds_walk_ends_where_the_in_process_walk_ends(walk):
@@ -147,46 +145,16 @@ def test_the_dds_walk_ends_where_the_in_process_walk_ends(walk):
         f"{in_process['real_time_factor']:.2f}"
     )
     assert not in_process["fell"]
-    assert np.linalg.norm(difference) < 0.02
-
-
-def test_the_dds_walk_is_the_in_process_loop_started_one_tick_late(walk):
-    """Why the two differ: the bridge's tick 0 goes out before anyone has matched, so the
-    bridge steps it with the half-sitting command (bringup's release) and the controller
-    starts at t = δ. The in-process loop started that way, anchored as the node anchors,
-    with the command bringup sends, ends where the DDS walk ends. The transport is exact
-    (every float64 travels bit for bit); the split graph is not bit-exact because the IS-MPC
-    runs in another process, where proxsuite's optimized step positions differ by ~1e-15 m,
-    and at 3.905 s (a contact's end falling on an update) that flips a decision of the
-    pendulum layer: 2 mm of ZMP reference, ~1.8 mm at the end (measured)."""
-    _, summary, _ = walk
-    difference = np.array(summary["final_base_xy"]) - in_process_started_one_tick_late()
-    print(f"DDS - in process started at t = δ: {difference} m")
-    assert np.linalg.norm(difference) < 5e-3
-
-
-def in_process_started_one_tick_late() -> np.ndarray:
-    """The final base xy of the in-process loop started as the graph starts (the docstring
-    above)."""
-    spec = BringupSpec(ROBOT, robot_config_path("jvrc1"), DURATION_S, VX_MPS, stop_s=STOP_S)
-    sim, controller = Simulator(ROBOT), WalkingController(ROBOT)
-    mapping = SensorMap(sim.joint_names, controller.joint_names)
-    obs = sim.step(sim.half_sitting)  # the release of tick 0
-    sensors = mapping.sensors(obs)
-    model = controller.estimator.model
-    controller.reset(sensors, sole_poses_at(model, sensors.joint_positions_rad, obs.base))
-    while obs.time_ns < round(DURATION_S * 1e9):
-        sensors = mapping.sensors(obs)
-        out = controller.step(sensors, command_at(spec, sensors.t_s))
-        obs = sim.step(mapping.command(obs, out.joint_positions_rad))
-    sim.close()
-    return np.array(obs.base.position_m[:2])
+    assert np.linalg.norm(difference) < 0.005  # measured 1.8 mm (the split graph's MPC)
 
 
 def test_the_single_node_graph_is_the_in_process_loop_bit_for_bit(dds_env, tmp_path):
     """``--graph single``: the whole controller in one node, so the only difference from
     the in-process loop is the transport, which carries every float64 bit for bit: the two
-    end where proxsuite's ~1e-12 differences between workspaces leave them."""
+    end where proxsuite's ~1e-12 differences between workspaces leave them. (The split
+    graph is not bit-exact: the IS-MPC runs in another process, where proxsuite's optimized
+    step positions differ by ~1e-15 m, and at 3.905 s a contact's end falls on an update,
+    where that flips a decision of the pendulum layer: 2 mm of ZMP reference.)"""
     done = subprocess.run(
         cli("--graph", "single", "--duration", str(DURATION_S), "--stop", str(STOP_S),
             "--vx", str(VX_MPS), "--out", str(tmp_path)),
@@ -196,7 +164,8 @@ def test_the_single_node_graph_is_the_in_process_loop_bit_for_bit(dds_env, tmp_p
     summary = json.loads((tmp_path / "summary.json").read_text())
     assert summary["graph"] == "dds-single"
     assert summary["exit_codes"] == {"walking_controller_node": 0, "sim_bridge_node": 0}
-    difference = np.array(summary["final_base_xy"]) - in_process_started_one_tick_late()
+    spec = SimulationSpec(robot=ROBOT, vx_mps=VX_MPS, duration_s=DURATION_S, stop_s=STOP_S)
+    difference = np.array(summary["final_base_xy"]) - run_simulation(spec).summary["final_base_xy"]
     assert np.linalg.norm(difference) < 1e-6
 
 
@@ -319,7 +288,7 @@ def test_sensor_messages_that_stop_make_the_wbc_hold_its_command_and_say_so(dds_
     assert len(warnings) == 1 and warnings[0].startswith("[wbc_node]"), warnings
     assert "holding the last command" in warnings[0]
     commands = bag_stamps(tmp_path / "bag")[m.JOINT_COMMANDS_TOPIC]
-    repeated = {stamp for stamp in commands if commands.count(stamp) > 1 and stamp != 1}
+    repeated = {stamp for stamp in commands if commands.count(stamp) > 1 and stamp != -1}
     assert len(repeated) == 1  # the held command, re-sent during the outage
     assert commands.count(repeated.pop()) >= 3  # the answer + one re-send per second (3 s)
     summary = json.loads((tmp_path / "bag" / "summary.json").read_text())

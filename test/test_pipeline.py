@@ -139,9 +139,7 @@ def test_a_mistyped_parameter_file_ends_a_stage_with_one_line_naming_the_key(
         ("wbc_node", "pendulum_resend_s:=0.0", "pendulum_resend_s"),
     ],
 )
-def test_a_bad_node_parameter_ends_a_stage_with_one_line_naming_it(
-    name, parameter, key, dds_env
-):
+def test_a_bad_node_parameter_ends_a_stage_with_one_line_naming_it(name, parameter, key, dds_env):
     code, lines = run(node_command(name, ROBOT_FILE, "-p", parameter), dds_env)
     assert code == 1
     assert len(lines) == 1, lines

@@ -40,8 +40,9 @@ is rebuilt differently:
 
 - ``steps_completed`` and the soles: the whole-body QP's touchdown switch is not published.
   A landing is a sole whose measured normal force reaches the QP's touchdown threshold
-  (``touchdown_force_ratio`` m g) after the sole was unloaded (≤ ``LOADED_FORCE_N``): the QP's
-  rule, the unloading standing for its "past the swing apex". The sole is drawn where it is
+  (``touchdown_force_ratio`` m g) after the sole was unloaded (≤ ``LOADED_FORCE_N``) having
+  carried that much before (the soles settling at tick 0 is no step): the QP's rule, the
+  unloading standing for its "past the swing apex". The sole is drawn where it is
   one tick later, as in process.
 - ``commanded_final_xy``: of the ``/cmd_vel`` commands as received (zero before the first).
   Bringup publishes its zero Δt/2 before ``--stop`` (so the planner has it at its update),
@@ -276,15 +277,18 @@ class _Landings:
     def __init__(self, threshold_n: float):
         self.threshold_n = threshold_n
         self.airborne = dict.fromkeys(Foot, False)
+        self.carried = dict.fromkeys(Foot, False)  # loaded once: the start's settling is no step
 
     def update(self, wrenches: dict[Foot, SoleWrench]) -> list[Foot]:
         landed = []
         for foot, wrench in wrenches.items():
             if wrench.normal_force_n <= LOADED_FORCE_N:
-                self.airborne[foot] = True
-            elif self.airborne[foot] and wrench.normal_force_n >= self.threshold_n:
-                self.airborne[foot] = False
-                landed.append(foot)
+                self.airborne[foot] = self.carried[foot]
+            elif wrench.normal_force_n >= self.threshold_n:
+                self.carried[foot] = True
+                if self.airborne[foot]:
+                    self.airborne[foot] = False
+                    landed.append(foot)
         return landed
 
 
