@@ -30,7 +30,7 @@ from closedloop_walking.core.feasibility import (
 )
 from closedloop_walking.core.footsteps import Footstep, FootstepPlan, SolePose
 from closedloop_walking.core.ismpc import IsMpc, MpcState
-from closedloop_walking.core.qp import InfeasibleQpError
+from closedloop_walking.core.qp import ActiveSetQp, InfeasibleQpError
 from closedloop_walking.core.support_polygon import ConvexPolygon, rectangle_corners
 from closedloop_walking.core.zmp_constraints import kinematic_bounds
 from closedloop_walking.core.zmp_dynamics import ZmpModel
@@ -695,6 +695,214 @@ def test_a_plan_beyond_its_duration_bounds_is_repaired():
     result = s.solve(bad, 1.0, region.centre_xy_m)
     assert result.changed and result.feasible
     assert future_violations(s, result.plan, 1.0) == []
+
+
+# ---------------------------------------------------------------------------- solver caches
+# The solver builds what a plan's shape fixes (the variables, (48)/(49) rows, the pieces'
+# dependence on θ and P_f) once per shape, the (29) rows once per shape and yaws, and QP
+# workspaces once per size. Checked against a plain per-step rebuild and a fresh solver, on
+# plans whose shapes differ only by their start, end or first foot too.
+def _under_way_8() -> FootstepPlan:
+    plan = walk(0.2, n=7)
+    return replace(plan, steps=plan.steps[1:], starts_from_stance=False)
+
+
+SHAPES = PLANS | {
+    "open, 8 steps": lambda: replace(walk(0.2), ends_standing=False),
+    "under way, 8 steps": _under_way_8,
+    "sideways right": lambda: walk(0.0, -0.05),  # from the other foot
+    "turning right": lambda: walk(0.1, 0.0, -0.3),
+}
+
+
+def plain_times(plan: FootstepPlan, c: int, double: bool, theta, timing_steps: int):
+    """The free phase ends (Sec. IV-D) and the plan's (t_ds, t_s) [s] with them at ``theta``:
+    the end of the current phase and both ends of the next ``timing_steps`` steps (not the
+    last contact's single support, derived from its t_ds); later times keep their durations
+    after the last free one."""
+    last = len(plan.steps) - 1
+    keys = ([(c, "ds")] if double else []) + [(c, "s")]
+    for i in range(c + 1, min(last, c + timing_steps) + 1):
+        keys += [(i, "ds"), (i, "s")]
+    keys = [key for key in keys if key != (last, "s")]
+    t_ds = [step.t_ds_s for step in plan.steps]
+    t_s = [step.t_s_s for step in plan.steps]
+    times = {"ds": t_ds, "s": t_s}
+    i_a, k_a = keys[-1]
+    delay = theta[-1] - times[k_a][i_a]  # the rigid tail moves with the last free time
+    held = plan.steps[-1].t_s_s - plan.steps[-1].t_ds_s
+    for (i, kind), value in zip(keys, theta, strict=True):
+        times[kind][i] = value
+    for i in range(c + timing_steps + 1, last + 1):
+        t_ds[i] += delay
+        t_s[i] += delay if i != last else 0.0
+    t_s[last] = t_ds[last] + (0.0 if plan.ends_standing else held)
+    return keys, np.array(t_ds), np.array(t_s)
+
+
+def plain_pieces(s: FeasibilitySolver, plan, c: int, double: bool, first, t_ds, t_s, xy):
+    """(start [s], centre [m], half sizes [m]) of every piece of O(t) after t⁰, per step:
+    the first constraint ``first`` (centre, half), the single support on contact c after a
+    current double support, then N_ds + 1 pieces per later step i at
+    (1 − a) t_s^{i−1} + a t_ds^i, centred at (1 − α) p^{i−1} + α p^i, α = a (a/2 on the
+    tail (46)), a = 0, 1/N_ds, ..., 1; contacts after c at ``xy``."""
+    points = [step.xy for step in plan.steps[: c + 1]] + list(xy)
+    pieces = [(None, first[0], first[1])]
+    if double:
+        yaw = plan.steps[c].pose.yaw_rad - first[2]
+        pieces.append((t_ds[c], points[c], inscribed_half_size(s.zmp_half, yaw)))
+    last, n_ds = len(plan.steps) - 1, s.params.n_ds
+    for i in range(c + 1, last + 1):
+        for j in range(n_ds + 1):
+            a = j / n_ds
+            alpha = 0.5 * a if plan.ends_standing and i == last else a
+            start = (1 - a) * t_s[i - 1] + a * t_ds[i]
+            centre = (1 - alpha) * points[i - 1] + alpha * points[i]
+            pieces.append((start, centre, s.square_half))
+    return pieces
+
+
+def plain_bounds(s: FeasibilitySolver, plan, keys, t0: float):
+    """(48) on every duration that ends at a free time: from a past start a box [s] on that
+    time (not before t⁰ + 1 µs), from a free start a pair (a, b, min, max)."""
+    last = len(plan.steps) - 1
+    durations = []  # (start key, end key, phase)
+    for i in range(last + 1):
+        before = (i - 1, "s") if i > 0 else ((-1, "s") if plan.starts_from_stance else None)
+        if before:
+            durations.append((before, (i, "ds"), "double_support"))
+        if i != last:
+            durations.append(((i, "ds"), (i, "s"), "single_support"))
+            if before:
+                durations.append((before, (i, "s"), "step"))
+    box = [[t0 + 1e-6, math.inf] for _ in keys]
+    pairs = []
+    for start, end, phase in durations:
+        if end not in keys:
+            continue
+        lo, hi = s.bounds[phase]
+        if start in keys:
+            pairs.append((keys.index(start), keys.index(end), lo, hi))
+            continue
+        i, kind = start
+        step = plan.steps[i] if i >= 0 else None
+        time = plan.start_s if step is None else (step.t_ds_s if kind == "ds" else step.t_s_s)
+        b = box[keys.index(end)]
+        b[0], b[1] = max(b[0], time + lo), min(b[1], time + hi)
+    for b in box:
+        b[1] = max(b[1], b[0])
+    return box, pairs
+
+
+@pytest.mark.parametrize("name", sorted(SHAPES))
+@pytest.mark.parametrize("timing_steps", [1, 3])
+def test_chain_matches_a_plain_rebuild_of_43_to_49(name, timing_steps):
+    """The pieces' starts, centres and sizes as functions of the free times and positions,
+    the duration boxes and pairs, for a solver that has seen other plan shapes already."""
+    s = solver(timing_steps=timing_steps)
+    plan = SHAPES[name]()
+    rng = np.random.default_rng(3)
+    for t0 in np.arange(0.05, plan.steps[-1].t_ds_s, 0.1):
+        t0 = float(t0)
+        if not plan.starts_from_stance and t0 < plan.steps[0].t_ds_s:
+            continue
+        chain = s._chain(plan, t0)
+        phase, c = chain.located
+        if chain.phase not in ("single", "double"):
+            continue
+        double = phase == "double"
+        theta = np.array([getattr(plan.steps[i], "t_ds_s" if k == "ds" else "t_s_s")
+                          for i, k in chain.var_keys])  # fmt: skip
+        theta += rng.uniform(-0.02, 0.02, len(theta))
+        xy = np.array([step.xy for step in plan.steps[c + 1 :]]).reshape(-1, 2)
+        xy += rng.uniform(-0.03, 0.03, xy.shape)
+        keys, t_ds, t_s = plain_times(plan, c, double, theta, timing_steps)
+        assert list(chain.var_keys) == keys
+        np.testing.assert_allclose(chain.ds_c + chain.ds_a @ theta, t_ds, rtol=0, atol=1e-12)
+        np.testing.assert_allclose(chain.s_c + chain.s_a @ theta, t_s, rtol=0, atol=1e-12)
+        first = (chain.first_centre, chain.first_half, chain.yaw)
+        pieces = plain_pieces(s, plan, c, double, first, t_ds, t_s, xy)
+        starts = chain.node_c + chain.node_a @ theta
+        assert len(starts) == len(pieces) and starts[0] == t0
+        np.testing.assert_allclose(starts[1:], [p[0] for p in pieces[1:]], rtol=0, atol=1e-12)
+        centres = chain.centre_c + chain.centre_w @ xy
+        np.testing.assert_allclose(centres, [p[1] for p in pieces], rtol=0, atol=1e-12)
+        np.testing.assert_array_equal(chain.half, [p[2] for p in pieces])
+        box, pairs = plain_bounds(s, plan, keys, t0)
+        np.testing.assert_array_equal(chain.box, box)
+        a, b, mu_min, mu_max = chain.layout.pair_arrays
+        assert list(zip(a.tolist(), b.tolist(), strict=True)) == [p[:2] for p in pairs]
+        np.testing.assert_allclose(-np.log(mu_min) / s.omega, [p[2] for p in pairs], atol=1e-12)
+        np.testing.assert_allclose(-np.log(mu_max) / s.omega, [p[3] for p in pairs], atol=1e-12)
+
+
+def test_kinematic_rows_follow_the_yaws_of_each_plan():
+    """(29)-(31) rows of the positions QP, built per step, for plans of one shape with other
+    yaws in turn (the rows are kept per shape and yaws)."""
+    s = solver()
+    r = robot().steps
+    for name in ("forward", "turning", "sideways right", "turning right", "forward", "turning"):
+        plan = SHAPES[name]()
+        for t0 in (0.3, 1.0, 1.7, 2.6):
+            chain = s._chain(plan, t0)
+            c = chain.support
+            theta = np.array([getattr(plan.steps[i], "t_ds_s" if k == "ds" else "t_s_s")
+                              for i, k in chain.var_keys])  # fmt: skip
+            xy = np.array([step.xy for step in plan.steps[c + 1 :]])
+            problem = s._problem(chain, plan, np.zeros(2), theta, xy)
+            n = len(chain.free)
+            rows, lower, upper = np.zeros((2 * n, 2 * n)), np.zeros(2 * n), np.zeros(2 * n)
+            for k in range(n):  # R(ψ^{i−1})ᵀ (p^i − p^{i−1}), contact i = c + 1 + k
+                prev = plan.steps[c + k]
+                cos, sin = math.cos(prev.pose.yaw_rad), math.sin(prev.pose.yaw_rad)
+                axes = np.array([[cos, sin], [-sin, cos]])
+                rows[2 * k : 2 * k + 2, 2 * k : 2 * k + 2] = axes
+                lo, hi = kinematic_bounds(prev.foot, r.box_x_m, r.box_y_m, r.lateral_offset_m)
+                if k:
+                    rows[2 * k : 2 * k + 2, 2 * k - 2 : 2 * k] = -axes
+                else:  # p^{i−1} is on the ground
+                    lo, hi = lo + axes @ prev.xy, hi + axes @ prev.xy
+                lower[2 * k : 2 * k + 2], upper[2 * k : 2 * k + 2] = lo, hi
+            np.testing.assert_allclose(problem.kin_rows, rows, rtol=0, atol=1e-15)
+            np.testing.assert_allclose(problem.kin_lower, lower, rtol=0, atol=1e-15)
+            np.testing.assert_allclose(problem.kin_upper, upper, rtol=0, atol=1e-15)
+
+
+def test_a_solver_that_has_solved_other_plans_gives_the_bits_of_a_new_one():
+    """Shapes, (29) rows and QP workspaces reused across plans leave nothing behind: every
+    output is bit for bit that of a solver built for that one call."""
+    warm = solver()
+    r = robot()
+    other_shapes = [(name, t0, (1, 0), 0.04) for name in SHAPES for t0 in (1.0, 2.2)]
+    for case in CASES + other_shapes + CASES[::-2]:
+        name, t0, direction, distance = case
+        plan = SHAPES[name]()
+        dcm = pushed(warm, plan, t0, direction, distance)
+        a = warm.solve(plan, t0, dcm)
+        b = FeasibilitySolver(r.omega_per_s, r.feet, r.steps).solve(plan, t0, dcm)
+        assert a.changed == b.changed and a.step_fractions == b.step_fractions
+        assert a.costs == b.costs
+        for sa, sb in zip(a.plan.steps, b.plan.steps, strict=True):
+            assert (sa.pose, sa.t_ds_s, sa.t_s_s) == (sb.pose, sb.t_ds_s, sb.t_s_s)
+        for ra, rb in ((a.region_before, b.region_before), (a.region_after, b.region_after)):
+            np.testing.assert_array_equal(ra.offsets_m, rb.offsets_m)
+            np.testing.assert_array_equal(ra.vertices_xy_m, rb.vertices_xy_m)
+            np.testing.assert_array_equal(ra.zmp_start_s, rb.zmp_start_s)
+
+
+def test_a_failed_workspace_qp_carries_a_copy_of_its_arrays():
+    """The solver's QPs run on preallocated arrays (ActiveSetQp.solve_rows): a failure keeps
+    the problem as it was, though the workspace is rewritten by the next QP."""
+    h, g = np.eye(2), np.zeros(2)
+    rows = np.array([[1.0, 0.0], [1.0, 0.0]])
+    lower, upper = np.array([1.0, -1e20]), np.array([1e20, 0.0])  # x >= 1 and x <= 0
+    sense = np.zeros(2, dtype=np.int32)
+    with pytest.raises(InfeasibleQpError, match="DAQP exit flag") as failure:
+        ActiveSetQp().solve_rows(h, g, rows, lower, upper, sense, "an infeasible QP")
+    lower[0] = -1.0  # the caller's next QP
+    np.testing.assert_array_equal(failure.value.problem.l, [1.0, -1e20])
+    np.testing.assert_array_equal(failure.value.problem.C, rows)
+    assert failure.value.residual > 0.0
 
 
 # ---------------------------------------------------------------------------- benchmark

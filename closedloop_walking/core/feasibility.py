@@ -60,7 +60,7 @@ import numpy as np
 
 from closedloop_walking.core.errors import InvalidInputError, require_finite
 from closedloop_walking.core.footsteps import Foot, Footstep, FootstepPlan, SolePose, mean_angle
-from closedloop_walking.core.qp import ActiveSetQp, InfeasibleQpError, QpProblem
+from closedloop_walking.core.qp import ActiveSetQp, InfeasibleQpError
 from closedloop_walking.core.zmp_constraints import kinematic_bounds
 from closedloop_walking.core.zmp_dynamics import ZmpModel
 
@@ -77,6 +77,7 @@ _ACTIVE_TOL = 1e-6  # a bound counts as active within this [m] or [s]
 # timings QP Hessian, which proxsuite then never solved, warm or cold)
 _STEP_WEIGHT_MIN_T_S = 0.1
 _PHASES = ("double_support", "single_support", "step")
+_TWICE = np.array([0, 1, 0, 1])  # (x, y) -> (x, y, x, y)
 
 
 class FeasibilityError(InvalidInputError):
@@ -199,9 +200,16 @@ def _axes(yaw_rad: float) -> np.ndarray:
     return np.array([[c, s], [-s, c]])
 
 
+def _shifted(values: np.ndarray, first: float) -> np.ndarray:
+    """``values`` one place later, ``first`` in front: (first, v_0, ..., v_{n−2})."""
+    out = np.empty_like(values)
+    out[:1], out[1:] = first, values[:-1]
+    return out
+
+
 def _offsets(normals: np.ndarray, half_m: np.ndarray, centre_xy_m: np.ndarray) -> np.ndarray:
     """O = ½(dx, dy, dx, dy) + N̄ c of (45) for half sizes ``half_m`` (..., 2)."""
-    return np.concatenate([half_m, half_m], axis=-1) + centre_xy_m @ normals.T
+    return half_m.take(_TWICE, axis=-1) + centre_xy_m @ normals.T
 
 
 # ---------------------------------------------------------------------------- region
@@ -213,21 +221,48 @@ class FeasibilityRegion:
     the region is the rectangle of ``half_size_m`` around ``centre_xy_m`` in that frame, with
     ``vertices_xy_m`` (4, 2) counter-clockwise. ``first_*``: the first ZMP constraint (the
     red rectangle of Fig. 7). ``zmp_*``: every piece of O(t): start time [s], centre [m],
-    half sizes [m] in the N̄ frame.
+    half sizes [m] in the N̄ frame. The centre, the vertices and the start times are found
+    on first access (the control loop reads the offsets only); ``piece_mu`` is μ_k of the
+    pieces (rescaled, :func:`mu_from_timings`) and ``omega_per_s`` ω.
     """
 
     t_s: float
     yaw_rad: float
     normals: np.ndarray
     offsets_m: np.ndarray
-    centre_xy_m: np.ndarray
     half_size_m: np.ndarray
-    vertices_xy_m: np.ndarray
     first_centre_xy_m: np.ndarray
     first_half_size_m: np.ndarray
-    zmp_start_s: np.ndarray
     zmp_centres_xy_m: np.ndarray
     zmp_half_sizes_m: np.ndarray
+    piece_mu: np.ndarray = field(repr=False)
+    omega_per_s: float = field(repr=False)
+
+    @cached_property
+    def _local_bounds(self) -> tuple[float, float, float, float]:
+        """x_hi, y_lo, x_lo, y_hi [m] in the N̄ frame (rows (x+, y−, x−, y+) of (26))."""
+        offsets = self.offsets_m
+        return offsets[0], -offsets[1], -offsets[2], offsets[3]
+
+    @property
+    def _axes(self) -> np.ndarray:
+        return _axes(self.yaw_rad)
+
+    @cached_property
+    def centre_xy_m(self) -> np.ndarray:
+        x_hi, y_lo, x_lo, y_hi = self._local_bounds
+        return self._axes.T @ np.array([0.5 * (x_hi + x_lo), 0.5 * (y_hi + y_lo)])
+
+    @cached_property
+    def vertices_xy_m(self) -> np.ndarray:
+        x_hi, y_lo, x_lo, y_hi = self._local_bounds
+        local = np.array([[x_hi, y_lo], [x_hi, y_hi], [x_lo, y_hi], [x_lo, y_lo]])
+        return local @ self._axes
+
+    @cached_property
+    def zmp_start_s(self) -> np.ndarray:
+        """(47) of μ_k: t⁰ − ln(μ_k) / ω [s] (μ floored at 1e-300: a piece past ~200 s)."""
+        return self.t_s - np.log(np.maximum(self.piece_mu, 1e-300)) / self.omega_per_s
 
     def violation_m(self, point_xy_m: np.ndarray) -> np.ndarray:
         """N̄ p − O_u per row [m]: positive where the point is outside."""
@@ -236,7 +271,7 @@ class FeasibilityRegion:
     def contains(self, point_xy_m: np.ndarray, margin_m: float = 0.0) -> bool:
         """Whether the point is inside, ``margin_m`` away from every edge (negative: outside
         by at most that much)."""
-        return bool(np.all(self.violation_m(point_xy_m) <= -margin_m))
+        return bool((self.violation_m(point_xy_m) <= -margin_m).all())
 
 
 # ---------------------------------------------------------------------------- solver output
@@ -290,16 +325,18 @@ class FeasibilityResult:
 
 @dataclass
 class _Workspace:
-    """One QP size: its solver and matrices (constant blocks filled once)."""
+    """One QP size: its solver and matrices (constant blocks filled once), in DAQP's form
+    (``lower <= c x <= upper``, ``sense`` 0: inequalities), passed to it without copies;
+    ``h_diag`` is a view of the diagonal of ``h``."""
 
     qp: ActiveSetQp
     h: np.ndarray
     g: np.ndarray
-    a: np.ndarray
-    b: np.ndarray
     c: np.ndarray
     lower: np.ndarray
     upper: np.ndarray
+    sense: np.ndarray
+    h_diag: np.ndarray
 
 
 @dataclass
@@ -310,18 +347,49 @@ class _Problem:
     target: np.ndarray  # N̄ p_u (4,)
     m_hat: np.ndarray  # reference μ of the free times (V,)
     xy_hat: np.ndarray  # reference positions (n, 2) [m]
+    steps_hat: _Steps  # the reference positions as the start of the BCD
     td_r: np.ndarray  # μ of the touchdown of each free contact = td_r @ μ (n, V)
     f_hat: np.ndarray  # reference max(1 − μ^{i,0}/μ^{i−1,0}, f_min) of (52) (n,)
     f_min: float  # 1 − e^{−ω T_min}, T_min = _STEP_WEIGHT_MIN_T_S: the floor of f and f̂
     m_box: np.ndarray  # (V, 2) bounds on μ from the boxes on the times
     kin_rows: np.ndarray  # (29) rows on the positions (2n, 2n)
-    kin_bounds: np.ndarray  # (2n, 2) [m]
+    kin_lower: np.ndarray  # (2n,) [m]
+    kin_upper: np.ndarray  # (2n,) [m]
     # timings QP blocks fixed by the reference (μ̂ scales ν = μ / μ̂), built once per solve
-    nu_box: np.ndarray = field(default_factory=lambda: np.zeros((2, 0)))  # (2, V)
-    pair_rows: np.ndarray = field(default_factory=lambda: np.zeros((0, 0)))  # (49) (2 pairs, V)
-    time_h: np.ndarray = field(default_factory=lambda: np.zeros((0, 0)))  # (V, V)
-    time_g: np.ndarray = field(default_factory=lambda: np.zeros(0))  # (V,)
-    td_before: np.ndarray = field(default_factory=lambda: np.zeros((0, 0)))  # td_r shifted (n, V)
+    nu_box: np.ndarray  # (2, V)
+    pair_rows: np.ndarray  # (49) (2 pairs, V)
+    time_h: np.ndarray  # (V,): the diagonal Hessian of the μ terms of (51) in ν
+    time_g: np.ndarray  # (V,)
+    td_before: np.ndarray  # td_r shifted (n, V)
+    step_k: np.ndarray  # K_s / f̂² (n,)
+
+
+@dataclass(eq=False, slots=True)
+class _Iterate:
+    """The free phase ends θ [s] of one BCD iterate and what (44), (51) and (52) need of
+    them, computed once for the QPs, the line searches and the region that use them: μ of
+    the free ends ``m``, of the piece starts ``mu`` and Δμ_k ``dmu``, the step weights
+    K_s^i (1 − μ^{i,0}/μ^{i−1,0})², the timing terms of (51), and Σ_k Δμ_k of the pieces'
+    half sizes, centre constants and centre weights (O_u of (44) is affine in P_f)."""
+
+    theta: np.ndarray
+    m: np.ndarray
+    mu: np.ndarray
+    dmu: np.ndarray
+    weights: np.ndarray
+    time_cost: float
+    half: np.ndarray
+    centre_c: np.ndarray
+    centre_w: np.ndarray
+
+
+@dataclass(eq=False, slots=True)
+class _Steps:
+    """The step positions P_f (n, 2) [m] of one BCD iterate and ‖p_f^i − p̂_f^i‖² (n,) [m²]
+    of (51), which the timings QP and its line search read for every candidate."""
+
+    xy: np.ndarray
+    squares: np.ndarray
 
 
 def steps_for_lagged_zmp(steps, zmp_model: ZmpModel):
@@ -341,8 +409,9 @@ class FeasibilitySolver:
     ``omega_per_s`` ω of (1). ``feet`` (:class:`~closedloop_walking.core.config.FeetConfig`)
     gives the ZMP rectangle dx × dy, the sole and s_y. ``steps``
     (:class:`~closedloop_walking.core.config.StepConfig`) gives the kinematic box (29)-(31)
-    and the duration bounds (48). QP workspaces, with their constant blocks, are built once
-    per problem size.
+    and the duration bounds (48). What a plan's shape fixes (:class:`_Layout`) is built
+    once per shape, and the QP workspaces, with their constant blocks, once per problem
+    size.
     """
 
     def __init__(self, omega_per_s: float, feet, steps, params: FeasibilityParams | None = None):
@@ -357,8 +426,12 @@ class FeasibilitySolver:
         self.box = (float(steps.box_x_m), float(steps.box_y_m), float(steps.lateral_offset_m))
         self.bounds = _duration_bounds(steps)
         self._kinematic = {foot: kinematic_bounds(foot, *self.box) for foot in Foot}
+        # 1 − e^{−ω T_min}, the floor of the step term of (52)
+        self._f_min = -math.expm1(-self.omega * _STEP_WEIGHT_MIN_T_S)
         self._workspaces: dict = {}
-        self._cost_cache: tuple | None = None  # (θ, problem, parts of (51) fixed by θ)
+        self._layouts: dict = {}
+        self._pairs: dict = {}
+        self._kinematic_memo: dict = {}  # layout -> (yaws, rows, bounds) of its last plan
 
     # ------------------------------------------------------------------ region
     def region(self, plan: FootstepPlan, t_s: float) -> FeasibilityRegion:
@@ -366,10 +439,19 @@ class FeasibilitySolver:
         t0 = float(require_finite("time", t_s))
         self._check_plan(plan)
         chain = self._chain(plan, t0)
-        return self._region(chain, _theta(chain, plan), _free_xy(chain, plan))
+        theta = _theta(chain, plan)
+        return self._region(chain, *self._dmu(chain, theta), _free_xy(chain, plan))
 
     def _chain(self, plan: FootstepPlan, t0: float) -> _Chain:
         return _build_chain(plan, t0, self)
+
+    def _layout(self, shape: tuple) -> _Layout:
+        """The :class:`_Layout` of a plan shape, built on first use."""
+        layout = self._layouts.get(shape)
+        if layout is None:
+            layout = _layout(shape, self.params, self.bounds, self.omega, self.square_half)
+            self._layouts[shape] = layout
+        return layout
 
     def _dmu(self, chain: _Chain, theta: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """μ_k of every piece start (rescaled, μ_0 = 1) and Δμ_k = μ_k − μ_{k+1}."""
@@ -379,33 +461,23 @@ class FeasibilitySolver:
         dmu[:-1] -= mu[1:]  # μ_k − μ_{k+1}, μ_P = 0
         return mu, dmu
 
-    def _offsets(self, chain: _Chain, theta: np.ndarray, xy: np.ndarray) -> np.ndarray:
-        """O_u = Σ_k O_k Δμ_k of (44) (rescaled) [m]."""
-        _, dmu = self._dmu(chain, theta)
-        centre = dmu @ chain.centre_c + (dmu @ chain.centre_w) @ xy
-        return _offsets(chain.normals, dmu @ chain.half, centre)
-
-    def _region(self, chain: _Chain, theta: np.ndarray, xy: np.ndarray) -> FeasibilityRegion:
-        mu, dmu = self._dmu(chain, theta)
+    def _region(self, chain: _Chain, mu, dmu, xy: np.ndarray) -> FeasibilityRegion:
+        """The region (44) for the piece starts ``mu`` (and their Δμ ``dmu``) of :meth:`_dmu`
+        and the free positions ``xy`` [m]."""
         centres = chain.centre_c + chain.centre_w @ xy
         half = dmu @ chain.half
-        offsets = _offsets(chain.normals, half, dmu @ centres)
-        axes = _axes(chain.yaw)
-        x_hi, y_lo, x_lo, y_hi = offsets[0], -offsets[1], -offsets[2], offsets[3]
-        local = np.array([[x_hi, y_lo], [x_hi, y_hi], [x_lo, y_hi], [x_lo, y_lo]])
         return FeasibilityRegion(
             t_s=chain.t0,
             yaw_rad=chain.yaw,
             normals=chain.normals,
-            offsets_m=offsets,
-            centre_xy_m=axes.T @ np.array([0.5 * (x_hi + x_lo), 0.5 * (y_hi + y_lo)]),
+            offsets_m=_offsets(chain.normals, half, dmu @ centres),
             half_size_m=half,
-            vertices_xy_m=local @ axes,
             first_centre_xy_m=chain.first_centre,
             first_half_size_m=chain.first_half,
-            zmp_start_s=chain.t0 - np.log(np.maximum(mu, 1e-300)) / self.omega,
             zmp_centres_xy_m=centres,
             zmp_half_sizes_m=chain.half,
+            piece_mu=mu,
+            omega_per_s=self.omega,
         )
 
     # ------------------------------------------------------------------ solver
@@ -417,7 +489,8 @@ class FeasibilitySolver:
         Sec. IV-E), crossing or overlapping soles, and
         :class:`~closedloop_walking.core.errors.InvalidInputError` on a non-finite input.
         """
-        t0 = float(require_finite("time", t_s))
+        finite_float = isinstance(t_s, float) and math.isfinite(t_s)
+        t0 = float(t_s) if finite_float else float(require_finite("time", t_s))
         dcm = require_finite("DCM", dcm_xy_m).reshape(2)
         if plan.is_standing_plan:
             raise FeasibilityError(
@@ -427,8 +500,9 @@ class FeasibilitySolver:
         self._check_plan(plan)
         chain = self._chain(plan, t0)
         theta_hat, xy_hat = _theta(chain, plan), _free_xy(chain, plan)
-        before = self._region(chain, theta_hat, xy_hat)
-        repaired = self._repair(plan, t0)
+        mu_hat = self._dmu(chain, theta_hat)
+        before = self._region(chain, *mu_hat, xy_hat)
+        repaired = self._repair(plan, t0, chain.located)
         feasible = (
             before.contains(dcm, -_TOL_M)
             and repaired is plan
@@ -439,27 +513,37 @@ class FeasibilitySolver:
         if repaired is not plan:
             chain = self._chain(repaired, t0)
         problem = self._problem(chain, repaired, dcm, theta_hat, xy_hat)
-        theta, xy = _theta(chain, repaired), xy_hat.copy()
+        if repaired is plan:  # the start is the reference, whose μ the region used
+            point = self._iterate(problem, theta_hat, mu_hat)
+        else:
+            point = self._iterate(problem, _theta(chain, repaired))
+        positions = problem.steps_hat
         costs, fractions, cost = [], [], None
         failed = []
         for stage, block in enumerate(("positions", "timings", "positions", "timings")):
             try:
-                if block == "positions":
-                    candidate = self._positions_qp(problem, theta, stage) if chain.free else xy
+                if block == "timings":
+                    candidate = self._timings_qp(problem, point, positions, stage)
+                elif chain.free:
+                    candidate = self._positions_qp(problem, point, stage)
                 else:
-                    candidate = self._timings_qp(problem, theta, xy, stage)
+                    candidate = positions.xy
             except InfeasibleQpError:  # numerically failed twice: keep the current point
                 failed.append(stage)
-                candidate = xy if block == "positions" else theta
-            (theta, xy), cost, fraction = self._accept(problem, block, (theta, xy), candidate, cost)
+                candidate = positions.xy if block == "positions" else point.theta
+            step = self._accept(problem, block, (point, positions), candidate, cost)
+            (point, positions), cost, fraction = step
             costs.append(cost)
             fractions.append(0.0 if stage in failed else fraction)
-        new_plan = self._plan(chain, repaired, theta, xy)
-        after = self._region(chain, theta, xy)  # = region(new_plan, t0): same phase at t⁰
-        clamped = self._repair(new_plan, t0)  # the QPs meet (48) only to their tolerance
+        xy = positions.xy
+        new_plan, times = self._plan(chain, repaired, point.theta, xy)
+        # = region(new_plan, t0): same phase at t⁰
+        after = self._region(chain, point.mu, point.dmu, xy)
+        clamped = self._repair(new_plan, t0, phase_times=times)  # QPs meet (48) to a tolerance
         if clamped is not new_plan:  # report the region and cost of the plan returned
             new_plan, after = clamped, self.region(clamped, t0)
-            costs[-1] = self._cost(problem, _theta(chain, clamped), xy)
+            clamped_point = self._iterate(problem, _theta(chain, clamped))
+            costs[-1] = self._cost(problem, clamped_point, self._steps(problem, xy))
         if failed and not self._kinematics_hold(chain, new_plan):
             new_plan, after = plan, before  # the first QP failed on a plan that breaks (29)
         result = (tuple(costs), tuple(fractions), tuple(failed))
@@ -469,116 +553,144 @@ class FeasibilitySolver:
         """Keep the largest part (1, ½, ¼, ⅛ or none) of a block update that does not
         increase the exact cost; the first update (from a reference that may break (29))
         is always kept. Both blocks' constraints are linear in P_f and in μ: every part is
-        feasible. Returns the new point, its cost and the part kept."""
-        theta0, xy0 = current
-        m0 = self._mu(problem.chain, theta0)
-        m1 = self._mu(problem.chain, candidate) if block == "timings" else m0
+        feasible. ``current`` is (:class:`_Iterate`, :class:`_Steps`); returns the new one,
+        its cost and the part kept."""
+        point0, xy0 = current
+        if block == "timings":
+            m0, m1 = point0.m, self._mu(problem.chain, candidate)
         for fraction in (1.0, 0.5, 0.25, 0.125):
-            theta, xy = theta0, xy0
+            point, xy = point0, xy0
             if block == "timings":
-                theta = timings_from_mu(m0 + fraction * (m1 - m0), self.omega, problem.chain.t0)
+                theta = problem.chain.t0 - np.log(m0 + fraction * (m1 - m0)) / self.omega  # (47)
+                point = self._iterate(problem, theta)
             else:
-                xy = xy0 + fraction * (candidate - xy0)
-            new_cost = self._cost(problem, theta, xy)
+                xy = self._steps(problem, xy0.xy + fraction * (candidate - xy0.xy))
+            new_cost = self._cost(problem, point, xy)
             if cost is None or new_cost <= cost + 1e-12 * max(1.0, abs(cost)):
-                return (theta, xy), new_cost, fraction
-        return (theta0, xy0), cost, 0.0
+                return (point, xy), new_cost, fraction
+        return (point0, xy0), cost, 0.0
 
     def _mu(self, chain: _Chain, theta: np.ndarray) -> np.ndarray:
-        return mu_from_timings(theta, self.omega, chain.t0)
+        """:func:`mu_from_timings` of the free phase ends θ [s]."""
+        return np.exp(-self.omega * (theta - chain.t0))
 
     def _problem(self, chain, plan, dcm, theta_hat, xy_hat) -> _Problem:
         """Reference μ̂ (50), the touchdown μ's and K_s^i of (52), bounds, (29) rows."""
-        n, t0 = len(chain.free), chain.t0
-        touchdown = np.array(chain.free, dtype=int) - 1  # contact i lands at t_s^{i−1}
-        const, coef = chain.s_c[touchdown], chain.s_a[touchdown]  # a unit coefficient each
+        layout, t0 = chain.layout, chain.t0
+        n = len(layout.free)
+        const, coef = chain.s_c[layout.touchdown], layout.td_coef  # a unit coefficient each
         td_r = coef * np.exp(-self.omega * const)[:, None]  # const: offset of the rigid tail
         td_hat = np.exp(-self.omega * (const + coef @ theta_hat - t0))
-        f_min = -math.expm1(-self.omega * _STEP_WEIGHT_MIN_T_S)
-        f_hat = np.maximum(1.0 - td_hat / np.concatenate([[1.0], td_hat[:-1]]), f_min)
+        f_min = self._f_min
+        f_hat = np.maximum(1.0 - td_hat / _shifted(td_hat, 1.0), f_min)
         box = np.array(chain.box, dtype=float).reshape(-1, 2)
         m_box = np.exp(-self.omega * (box[:, ::-1] - t0))
         # (29)-(31): R(ψ^{i−1})ᵀ (p^i − p^{i−1}) in [lo, hi], p^{i−1} fixed for the first one
-        previous = [plan.steps[i] for i in touchdown]
-        c = np.cos([s.pose.yaw_rad for s in previous])
-        si = np.sin([s.pose.yaw_rad for s in previous])
-        axes = np.stack([np.stack([c, si], 1), np.stack([-si, c], 1)], 1)  # (n, 2, 2)
-        blocks = np.zeros((n, 2, n, 2))
-        index = np.arange(n)
-        blocks[index, :, index, :] = axes
-        blocks[index[1:], :, index[:-1], :] = -axes[1:]
-        lo = np.array([self._kinematic[s.foot][0] for s in previous]).reshape(n, 2)
-        hi = np.array([self._kinematic[s.foot][1] for s in previous]).reshape(n, 2)
+        first = plan.steps[layout.support]  # the first free contact's previous one
+        kin_rows, lo, hi, axes = self._kinematic_rows(layout, plan, first.foot)
         if n:
-            shift = axes[0] @ previous[0].xy
+            shift = axes @ first.xy
             lo[0], hi[0] = lo[0] + shift, hi[0] + shift
-        scale, v = self._mu(chain, theta_hat), chain.n_vars
-        a, b, mu_min, mu_max = chain.pair_arrays
-        rows = 2 * np.arange(len(a))
+        scale = self._mu(chain, theta_hat)
+        a, b, mu_min, mu_max = layout.pair_arrays
         ratio = scale[a] / scale[b]
-        pair_rows = np.zeros((2 * len(a), v))
-        pair_rows[rows, b] = pair_rows[rows + 1, b] = 1.0
+        pair_rows = layout.pair_rows.copy()  # the unit entries of μ_b
+        rows = layout.pair_row_index
         pair_rows[rows, a], pair_rows[rows + 1, a] = -mu_min * ratio, -mu_max * ratio
         w_t, eps = self.params.timing_weight, self.params.timing_relative_weight
+        squares = scale**2 + eps
+        td_before = np.zeros_like(td_r)
+        td_before[1:] = td_r[:-1]
         return _Problem(
             chain=chain, target=chain.normals @ dcm, m_hat=scale,
-            xy_hat=xy_hat, td_r=td_r, f_hat=f_hat, f_min=f_min, m_box=m_box,
-            kin_rows=blocks.reshape(2 * n, 2 * n),
-            kin_bounds=np.stack([lo.ravel(), hi.ravel()], axis=1),
+            xy_hat=xy_hat, steps_hat=_Steps(xy_hat.copy(), np.zeros(n)),
+            td_r=td_r, f_hat=f_hat, f_min=f_min, m_box=m_box,
+            kin_rows=kin_rows, kin_lower=lo.ravel(), kin_upper=hi.ravel(),
             nu_box=(m_box / scale[:, None]).T, pair_rows=pair_rows,
-            time_h=np.diag(2.0 * w_t * (scale**2 + eps)), time_g=-2.0 * w_t * (scale**2 + eps),
-            td_before=np.vstack([np.zeros(v), td_r[:-1]]),
+            time_h=2.0 * w_t * squares, time_g=-2.0 * w_t * squares, td_before=td_before,
+            step_k=self.params.step_weight_per_m2 / f_hat**2,
         )  # fmt: skip
 
-    def _cost(self, problem: _Problem, theta: np.ndarray, xy: np.ndarray) -> float:
-        """(51) at (P_f, θ), rescaled, with the smallest slack that satisfies (44)."""
+    def _kinematic_rows(self, layout: _Layout, plan: FootstepPlan, first_foot: Foot):
+        """(29)-(31) on the free contacts: the rows (blocks R(ψ^{i−1})ᵀ on p^i, −R(ψ^{i−1})ᵀ
+        on p^{i−1}), copies of the bounds [m] (n, 2) before the first contact's is moved by
+        R(ψ^{i−1})ᵀ p^{i−1} (p^{i−1} on the ground), and that R(ψ^{i−1})ᵀ. They depend on the
+        yaws and feet only: the last ones of each layout are kept (one walking phase)."""
+        yaw = plan.points_yaw()[2 + layout.touchdown]
+        key = (first_foot, tuple(yaw.tolist()))
+        kept = self._kinematic_memo.get(layout)
+        if kept is None or kept[0] != key:
+            n = len(layout.free)
+            c, si = np.cos(yaw), np.sin(yaw)
+            kin_rows = np.zeros((2 * n, 2 * n))
+            kin_rows[layout.kin_index] = np.concatenate(
+                [c, si, -si, c, -c[1:], -si[1:], si[1:], -c[1:]]
+            )  # blocks R(ψ^{i−1})ᵀ on p^i, −R(ψ^{i−1})ᵀ on p^{i−1}
+            after_right = layout.odd != (first_foot is Foot.RIGHT)  # the feet alternate
+            left, right = self._kinematic[Foot.LEFT], self._kinematic[Foot.RIGHT]
+            lo = np.where(after_right[:, None], right[0], left[0])
+            hi = np.where(after_right[:, None], right[1], left[1])
+            axes = np.array([[c[0], si[0]], [-si[0], c[0]]]) if n else np.eye(2)
+            kept = self._kinematic_memo[layout] = (key, kin_rows, lo, hi, axes)
+        _, kin_rows, lo, hi, axes = kept
+        return kin_rows, lo.copy(), hi.copy(), axes
+
+    def _iterate(self, problem: _Problem, theta: np.ndarray, piece_mu=None) -> _Iterate:
+        """θ and what the QPs, (51) and the region need of it (:class:`_Iterate`);
+        ``piece_mu``: :meth:`_dmu` of θ, if known."""
         p, chain = self.params, problem.chain
-        cached = self._cost_cache
-        if cached is not None and cached[0] is theta and cached[1] is problem:
-            time_cost, weights, half, centre_c, centre_w = cached[2:]
-        else:  # the positions line search keeps θ: its parts are computed once
-            m = self._mu(chain, theta)
-            relative = p.timing_relative_weight * (m / problem.m_hat - 1.0) ** 2
-            time_cost = p.timing_weight * float(((m - problem.m_hat) ** 2 + relative).sum())
-            weights = self._step_weights(problem, m)
-            _, dmu = self._dmu(chain, theta)
-            half, centre_c, centre_w = dmu @ chain.half, dmu @ chain.centre_c, dmu @ chain.centre_w
-            self._cost_cache = (theta, problem, time_cost, weights, half, centre_c, centre_w)
-        cost = time_cost + float(weights @ ((xy - problem.xy_hat) ** 2).sum(axis=1))
-        offsets = _offsets(chain.normals, half, centre_c + centre_w @ xy)  # O_u of (44)
-        slack = np.maximum(problem.target - offsets, 0.0)
+        m = self._mu(chain, theta)
+        relative = p.timing_relative_weight * (m / problem.m_hat - 1.0) ** 2
+        time_cost = p.timing_weight * float(((m - problem.m_hat) ** 2 + relative).sum())
+        mu, dmu = piece_mu or self._dmu(chain, theta)
+        scale = self._step_scale(problem, m)
+        return _Iterate(
+            theta, m, mu, dmu, self.params.step_weight_per_m2 * (scale / problem.f_hat) ** 2,
+            time_cost, dmu @ chain.half, dmu @ chain.centre_c, dmu @ chain.centre_w,
+        )  # fmt: skip
+
+    @staticmethod
+    def _steps(problem: _Problem, xy: np.ndarray) -> _Steps:
+        return _Steps(xy, ((xy - problem.xy_hat) ** 2).sum(axis=1))
+
+    def _cost(self, problem: _Problem, point: _Iterate, steps: _Steps) -> float:
+        """(51) at (P_f, θ), rescaled, with the smallest slack that satisfies (44)."""
+        p = self.params
+        cost = point.time_cost + float(point.weights @ steps.squares)
+        centre = point.centre_c + point.centre_w @ steps.xy
+        offsets = _offsets(problem.chain.normals, point.half, centre)
+        slack = np.maximum(problem.target - offsets, 0.0)  # O_u of (44) above
         return (
             cost
             + p.slack_weight_per_m2 * float(slack @ slack)
             + p.slack_linear_weight_per_m * float(slack.sum())
         )
 
-    def _step_weights(self, problem: _Problem, m: np.ndarray) -> np.ndarray:
-        """K_s^i (1 − μ^{i,0}/μ^{i−1,0})² of (51)-(52), K_s^i = K_s / (1 − μ̂^{i,0}/μ̂^{i−1,0})².
+    @staticmethod
+    def _step_scale(problem: _Problem, m: np.ndarray) -> np.ndarray:
+        """max(1 − μ^{i,0}/μ^{i−1,0}, f_min) for every free contact, for μ ``m`` of the free
+        phase ends: a step landing within T_min of the previous touchdown (or of t⁰) weighs
+        as one landing T_min after it. The step term of (51)-(52) is K_s^i this²,
+        K_s^i = K_s / (1 − μ̂^{i,0}/μ̂^{i−1,0})².
 
         1 − μ^{i,0}/μ^{i−1,0} = 1 − e^{−ω T_i}, T_i the time from the previous touchdown (t⁰
         for the first step): the paper's (μ^{i,0} − μ^{i−1,0})² is this times (μ^{i−1,0})²,
         which also shrinks when a step only comes later; with it the BCD buys cheap step
         moves with later and longer steps. This one only rewards shorter steps.
         """
-        return self.params.step_weight_per_m2 * (self._step_scale(problem, m) / problem.f_hat) ** 2
-
-    @staticmethod
-    def _step_scale(problem: _Problem, m: np.ndarray) -> np.ndarray:
-        """max(1 − μ^{i,0}/μ^{i−1,0}, f_min) for every free contact: a step landing within
-        T_min of the previous touchdown (or of t⁰) weighs as one landing T_min after it."""
-        td = problem.td_r @ m
-        return np.maximum(1.0 - td / np.concatenate([[1.0], td[:-1]]), problem.f_min)
+        td = problem.td_r @ m  # over the previous touchdown's μ, 1 (t⁰) for the first step
+        return np.maximum(1.0 - td / _shifted(td, 1.0), problem.f_min)
 
     def _workspace(self, key, n_var: int, n_in: int, init=None) -> _Workspace:
         """Solver and matrices of one QP of the BCD (its stage 0-3 and size), constant blocks
         filled once."""
-        if key not in self._workspaces:
+        ws = self._workspaces.get(key)
+        if ws is None:
+            h = np.zeros((n_var, n_var))
             ws = _Workspace(
-                qp=ActiveSetQp(), h=np.zeros((n_var, n_var)),
-                g=np.zeros(n_var),
-                a=np.zeros((0, n_var)), b=np.zeros(0), c=np.zeros((n_in, n_var)),
+                qp=ActiveSetQp(), h=h, g=np.zeros(n_var), c=np.zeros((n_in, n_var)),
                 lower=np.full(n_in, -_INF), upper=np.full(n_in, _INF),
+                sense=np.zeros(n_in, dtype=np.int32), h_diag=h.reshape(-1)[:: n_var + 1],
             )  # fmt: skip
             ws.h[-4:, -4:] = 2.0 * self.params.slack_weight_per_m2 * np.eye(4)  # w_s ‖s‖²
             ws.g[-4:] = self.params.slack_linear_weight_per_m  # + w_1 Σ s
@@ -587,15 +699,15 @@ class FeasibilitySolver:
             if init is not None:
                 init(ws)
             self._workspaces[key] = ws
-        return self._workspaces[key]
+        return ws
 
     def _solve(self, ws: _Workspace, name: str) -> np.ndarray:
         """The exact optimum of one QP (a dual active-set method: the QPs mix slack weights
         of 1e6 with timing weights of 1e-4, which proxsuite's proximal iterations took up to
-        thousands of iterations to resolve, warm or cold)."""
-        return ws.qp.solve(QpProblem(ws.h, ws.g, ws.a, ws.b, ws.c, ws.lower, ws.upper), name)
+        thousands of iterations to resolve, warm or cold), on the workspace's arrays."""
+        return ws.qp.solve_rows(ws.h, ws.g, ws.c, ws.lower, ws.upper, ws.sense, name)
 
-    def _positions_qp(self, problem: _Problem, theta: np.ndarray, stage: int) -> np.ndarray:
+    def _positions_qp(self, problem: _Problem, point: _Iterate, stage: int) -> np.ndarray:
         """Step positions with the times fixed (Sec. IV-D, QPs 1 and 3).
 
         Variables    P_f (2n: x_1, y_1, ..., x_n, y_n), s (4)
@@ -605,27 +717,27 @@ class FeasibilitySolver:
                      lo <= R(ψ^{i−1})ᵀ (p_f^i − p_f^{i−1}) <= hi              (29)-(31)
                      s >= 0
 
-        The (44) rows are scaled by 1e3 (their multipliers, ~ w_1, become O(10)).
+        The (44) rows are scaled by 1e3 (their multipliers, ~ w_1, become O(10)). The
+        Hessian block of P_f is diagonal: only its diagonal is written.
         """
         chain, n = problem.chain, len(problem.chain.free)
         ws = self._workspace((stage, n), 2 * n + 4, 8 + 2 * n)
-        _, dmu = self._dmu(chain, theta)
-        rho = np.repeat(2.0 * self._step_weights(problem, self._mu(chain, theta)), 2)
-        ws.h[: 2 * n, : 2 * n] = np.diag(rho)
+        rho = np.repeat(2.0 * point.weights, 2)
+        ws.h_diag[: 2 * n] = rho
         ws.g[: 2 * n] = -rho * problem.xy_hat.ravel()
         # (44): the region's centre is C_0 + Σ_i w_i p_f^i, w_i = Σ_k g_{k,i} Δμ_k
-        w = dmu @ chain.centre_w
-        rows = (chain.normals[:, None, :] * w[None, :, None]).reshape(4, 2 * n)
-        fixed = _offsets(chain.normals, dmu @ chain.half, dmu @ chain.centre_c)
-        ws.c[:4, : 2 * n], ws.lower[:4] = _ROW_SCALE * rows, _ROW_SCALE * (problem.target - fixed)
+        rows = (chain.normals[:, None, :] * point.centre_w[None, :, None]).reshape(4, 2 * n)
+        fixed = _offsets(chain.normals, point.half, point.centre_c)
+        ws.c[:4, : 2 * n] = _ROW_SCALE * rows
+        ws.lower[:4] = _ROW_SCALE * (problem.target - fixed)
         # (29)-(31): each step in the box of the previous one
         kin = slice(4, 4 + 2 * n)
         ws.c[kin, : 2 * n] = problem.kin_rows
-        ws.lower[kin], ws.upper[kin] = problem.kin_bounds[:, 0], problem.kin_bounds[:, 1]
+        ws.lower[kin], ws.upper[kin] = problem.kin_lower, problem.kin_upper
         x = self._solve(ws, "feasibility positions QP")
         return x[: 2 * n].reshape(n, 2)
 
-    def _timings_qp(self, problem: _Problem, theta, xy, stage: int) -> np.ndarray:
+    def _timings_qp(self, problem: _Problem, point: _Iterate, steps: _Steps, stage: int):
         """Phase times with the positions fixed (Sec. IV-D, QPs 2 and 4), as μ (47).
 
         Variables    ν = μ / μ̂ of the free phase ends (V), s (4)
@@ -641,12 +753,11 @@ class FeasibilitySolver:
         too (Gauss-Newton).
         """
         chain, v = problem.chain, problem.chain.n_vars
-        n_pairs = len(chain.pairs)
+        n_pairs = len(problem.pair_rows) // 2
         key = (stage, chain.phase, v, n_pairs)  # the pair rows are rewritten every time
         ws = self._workspace(key, v + 4, 8 + v + 2 * n_pairs, lambda ws: _timing_rows(ws, v))
-        mu, _ = self._dmu(chain, theta)
-        m0, scale = self._mu(chain, theta), problem.m_hat
-        pieces = _offsets(chain.normals, chain.half, chain.centre_c + chain.centre_w @ xy)
+        mu, m0, scale = point.mu, point.m, problem.m_hat
+        pieces = _offsets(chain.normals, chain.half, chain.centre_c + chain.centre_w @ steps.xy)
         jumps = pieces.copy()
         jumps[1:] -= pieces[:-1]  # O_k − O_{k−1}, O_{−1} = 0
         # (44): ∂μ_k/∂μ_v = a_kv μ_k / μ_v, exact for phase ends and the rigid tail, the tangent
@@ -657,56 +768,56 @@ class FeasibilitySolver:
         # boxes on the free ends, then (49) for each pair a < b: lo <= t_b − t_a <= hi
         ws.lower[4 : 4 + v], ws.upper[4 : 4 + v] = problem.nu_box
         ws.c[4 + v : -4, :v] = problem.pair_rows
-        # cost, quadratic in ν with the positions fixed
-        ws.h[:v, :v] = problem.time_h
-        ws.g[:v] = problem.time_g
         # step term, Gauss-Newton: f_i = 1 − μ^{i,0}/μ^{i−1,0} ≈ f_i⁰ + ∇f_i (μ − μ⁰)
         td = problem.td_r @ m0
-        before = np.concatenate([[1.0], td[:-1]])
-        r_before = problem.td_before
-        grad = -problem.td_r / before[:, None] + (td / before**2)[:, None] * r_before
+        before = _shifted(td, 1.0)
+        grad = -problem.td_r / before[:, None] + (td / before**2)[:, None] * problem.td_before
         f0 = 1.0 - td / before
         floored = f0 < problem.f_min  # max(f, f_min) is flat there
         grad[floored] = 0.0
         offset = np.where(floored, problem.f_min, f0 - grad @ m0)
-        k = self.params.step_weight_per_m2 / problem.f_hat**2
-        k *= np.sum((xy - problem.xy_hat) ** 2, axis=1)
+        k = problem.step_k * steps.squares
         grad = grad * scale
-        ws.h[:v, :v] += 2.0 * (grad.T * k) @ grad
-        ws.g[:v] += 2.0 * (grad.T * k) @ offset
+        weighted = 2.0 * (grad.T * k)
+        # cost, quadratic in ν with the positions fixed: the μ terms (diagonal), the step term
+        ws.h[:v, :v] = weighted @ grad
+        ws.h_diag[:v] += problem.time_h
+        ws.g[:v] = problem.time_g + weighted @ offset
         x = self._solve(ws, "feasibility timings QP")
-        m_new = np.clip(x[:v] * scale, problem.m_box[:, 0], problem.m_box[:, 1])
-        return timings_from_mu(m_new, self.omega, chain.t0)  # (47)
+        m_new = np.minimum(np.maximum(x[:v] * scale, problem.m_box[:, 0]), problem.m_box[:, 1])
+        return chain.t0 - np.log(m_new) / self.omega  # (47)
 
     # ------------------------------------------------------------------ plans
-    def _plan(self, chain: _Chain, plan: FootstepPlan, theta, xy) -> FootstepPlan:
-        """The plan with the new positions and times; past times kept bit for bit."""
-        t_ds = chain.ds_c + chain.ds_a @ theta
-        t_s = chain.s_c + chain.s_a @ theta
-        moving_ds, moving_s = chain.ds_a.any(axis=1), chain.s_a.any(axis=1)
-        first = chain.free[0] if chain.free else len(plan.steps)
+    def _plan(self, chain: _Chain, plan: FootstepPlan, theta, xy):
+        """The plan with the new positions and times (past times kept bit for bit), and its
+        phase times (t_ds, t_s) [s] as arrays (a time that does not move is ``const + 0``)."""
+        layout = chain.layout
+        times = chain.ds_c + chain.ds_a @ theta, chain.s_c + chain.s_a @ theta
+        t_ds, t_s = times[0].tolist(), times[1].tolist()
+        moving_ds, moving_s = layout.moving_ds, layout.moving_s
+        first = layout.free[0] if layout.free else len(plan.steps)
         steps = list(plan.steps[:first])
-        for i in range(first, len(plan.steps)):
-            step = plan.steps[i]
-            x, y = xy[i - first]
+        moved = zip(plan.steps[first:], xy.tolist(), strict=True)
+        for i, (step, (x, y)) in enumerate(moved, start=first):
             steps.append(Footstep(
-                step.foot, SolePose(float(x), float(y), step.pose.yaw_rad),
-                float(t_ds[i]) if moving_ds[i] else step.t_ds_s,
-                float(t_s[i]) if moving_s[i] else step.t_s_s,
+                step.foot, SolePose(x, y, step.pose.yaw_rad),
+                t_ds[i] if moving_ds[i] else step.t_ds_s,
+                t_s[i] if moving_s[i] else step.t_s_s,
             ))  # fmt: skip
         for i in range(first):  # the current contact's phase ends may move
             step = steps[i]
             if moving_ds[i] or moving_s[i]:
-                ds = float(t_ds[i]) if moving_ds[i] else step.t_ds_s
-                s = float(t_s[i]) if moving_s[i] else step.t_s_s
+                ds = t_ds[i] if moving_ds[i] else step.t_ds_s
+                s = t_s[i] if moving_s[i] else step.t_s_s
                 steps[i] = Footstep(step.foot, step.pose, ds, s)
-        return replace(plan, steps=tuple(steps))
+        return replace(plan, steps=tuple(steps)), times
 
-    def _repair(self, plan: FootstepPlan, t0: float) -> FootstepPlan:
+    def _repair(self, plan: FootstepPlan, t0: float, located=None, phase_times=None):
         """The plan with every future duration clamped into (48) by a forward pass (the
-        current phase ending after t⁰); the same object when nothing needs it."""
-        phase, c = _locate(plan, t0)
-        if phase in ("standing", "final") or self._durations_hold(plan, phase, c):
+        current phase ending after t⁰); the same object when nothing needs it. ``located``:
+        :func:`_locate` of the plan at t⁰ and ``phase_times`` its (t_ds, t_s), if known."""
+        phase, c = located or _locate(plan, t0)
+        if phase in ("standing", "final") or self._durations_hold(plan, phase, c, phase_times):
             return plan
         steps, last = plan.steps, len(plan.steps) - 1
         times = {(i, k): (s.t_ds_s if k == "ds" else s.t_s_s)
@@ -745,20 +856,23 @@ class FeasibilitySolver:
             replace(s, t_ds_s=new[(i, "ds")], t_s_s=new[(i, "s")]) for i, s in enumerate(steps)
         ))  # fmt: skip
 
-    def _durations_hold(self, plan: FootstepPlan, phase: str, c: int) -> bool:
+    def _durations_hold(self, plan: FootstepPlan, phase: str, c: int, phase_times=None) -> bool:
         """Whether every duration that :meth:`_repair` would clamp is inside (48), within half
         its tolerance (then the forward pass, which also bounds a double support by the step
         bounds less the single support's, would change nothing)."""
-        t_ds, t_s = plan.phase_times()
-        before = np.concatenate([[plan.start_s if plan.starts_from_stance else np.nan], t_s[:-1]])
+        t_ds, t_s = phase_times or plan.phase_times()
+        before = _shifted(t_s, plan.start_s if plan.starts_from_stance else np.nan)
         first_ds = c if phase == "double" else c + 1
         ds = (t_ds - before)[first_ds:]
         ss, step = (t_s - t_ds)[c:-1], (t_s - before)[c:-1]
         if c == 0 and not plan.starts_from_stance:
             ds, step = ds[~np.isnan(ds)], step[1:]  # nothing before the first step
         tol = 0.5 * _TOL_S
-        spans = zip((ds, ss, step), (self.bounds[p] for p in _PHASES), strict=True)
-        return all(bool(np.all((d >= lo - tol) & (d <= hi + tol))) for d, (lo, hi) in spans)
+        for d, phase_name in zip((ds, ss, step), _PHASES, strict=True):
+            lo, hi = self.bounds[phase_name]
+            if d.size and not (d.min() >= lo - tol and d.max() <= hi + tol):  # NaN: False
+                return False
+        return True
 
     def _step_offsets(self, plan: FootstepPlan) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """R(ψ^{i−1})ᵀ (p^i − p^{i−1}) for steps i = 1..S−1, and its bounds (29)-(31) [m]."""
@@ -784,20 +898,20 @@ class FeasibilitySolver:
         """Finite times and positions; consecutive soles neither crossed nor overlapping
         (:func:`_crossed_or_overlapping`)."""
         xy, yaw = plan.points_xy(), plan.points_yaw()
-        require_finite("footstep positions", xy)
-        require_finite("footstep yaws", yaw)
-        if plan.steps:
+        t_ds, t_s = plan.phase_times()
+        start_s = plan.start_s if plan.starts_from_stance and plan.steps else 0.0
+        finite = np.isfinite(xy).all() and np.isfinite(yaw).all() and math.isfinite(start_s)
+        if not (finite and np.isfinite(t_ds).all() and np.isfinite(t_s).all()):
+            require_finite("footstep positions", xy)  # raises, naming what is not finite
+            require_finite("footstep yaws", yaw)
             times = [t for s in plan.steps for t in (s.t_ds_s, s.t_s_s)]
-            require_finite(
-                "phase times", times + ([plan.start_s] if plan.starts_from_stance else [])
-            )
-        left = np.array([True, False] + [s.foot is Foot.LEFT for s in plan.steps])
-        pairs = np.flatnonzero(left[1:] != left[:-1])  # (k, k + 1): consecutive contacts
-        if not plan.starts_from_stance:
-            pairs = pairs[pairs >= 2]  # a plan under way: its stance is not its past
+            require_finite("phase times", times + ([start_s] if plan.starts_from_stance else []))
+        pairs, following, following_left = self._contact_pairs(plan)
         crossed, overlap = _crossed_or_overlapping(
-            xy[pairs], yaw[pairs], xy[pairs + 1], yaw[pairs + 1], left[pairs + 1], self.sole_size[1]
+            xy[pairs], yaw[pairs], xy[following], yaw[following], following_left, self.sole_size[1]
         )
+        if not (crossed.any() or overlap.any()):
+            return
         for name, bad in (("crosses", crossed), ("overlaps", overlap)):
             if np.any(bad):
                 k = int(pairs[np.argmax(bad)]) + 1
@@ -805,12 +919,27 @@ class FeasibilitySolver:
                 raise FeasibilityError(f"self-intersecting plan: the {what} {name} the sole "
                                        "before it")  # fmt: skip
 
+    def _contact_pairs(self, plan: FootstepPlan) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Plan points k with (k, k + 1) consecutive contacts of opposite feet, the points
+        k + 1, and whether they are left soles; by the plan's shape (its steps alternate
+        feet), once."""
+        key = (len(plan.steps), plan.steps[0].foot if plan.steps else None)
+        key += (plan.starts_from_stance,)
+        found = self._pairs.get(key)
+        if found is None:
+            left = np.array([True, False] + [s.foot is Foot.LEFT for s in plan.steps])
+            pairs = np.flatnonzero(left[1:] != left[:-1])  # (k, k + 1): consecutive contacts
+            if not plan.starts_from_stance:
+                pairs = pairs[pairs >= 2]  # a plan under way: its stance is not its past
+            found = self._pairs[key] = (pairs, pairs + 1, left[pairs + 1])
+        return found
+
     def _result(self, plan, new_plan, t0, dcm, before, after, costs, fractions, failed):
         slack = np.maximum(after.violation_m(dcm), 0.0)
         return FeasibilityResult(
             plan=new_plan,
             changed=new_plan is not plan,
-            feasible=bool(np.all(slack <= _TOL_M)),
+            feasible=bool((slack <= _TOL_M).all()),
             region_before=before,
             region_after=after,
             slack_m=slack,
@@ -861,49 +990,245 @@ def _crossed_or_overlapping(xy_a, yaw_a, xy_b, yaw_b, b_is_left, width_m):
 
 
 # ---------------------------------------------------------------------------- plan layout
-@dataclass
-class _Chain:
-    """The plan at t⁰ as functions of the decision variables.
+@dataclass(frozen=True, eq=False)
+class _Layout:
+    """What the *shape* of a plan at t⁰ fixes of :class:`_Chain`, built once per shape and
+    solver: the phase at t⁰ and its contact c, the step count, ``ends_standing`` and
+    ``starts_from_stance`` (:meth:`FeasibilitySolver._layout`). The control loop re-plans
+    one shape for a whole phase, so only the plan's values are read each Δt.
 
-    Times: θ (V,) are the free phase ends [s]; plan time ``(i, "ds"|"s")`` is
-    ``const + coef @ θ`` (``ds_c``, ``ds_a``, ``s_c``, ``s_a``). Positions: the ``free``
-    steps (n,). Pieces k = 0..P−1 of O(t): start ``node_c[k] + node_a[k] @ θ`` (piece k
-    ends where k+1 starts, the last one never), half sizes ``half[k]`` in the N̄ frame,
-    centre ``centre_c[k] + centre_w[k] @ P_f``.
+    Times (:func:`_time_expressions`): the variables ``var_keys``, the unit coefficients
+    ``ds_a``/``s_a``; the steps whose t_ds/t_s is a variable (``ds_free``/``s_free``, their
+    constant is 0); the rigid tail (times from ``first_tail`` on minus the last variable's
+    reference ``anchor``). (48)/(49): ``box_sources`` (variable, kind "ds"/"s"/"start" and
+    step of its past start, min [s], max [s]); ``pair_arrays`` (a, b, e^{−ω min}, e^{−ω max})
+    and ``pair_rows`` (their unit entries) of the pairs of variables. Pieces
+    (:func:`_pieces`): ``node_a``, ``centre_w``; the later pieces' starts mix
+    ``s_c[piece_prev]`` and ``ds_c[piece_next]`` by ``1 − a`` and ``a``; their half sizes
+    ``half_tail``; ``centre_beta``: the weights of contact c in the pieces of step c + 1 (the
+    only fixed contact among the later pieces). (52) and (29): the ``touchdown`` contacts
+    (before each free one), ``td_coef`` = ``s_a[touchdown]``, ``odd`` (the feet alternate),
+    and the (row, column) of the kinematic rows' entries.
     """
 
-    t0: float
     phase: str
     support: int | None
-    yaw: float
-    normals: np.ndarray
-    first_centre: np.ndarray
-    first_half: np.ndarray
     free: tuple[int, ...] = ()
     var_keys: tuple[tuple[int, str], ...] = ()
-    roles: dict = field(default_factory=dict)  # key -> variable index, "tail" or past time
-    ds_c: np.ndarray = field(default_factory=lambda: np.zeros(0))
     ds_a: np.ndarray = field(default_factory=lambda: np.zeros((0, 0)))
-    s_c: np.ndarray = field(default_factory=lambda: np.zeros(0))
     s_a: np.ndarray = field(default_factory=lambda: np.zeros((0, 0)))
-    node_c: np.ndarray = field(default_factory=lambda: np.zeros(0))
-    node_a: np.ndarray = field(default_factory=lambda: np.zeros((0, 0)))
-    half: np.ndarray = field(default_factory=lambda: np.zeros((0, 2)))
-    centre_c: np.ndarray = field(default_factory=lambda: np.zeros((0, 2)))
-    centre_w: np.ndarray = field(default_factory=lambda: np.zeros((0, 0)))
-    box: list = field(default_factory=list)  # per variable [earliest, latest] [s]
-    pairs: list = field(default_factory=list)  # (variable a, variable b, min [s], max [s])
-    pair_arrays: tuple = ()  # a, b, e^{−ω min}, e^{−ω max}
+    ds_free: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=int))
+    s_free: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=int))
+    anchor: tuple[int, str] | None = None
+    first_tail: int = 0
+    box_sources: tuple = ()
+    pair_arrays: tuple = (np.zeros(0, dtype=int), np.zeros(0, dtype=int), np.zeros(0), np.zeros(0))
+    pair_rows: np.ndarray = field(default_factory=lambda: np.zeros((0, 0)))
+    pair_row_index: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=int))
+    node_a: np.ndarray = field(default_factory=lambda: np.zeros((1, 0)))
+    centre_w: np.ndarray = field(default_factory=lambda: np.zeros((1, 0)))
+    piece_prev: np.ndarray = field(default_factory=lambda: np.zeros((0, 1), dtype=int))
+    piece_next: np.ndarray = field(default_factory=lambda: np.zeros((0, 1), dtype=int))
+    a: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    one_minus_a: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    half_tail: np.ndarray = field(default_factory=lambda: np.zeros((0, 2)))
+    centre_beta: np.ndarray = field(default_factory=lambda: np.zeros((0, 1)))
+    touchdown: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=int))
+    td_coef: np.ndarray = field(default_factory=lambda: np.zeros((0, 0)))
+    odd: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=bool))
+    kin_index: tuple = (np.zeros(0, dtype=int), np.zeros(0, dtype=int))
+    moving_ds: tuple[bool, ...] = ()
+    moving_s: tuple[bool, ...] = ()
 
     @property
     def n_vars(self) -> int:
         return len(self.var_keys)
 
+    @property
+    def first_piece(self) -> int:
+        """Index of the first piece of step c + 1 (after the first constraint, and the
+        single support on c that follows a current double support)."""
+        return 2 if self.phase == "double" else 1
+
+
+def _layout(shape: tuple, params: FeasibilityParams, bounds: dict, omega: float, square_half):
+    """The :class:`_Layout` of ``shape`` = (phase, c, steps, ends_standing,
+    starts_from_stance)."""
+    phase, c, n_steps, ends_standing, starts_from_stance = shape
+    if phase in ("standing", "final"):  # one constraint forever: the region is that rectangle
+        return _Layout(phase, c)
+    times = _time_expressions(phase, c, n_steps, params.timing_steps)
+    durations = _time_bounds(times, n_steps, starts_from_stance, bounds, omega)
+    pieces = _pieces(phase, c, n_steps, ends_standing, times, params.n_ds, square_half)
+    return _Layout(phase, c, **times, **durations, **pieces, **_step_rows(c, n_steps, times))
+
+
+def _time_expressions(phase: str, c: int, n_steps: int, timing_steps: int) -> dict:
+    """Free: the end of the current phase and the phase ends of the next ``timing_steps``
+    steps. Later phase ends keep their durations after the last free one (rigid tail).
+    Earlier ones are past and stay."""
+    last = n_steps - 1
+    keys = ([(c, "ds")] if phase == "double" else []) + [(c, "s")]
+    keys += [(i, k) for i in range(c + 1, min(last, c + timing_steps) + 1) for k in ("ds", "s")]
+    var_keys = tuple(key for key in keys if key != (last, "s"))
+    v = len(var_keys)
+    ds_a, s_a = np.zeros((last + 1, v)), np.zeros((last + 1, v))
+    for index, (i, kind) in enumerate(var_keys):
+        (ds_a if kind == "ds" else s_a)[i, index] = 1.0
+    first_tail = c + timing_steps + 1  # rigid tail: the reference time minus the last free one's
+    if first_tail <= last:
+        ds_a[first_tail:, v - 1] = 1.0
+        s_a[first_tail:last, v - 1] = 1.0
+    s_a[-1] = ds_a[-1]  # the last contact's single support end is derived from its t_ds
+    return {
+        "free": tuple(range(c + 1, n_steps)),
+        "var_keys": var_keys,
+        "ds_a": ds_a,
+        "s_a": s_a,
+        "ds_free": np.array([i for i, k in var_keys if k == "ds"], dtype=int),
+        "s_free": np.array([i for i, k in var_keys if k == "s"], dtype=int),
+        "anchor": var_keys[-1],
+        "first_tail": first_tail,
+        "moving_ds": tuple(bool(x) for x in ds_a.any(axis=1)),
+        "moving_s": tuple(bool(x) for x in s_a.any(axis=1)),
+    }
+
+
+def _time_bounds(times: dict, n_steps: int, starts_from_stance: bool, bounds, omega) -> dict:
+    """(48)/(49) on every duration that ends at a free time: a past start gives a box on the
+    free end (:func:`_chain_times`), a free start a pair; no free time before t⁰ (μ <= 1 of
+    (51))."""
+    var_keys, last = times["var_keys"], n_steps - 1
+    index = {key: k for k, key in enumerate(var_keys)}
+    until = var_keys[-1][0]
+
+    def role(key):  # variable index, past time (kind, step), or None (derived, tail, none)
+        if key in index:
+            return index[key]
+        if key == (-1, "s"):
+            return ("start", -1) if starts_from_stance else None
+        i, kind = key
+        return (kind, i) if 0 <= i <= until and key != (last, "s") else None
+
+    sources, pairs = [], []
+    for _, _, start, end, (lo, hi) in _durations(n_steps, starts_from_stance, bounds, until):
+        a, b = role(start), role(end)
+        if not isinstance(b, int):
+            continue  # past, or inside the rigid tail (constant durations)
+        if isinstance(a, tuple):
+            sources.append((b, a[0], a[1], lo, hi))
+        elif isinstance(a, int):
+            pairs.append((a, b, lo, hi))
+    pairs = np.array(pairs, dtype=float).reshape(-1, 4)
+    a, b = pairs[:, 0].astype(int), pairs[:, 1].astype(int)
+    rows = 2 * np.arange(len(a))
+    pair_rows = np.zeros((2 * len(a), len(var_keys)))
+    pair_rows[rows, b] = pair_rows[rows + 1, b] = 1.0
+    return {
+        "box_sources": tuple(sources),
+        "pair_arrays": (a, b, np.exp(-omega * pairs[:, 2]), np.exp(-omega * pairs[:, 3])),
+        "pair_rows": pair_rows,
+        "pair_row_index": rows,
+    }
+
+
+def _pieces(phase, c, n_steps, ends_standing, times, n_ds: int, square_half) -> dict:
+    """Pieces of O(t) after t⁰: the first constraint, then (45) and the tail (46).
+
+    Every later step i contributes N_ds + 1 pieces starting at (1 − a) t_s^{i−1} + a t_ds^i,
+    a = 0, 1/N_ds, ..., (N_ds − 1)/N_ds, 1, centred at (1 − α) p^{i−1} + α p^i with α = a,
+    or α = a/2 on the tail (46). Here the parts fixed by the shape: how the starts depend on
+    θ and the centres on P_f; :func:`_build_chain` adds the plan's values.
+    """
+    last, ds_a, s_a = n_steps - 1, times["ds_a"], times["s_a"]
+    v, n = len(times["var_keys"]), len(times["free"])
+    weights = np.zeros((n_steps, n))
+    weights[c + 1 :] = np.eye(n)
+    node_a, centre_w = [np.zeros(v)], [np.zeros(n)]
+    if phase == "double":  # single support on contact c, already on the ground
+        node_a.append(ds_a[c])
+        centre_w.append(weights[c])
+    i = np.arange(c + 1, last + 1)
+    a = np.append(np.arange(n_ds) / n_ds, 1.0)
+    alpha = np.tile(a, (len(i), 1))
+    if ends_standing and len(i):
+        alpha[-1] *= 0.5
+    b, beta = (1 - a)[None, :, None], (1 - alpha)[:, :, None]
+    later_a = b * s_a[i - 1, None] + a[None, :, None] * ds_a[i, None]
+    later_w = beta * weights[i - 1, None] + alpha[:, :, None] * weights[i, None]
+    return {
+        "node_a": np.vstack([node_a, later_a.reshape(alpha.size, v)]),
+        "centre_w": np.vstack([centre_w, later_w.reshape(alpha.size, n)]),
+        "piece_prev": (i - 1)[:, None],
+        "piece_next": i[:, None],
+        "a": a,
+        "one_minus_a": 1 - a,
+        "half_tail": np.tile(square_half, (alpha.size, 1)),
+        "centre_beta": beta[0] if len(i) else np.zeros((0, 1)),
+    }
+
+
+def _step_rows(c: int, n_steps: int, times: dict) -> dict:
+    """Index arrays of (52) (the touchdown of each free contact, at t_s^{i−1}) and of the
+    (29) rows R(ψ^{i−1})ᵀ (p^i − p^{i−1}): per free contact k, the 2 × 2 block R(ψ^{i−1})ᵀ on
+    its own columns and −R(ψ^{i−1})ᵀ on the previous free contact's (from k = 1)."""
+    n = n_steps - 1 - c
+    touchdown = np.arange(c, n_steps - 1)  # contact i lands at t_s^{i−1}
+    k = np.arange(n)
+    rows = [2 * k, 2 * k, 2 * k + 1, 2 * k + 1]  # entries (0, 0), (0, 1), (1, 0), (1, 1)
+    cols = [2 * k, 2 * k + 1, 2 * k, 2 * k + 1]
+    rows += [r[1:] for r in rows]
+    cols += [q[1:] - 2 for q in cols]
+    return {
+        "touchdown": touchdown,
+        "td_coef": times["s_a"][touchdown],
+        "odd": k % 2 == 1,
+        "kin_index": (np.concatenate(rows), np.concatenate(cols)),
+    }
+
+
+@dataclass(eq=False)
+class _Chain:
+    """The plan at t⁰ as functions of the decision variables: its :class:`_Layout` and the
+    plan's values.
+
+    Times: θ (V,) are the free phase ends [s]; plan time ``(i, "ds"|"s")`` is
+    ``const + coef @ θ`` (``ds_c``, ``ds_a``, ``s_c``, ``s_a``). Positions: the ``free``
+    steps (n,). Pieces k = 0..P−1 of O(t): start ``node_c[k] + node_a[k] @ θ`` (piece k
+    ends where k+1 starts, the last one never), half sizes ``half[k]`` in the N̄ frame,
+    centre ``centre_c[k] + centre_w[k] @ P_f``. ``box``: per variable [earliest, latest] [s].
+    """
+
+    layout: _Layout
+    located: tuple[str, int | None]
+    t0: float
+    yaw: float
+    normals: np.ndarray
+    first_centre: np.ndarray
+    first_half: np.ndarray
+    ds_c: np.ndarray
+    s_c: np.ndarray
+    node_c: np.ndarray
+    half: np.ndarray
+    centre_c: np.ndarray
+    box: list
+
+    phase = property(lambda self: self.layout.phase)
+    support = property(lambda self: self.layout.support)
+    free = property(lambda self: self.layout.free)
+    var_keys = property(lambda self: self.layout.var_keys)
+    n_vars = property(lambda self: self.layout.n_vars)
+    ds_a = property(lambda self: self.layout.ds_a)
+    s_a = property(lambda self: self.layout.s_a)
+    node_a = property(lambda self: self.layout.node_a)
+    centre_w = property(lambda self: self.layout.centre_w)
+
 
 def _build_chain(plan: FootstepPlan, t0: float, solver: FeasibilitySolver) -> _Chain:
-    """Locate the phase at t⁰, the first constraint, the free variables and the pieces."""
-    zmp_half, params, bounds, omega = solver.zmp_half, solver.params, solver.bounds, solver.omega
-    phase, c = _locate(plan, t0)
+    """Locate the phase at t⁰, the first constraint, then the plan's values on the layout of
+    its shape: the times (:func:`_chain_times`) and the pieces' starts, sizes and centres."""
+    zmp_half = solver.zmp_half
+    located = phase, c = _locate(plan, t0)
     steps = plan.steps
     if phase == "standing":
         stance = plan.final_stance() if steps else plan.stance
@@ -915,134 +1240,60 @@ def _build_chain(plan: FootstepPlan, t0: float, solver: FeasibilitySolver) -> _C
         first = double_support_rectangle(_previous_pose(plan, c), steps[c].pose, zmp_half)
     if phase == "double" and c == len(steps) - 1 and plan.ends_standing:
         phase = "final"  # the last double support, then standing on the same two soles
-    chain = _Chain(
-        t0=t0, phase=phase, support=c, yaw=float(first[1]),
-        normals=_SIGNS @ _axes(first[1]),
-        first_centre=np.asarray(first[0], dtype=float), first_half=np.asarray(first[2]),
+    layout = solver._layout((phase, c, len(steps), plan.ends_standing, plan.starts_from_stance))
+    yaw, first_centre, first_half = float(first[1]), np.asarray(first[0], dtype=float), first[2]
+    normals = _SIGNS @ _axes(first[1])
+    first_half = np.asarray(first_half)
+    if phase in ("standing", "final"):
+        empty = np.zeros(0)
+        return _Chain(
+            layout, located, t0, yaw, normals, first_centre, first_half, empty, empty,
+            np.array([t0]), first_half[None], first_centre[None], [],
+        )  # fmt: skip
+    ds_c, s_c, box = _chain_times(layout, plan, t0)
+    k0 = layout.first_piece
+    node_c = np.empty(len(layout.node_a))
+    node_c[0] = t0
+    half = np.empty((len(node_c), 2))
+    half[0], half[k0:] = first_half, layout.half_tail
+    centre_c = np.zeros((len(node_c), 2))
+    centre_c[0] = first_centre
+    xy_c = steps[c].xy
+    if k0 == 2:  # single support on contact c, already on the ground, after the current DS
+        node_c[1] = ds_c[c]
+        half[1] = inscribed_half_size(zmp_half, steps[c].pose.yaw_rad - yaw)
+        centre_c[1] = xy_c
+    # (43): later pieces start at (1 − a) t_s^{i−1} + a t_ds^i; only contact c is fixed there
+    later = layout.one_minus_a * s_c[layout.piece_prev] + layout.a * ds_c[layout.piece_next]
+    node_c[k0:] = later.ravel()
+    centre_c[k0 : k0 + len(layout.centre_beta)] = layout.centre_beta * xy_c
+    return _Chain(
+        layout, located, t0, yaw, normals, first_centre, first_half, ds_c, s_c, node_c, half,
+        centre_c, box,
     )  # fmt: skip
-    if phase in ("standing", "final"):  # one constraint forever: the region is that rectangle
-        chain.node_c, chain.node_a = np.array([t0]), np.zeros((1, 0))
-        chain.half, chain.centre_c = chain.first_half[None], chain.first_centre[None]
-        chain.centre_w = np.zeros((1, 0))
-        return chain
-    chain.free = tuple(range(c + 1, len(steps)))
-    _time_expressions(chain, plan, params.timing_steps, bounds, omega)
-    _pieces(chain, plan, zmp_half, solver.square_half, params.n_ds)
-    return chain
 
 
-def _time_expressions(chain: _Chain, plan: FootstepPlan, timing_steps: int, bounds, omega) -> None:
-    """Free: the end of the current phase and the phase ends of the next ``timing_steps``
-    steps. Later phase ends keep their durations after the last free one (rigid tail).
-    Earlier ones are past and stay."""
-    c, last = chain.support, len(plan.steps) - 1
-    keys = ([(c, "ds")] if chain.phase == "double" else []) + [(c, "s")]
-    keys += [(i, k) for i in range(c + 1, min(last, c + timing_steps) + 1) for k in ("ds", "s")]
-    chain.var_keys = tuple(key for key in keys if key != (last, "s"))
-    v = len(chain.var_keys)
-    chain.ds_c, chain.s_c = plan.phase_times()
-    chain.ds_a, chain.s_a = np.zeros((last + 1, v)), np.zeros((last + 1, v))
-    i_a, k_a = chain.var_keys[-1]
-    anchor_s = float(chain.ds_c[i_a] if k_a == "ds" else chain.s_c[i_a])
-    # times of the steps up to the last free one, as _time_bounds reads them: past times,
-    # variable indices, and the last contact's derived single support end
-    chain.roles = {(i, k): float(chain.ds_c[i] if k == "ds" else chain.s_c[i])
-                   for i in range(i_a + 1) for k in ("ds", "s")}  # fmt: skip
-    chain.roles[(-1, "s")] = float(plan.start_s) if plan.starts_from_stance else None
-    for index, (i, kind) in enumerate(chain.var_keys):
-        const, coef = (chain.ds_c, chain.ds_a) if kind == "ds" else (chain.s_c, chain.s_a)
-        const[i], coef[i, index] = 0.0, 1.0
-        chain.roles[(i, kind)] = index
-    first_tail = c + timing_steps + 1  # rigid tail: the reference time minus the last free one's
-    if first_tail <= last:
-        chain.ds_c[first_tail:] -= anchor_s
-        chain.ds_a[first_tail:, v - 1] = 1.0
-        chain.s_c[first_tail:last] -= anchor_s
-        chain.s_a[first_tail:last, v - 1] = 1.0
+def _chain_times(layout: _Layout, plan: FootstepPlan, t0: float):
+    """The constants ``ds_c``, ``s_c`` of the plan's times (``const + coef @ θ``) and the box
+    [earliest, latest] [s] of each variable from (48) on durations that start in the past."""
+    ds_c, s_c = plan.phase_times()
+    reference = {"ds": ds_c.tolist(), "s": s_c.tolist()}  # the reference times [s]
+    i_a, k_a = layout.anchor
+    anchor_s = reference[k_a][i_a]
+    ds_c[layout.ds_free], s_c[layout.s_free] = 0.0, 0.0  # the variables themselves
+    last = len(ds_c) - 1
+    if layout.first_tail <= last:
+        ds_c[layout.first_tail :] -= anchor_s
+        s_c[layout.first_tail : last] -= anchor_s
     held = 0.0 if plan.ends_standing else plan.steps[-1].t_s_s - plan.steps[-1].t_ds_s
-    chain.s_c[-1], chain.s_a[-1] = chain.ds_c[-1] + held, chain.ds_a[-1]
-    chain.roles[(last, "s")] = "derived"
-    _time_bounds(chain, plan, bounds, omega)
-
-
-def _time_bounds(chain: _Chain, plan: FootstepPlan, bounds, omega: float) -> None:
-    """(48)/(49) on every duration that ends at a free time: a past start gives a box on the
-    free end, a free start a pair; no free time before t⁰ (μ <= 1 of (51))."""
-    chain.box = [[chain.t0 + _MIN_REMAINING_S, math.inf] for _ in range(chain.n_vars)]
-    chain.pairs = []
-    for _, _, start, end, (lo, hi) in _durations(plan, bounds, chain.var_keys[-1][0]):
-        a, b = chain.roles.get(start), chain.roles.get(end)
-        if not isinstance(b, int):
-            continue  # past, or inside the rigid tail (constant durations)
-        if isinstance(a, float):
-            box = chain.box[b]
-            box[0], box[1] = max(box[0], a + lo), min(box[1], a + hi)
-        elif isinstance(a, int):
-            chain.pairs.append((a, b, lo, hi))
-    for box in chain.box:
-        box[1] = max(box[1], box[0])  # an overdue current phase ends now
-    pairs = np.array(chain.pairs, dtype=float).reshape(-1, 4)
-    chain.pair_arrays = (
-        pairs[:, 0].astype(int), pairs[:, 1].astype(int),
-        np.exp(-omega * pairs[:, 2]), np.exp(-omega * pairs[:, 3]),
-    )  # fmt: skip
-
-
-def _pieces(chain: _Chain, plan: FootstepPlan, zmp_half, square_half, n_ds: int) -> None:
-    """Pieces of O(t) after t⁰: the first constraint, then (45) and the tail (46).
-
-    Every later step i contributes N_ds + 1 pieces starting at (1 − a) t_s^{i−1} + a t_ds^i,
-    a = 0, 1/N_ds, ..., (N_ds − 1)/N_ds, 1, centred at (1 − α) p^{i−1} + α p^i with α = a,
-    or α = a/2 on the tail (46).
-    """
-    steps, c, last = plan.steps, chain.support, len(plan.steps) - 1
-    v, n = chain.n_vars, len(chain.free)
-    fixed_xy = plan.points_xy()[2:]
-    fixed_xy[c + 1 :] = 0.0  # the free contacts are all in the weights
-    weights = np.zeros((len(steps), n))
-    weights[c + 1 :] = np.eye(n)
-    node_c, node_a = [chain.t0], [np.zeros(v)]
-    half, centre_c, centre_w = [chain.first_half], [chain.first_centre], [np.zeros(n)]
-    if chain.phase == "double":  # single support on contact c, already on the ground
-        node_c.append(chain.ds_c[c])
-        node_a.append(chain.ds_a[c])
-        half.append(inscribed_half_size(zmp_half, steps[c].pose.yaw_rad - chain.yaw))
-        centre_c.append(fixed_xy[c])
-        centre_w.append(weights[c])
-    i = np.arange(c + 1, last + 1)
-    a = np.append(np.arange(n_ds) / n_ds, 1.0)
-    alpha = np.tile(a, (len(i), 1))
-    if plan.ends_standing:
-        alpha[-1] *= 0.5
-    b, beta = (1 - a)[None, :, None], (1 - alpha)[:, :, None]
-    chain.node_c = np.concatenate(
-        [node_c, ((1 - a) * chain.s_c[i - 1, None] + a * chain.ds_c[i, None]).ravel()]
-    )
-    chain.node_a = np.vstack(
-        [
-            node_a,
-            (b * chain.s_a[i - 1, None] + a[None, :, None] * chain.ds_a[i, None]).reshape(
-                alpha.size, v
-            ),
-        ]
-    )
-    chain.half = np.vstack([half, np.tile(square_half, (alpha.size, 1))])
-    chain.centre_c = np.vstack(
-        [
-            centre_c,
-            (beta * fixed_xy[i - 1, None] + alpha[:, :, None] * fixed_xy[i, None]).reshape(
-                alpha.size, 2
-            ),
-        ]
-    )
-    chain.centre_w = np.vstack(
-        [
-            centre_w,
-            (beta * weights[i - 1, None] + alpha[:, :, None] * weights[i, None]).reshape(
-                alpha.size, n
-            ),
-        ]
-    )
+    s_c[-1] = ds_c[-1] + held
+    box = [[t0 + _MIN_REMAINING_S, math.inf] for _ in range(layout.n_vars)]
+    for b, kind, i, lo, hi in layout.box_sources:
+        start = float(plan.start_s) if kind == "start" else reference[kind][i]
+        box[b][0], box[b][1] = max(box[b][0], start + lo), min(box[b][1], start + hi)
+    for limits in box:
+        limits[1] = max(limits[1], limits[0])  # an overdue current phase ends now
+    return ds_c, s_c, box
 
 
 def _theta(chain: _Chain, plan: FootstepPlan) -> np.ndarray:
@@ -1052,7 +1303,8 @@ def _theta(chain: _Chain, plan: FootstepPlan) -> np.ndarray:
 
 
 def _free_xy(chain: _Chain, plan: FootstepPlan) -> np.ndarray:
-    return np.array([plan.steps[i].xy for i in chain.free], dtype=float).reshape(-1, 2)
+    """The plan's positions of the free contacts (n, 2) [m]."""
+    return plan.points_xy()[2 + len(plan.steps) - len(chain.free) :]
 
 
 def _locate(plan: FootstepPlan, t0: float) -> tuple[str, int | None]:
@@ -1079,14 +1331,14 @@ def _previous_pose(plan: FootstepPlan, c: int) -> SolePose:
     return plan.steps[c - 1].pose
 
 
-def _durations(plan: FootstepPlan, bounds: dict, until: int | None = None):
+def _durations(n_steps: int, starts_from_stance: bool, bounds: dict, until: int | None = None):
     """(step, phase, start key, end key, (min, max)) of every duration bounded by (48), of
     steps up to ``until`` (all by default); key (−1, "s") is the plan's start. The last
     contact has no single support (it is the final stance, or held)."""
-    last = len(plan.steps) - 1
+    last = n_steps - 1
     out = []
     for i in range(min(last, last if until is None else until) + 1):
-        before = (i - 1, "s") if i > 0 or plan.starts_from_stance else None
+        before = (i - 1, "s") if i > 0 or starts_from_stance else None
         if before is not None:
             out.append((i, "double_support", before, (i, "ds"), bounds["double_support"]))
         if i != last:

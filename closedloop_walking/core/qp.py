@@ -137,20 +137,41 @@ class ActiveSetQp:
 
     def solve(self, problem: QpProblem, name: str = "QP") -> np.ndarray:
         """Solve ``problem``; raise :class:`InfeasibleQpError` unless DAQP reports it optimal."""
-        import daqp  # noqa: PLC0415 - only the solvers that use it pay for the import
-
         p = problem
         rows = np.vstack([p.A, p.C]) if len(p.b) else p.C
         upper = np.concatenate([p.b, np.minimum(p.u, self._DAQP_INF)])
         lower = np.concatenate([p.b, np.maximum(p.l, -self._DAQP_INF)])
         sense = np.zeros(len(upper), dtype=np.int32)
         sense[: len(p.b)] = self._EQUALITY
-        x, _, flag, info = daqp.solve(
-            p.H, p.g, np.ascontiguousarray(rows), upper, lower, sense, iter_limit=self.iter_limit
-        )
+        return self.solve_rows(p.H, p.g, np.ascontiguousarray(rows), lower, upper, sense, name, p)
+
+    def solve_rows(
+        self,
+        H: np.ndarray,  # noqa: N803 - the QP's name for the Hessian
+        g: np.ndarray,
+        rows: np.ndarray,
+        lower: np.ndarray,
+        upper: np.ndarray,
+        sense: np.ndarray,
+        name: str = "QP",
+        problem: QpProblem | None = None,
+    ) -> np.ndarray:
+        """``min ½ xᵀHx + gᵀx  s.t.  lower <= rows x <= upper`` already in DAQP's form, passed
+        as they are (no copy: C-contiguous float64, bounds within ±1e30, ``sense`` int32 with
+        DAQP's flags, 0 for an inequality); DAQP changes none of them, so a caller can keep
+        them preallocated. A failure carries ``problem``, by default a copy of these arrays
+        as an inequality QP (a caller's workspace is overwritten by its next QP)."""
+        import daqp  # noqa: PLC0415 - only the solvers that use it pay for the import
+
+        x, _, flag, info = daqp.solve(H, g, rows, upper, lower, sense, iter_limit=self.iter_limit)
         self.last_iterations = int(info["iterations"])
         x = np.asarray(x, dtype=float)
         if flag not in self._OPTIMAL or not np.isfinite(x).all():
-            residual = p.residual(x) if np.isfinite(x).all() else float("inf")
-            raise InfeasibleQpError(f"{name} failed", p, f"DAQP exit flag {flag}", residual)
+            if problem is None:
+                empty = np.zeros((0, len(g)))
+                problem = QpProblem(
+                    H.copy(), g.copy(), empty, np.zeros(0), rows.copy(), lower.copy(), upper.copy()
+                )
+            residual = problem.residual(x) if np.isfinite(x).all() else float("inf")
+            raise InfeasibleQpError(f"{name} failed", problem, f"DAQP exit flag {flag}", residual)
         return x
