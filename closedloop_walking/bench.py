@@ -23,7 +23,7 @@ from closedloop_walking.core.schemes import PendulumController
 from closedloop_walking.core.zmp_dynamics import ZmpModel
 from closedloop_walking.pendulum.episode import EpisodeSpec, run_episode
 
-COMPONENTS = ("mpc", "force_distribution", "feasibility", "physics", "wbc")
+COMPONENTS = ("mpc", "force_distribution", "feasibility", "physics", "wbc", "graph")
 
 
 def record_mpc_inputs(robot, duration_s: float = 20.0) -> list[tuple]:
@@ -165,6 +165,37 @@ def bench_physics(robot, seconds: float = 10.0, block: int = 100) -> dict:
     }
 
 
+def bench_graph(robot, repeat: int = 3, duration_s: float = 10.0) -> dict:
+    """Real-time factor of the walk (0.2 m/s, ``duration_s`` of sim time) in process and over
+    DDS (bringup, split and single-node graphs), the three alternated ``repeat`` times on the
+    same machine; ``median_ms``: the split graph's wall time per control tick."""
+    import io
+
+    from closedloop_walking.bringup import BringupSpec, run_bringup
+    from closedloop_walking.core.config import robot_config_path
+    from closedloop_walking.humanoid.simulate import SimulationSpec, run_simulation
+
+    params_file = robot_config_path(robot.name)
+    factors: dict[str, list[float]] = {"in_process": [], "dds_split": [], "dds_single": []}
+    for _ in range(repeat):
+        spec = SimulationSpec(robot=robot, vx_mps=0.2, duration_s=duration_s)
+        factors["in_process"].append(run_simulation(spec).summary["real_time_factor"])
+        for graph in ("split", "single"):
+            bringup = BringupSpec(robot, params_file, duration_s, 0.2, graph=graph)
+            code, summary = run_bringup(bringup, out=io.StringIO())
+            if code != 0:
+                raise RuntimeError(f"bringup --graph {graph} failed: {summary.get('died')}")
+            factors[f"dds_{graph}"].append(summary["real_time_factor"])
+    tick_s = robot.force_control.wbc_period_s
+    result = timings("graph", robot, [1e3 * tick_s / f for f in factors["dds_split"]])
+    result |= {
+        "real_time_factors": factors,
+        "real_time_factor_medians": {k: float(np.median(v)) for k, v in factors.items()},
+        "duration_s": duration_s,
+    }
+    return result
+
+
 def timings(component: str, robot, samples_ms: list[float]) -> dict:
     a = np.array(samples_ms)
     return {
@@ -193,6 +224,7 @@ def run_bench(component: str, robot, out_dir: Path) -> dict:
         "feasibility": bench_feasibility,
         "physics": bench_physics,
         "wbc": _bench_wbc,
+        "graph": bench_graph,
     }[component]
     result = bench(robot)
     out_dir.mkdir(parents=True, exist_ok=True)

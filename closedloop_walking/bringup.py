@@ -226,8 +226,14 @@ def node_commands(spec: BringupSpec) -> dict[str, list[str]]:
             "force_distribution_node": {},
             "wbc_node": {"robot_file": spec.robot_file or "''"},
         }  # fmt: skip
+        # the stages run on the stamps of what they answer (sim time) and need no clock of
+        # their own: without /clock in those four processes the graph runs ~40 % faster
+        # (JVRC-1: real-time factor 0.44 -> 0.6; rclpy's time source wakes every node per tick)
+        stamped = ["--ros-args", "--params-file", str(spec.params_file), "-p",
+                   "use_sim_time:=false"]  # fmt: skip
         for name in PIPELINE_NODES:
-            commands[name] = [*node_executable(name, MODULES[name]), *common, *params(own[name])]
+            args = common if name == "wbc_node" else stamped
+            commands[name] = [*node_executable(name, MODULES[name]), *args, *params(own[name])]
     commands["sim_bridge_node"] = [
         *node_executable("sim_bridge_node", "sim_bridge.sim_bridge_node"),
         *common,

@@ -208,6 +208,9 @@ def cmd_bench(args) -> int:
             f"{result['simulator_steps_per_s']:.0f} steps/s "
             f"({result['simulator_real_time_factor']:.1f}x)"
         )
+    if "real_time_factor_medians" in result:
+        medians = result["real_time_factor_medians"]
+        print("real-time factor (median): " + ", ".join(f"{k} {v:.2f}" for k, v in medians.items()))
     print(f"wrote {Path(args.out) / 'bench.json'}")
     return 0
 

@@ -361,6 +361,7 @@ def test_the_zero_command_goes_out_half_a_planner_period_before_the_stop():
     assert list(commands) == [*PIPELINE_NODES, "sim_bridge_node"]
     for name in commands:
         assert str(robot_config_path("jvrc1")) in commands[name]
+    for name in ("wbc_node", "sim_bridge_node"):  # the stages run on their inputs' stamps
         assert "use_sim_time:=true" in commands[name]
     for name in ("footstep_planner_node", "mpc_node"):  # both run as pipeline stages
         assert "lockstep:=true" in commands[name]
