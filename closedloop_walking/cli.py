@@ -453,10 +453,10 @@ def cmd_demo(args) -> int:
     write_run(result, humanoid, out / "humanoid")
     print(summary_line(result.summary))
     bag = (out / "bringup_bag").resolve()
-    print(f"\n== JVRC-1 over DDS (bringup: bridge, controller, recorder), 10 s -> {bag}")
+    print(f"\n== JVRC-1 over DDS (bringup: bridge, five controller nodes, recorder), 10 s -> {bag}")
     code = _demo_bringup(bag)
-    print(f"\nwrote summaries and plots under {out}/<scheme>/, {out}/toy/ and {out}/humanoid/, "
-          f"and the MCAP bag {bag}")  # fmt: skip
+    print(f"\nwrote summaries and plots under {out}/<scheme>/, {out}/toy/, {out}/humanoid/ "
+          f"and {out}/bringup_plots/, and the MCAP bag {bag}")  # fmt: skip
     print("largest survived push per scheme: closedloop-walking lipm-sweep --robot rhps1 --out DIR")
     return code
 
@@ -476,6 +476,12 @@ def _demo_bringup(bag: Path) -> int:
     code, summary = run_bringup(spec)
     write_summary(summary, bag)
     print(json.dumps({k: summary.get(k) for k in _BRINGUP_LINE}, default=float))
+    if code == 0:  # the plots and summary of `simulate`, from the bag
+        plots = bag.parent / "bringup_plots"
+        for command in ("plot", "summary"):
+            cmd = {"plot": cmd_plot, "summary": cmd_summary}[command]
+            cmd(argparse.Namespace(bag=str(bag), out=str(plots), robot=None, robot_config=None,
+                                   robot_file=None, until=None))  # fmt: skip
     return code
 
 
