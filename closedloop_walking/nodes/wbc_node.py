@@ -33,6 +33,7 @@ from __future__ import annotations
 import math
 import sys
 import time
+from collections import deque
 
 from rclpy.clock import Clock, ClockType
 from rclpy.exceptions import ParameterException
@@ -52,6 +53,7 @@ from closedloop_walking.nodes.walking_controller_node import (
     NODE_PARAMETERS as CONTROLLER_PARAMETERS,
 )
 from closedloop_walking.nodes.walking_controller_node import (
+    WALL_SAMPLES,
     ControllerNodeSettings,
     WalkingControllerNode,
 )
@@ -91,7 +93,7 @@ class WbcNode(WalkingControllerNode):
         self.feet = None
         self.waiting = None  # (sample, obs, sensors, estimate, state message, since [wall s])
         self.counters |= {"updates": 0, "held_updates": 0, "resent_states": 0}
-        self.pendulum_wait_ms: list[float] = []
+        self.wall_ms["pipeline"] = deque(maxlen=WALL_SAMPLES)  # state sent -> answers in [ms]
         steady = Clock(clock_type=ClockType.STEADY_TIME)
         self.create_timer(self.values_resend_s, self._resend, clock=steady)
 
@@ -160,7 +162,7 @@ class WbcNode(WalkingControllerNode):
         if found is None:
             return
         self.waiting = None
-        self.pendulum_wait_ms = [*self.pendulum_wait_ms[-999:], 1e3 * (time.monotonic() - since)]
+        self.wall_ms["pipeline"].append(1e3 * (time.monotonic() - since))
         prediction = found[m.PREDICTION_TOPIC]
         plan = found[m.OPTIMIZED_FOOTSTEPS_TOPIC]
         solved = prediction is not None and not prediction.failed
