@@ -327,7 +327,10 @@ class Observer:
         self.executor = SingleThreadedExecutor(context=self.context)
         self.executor.add_node(self.node)
         qos = m.OUTPUT_QOS
-        self.cmd_pub = self.node.create_publisher(Twist, m.CMD_VEL_TOPIC, qos)
+        # best effort like any teleop (the planner reads it best effort anyway): a reliable
+        # publisher beside a teleop's would make a recorder that saw it first ask for a
+        # reliable subscription, which the teleop's best-effort publisher does not match
+        self.cmd_pub = self.node.create_publisher(Twist, m.CMD_VEL_TOPIC, m.CMD_VEL_QOS)
         self.release_pub = self.node.create_publisher(JointState, m.JOINT_COMMANDS_TOPIC, qos)
         self.bridge_subscriptions = [
             self.node.create_subscription(Clock, m.CLOCK_TOPIC, self._on_clock, qos),

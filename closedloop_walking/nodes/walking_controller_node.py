@@ -248,9 +248,12 @@ class WalkingControllerNode(Node):
     def _create_endpoints(self) -> None:
         qos = m.OUTPUT_QOS
         self.command_pub = self.create_publisher(JointState, m.JOINT_COMMANDS_TOPIC, qos)
-        self.plan_pub = self.create_publisher(
-            JointTrajectory, m.OPTIMIZED_FOOTSTEPS_TOPIC, m.PLAN_QOS
-        )
+        if self.PUBLISHES_PLAN:  # (wbc_node: mpc_node publishes it; a second, transient-local
+            # publisher that never publishes once made a recorder pick a QoS mpc_node's
+            # volatile one does not match, and record nothing of the topic)
+            self.plan_pub = self.create_publisher(
+                JointTrajectory, m.OPTIMIZED_FOOTSTEPS_TOPIC, m.PLAN_QOS
+            )
         self.diagnostics_pub = self.create_publisher(DiagnosticArray, m.DIAGNOSTICS_TOPIC, qos)
         self.joint_states_sub = self.create_subscription(
             JointState, m.JOINT_STATES_TOPIC, self._on_joint_states, qos
