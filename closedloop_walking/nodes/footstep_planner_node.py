@@ -72,7 +72,7 @@ from closedloop_walking.nodes.command_filter import (
     CommandLimits,
     FilteredCommand,
 )
-from closedloop_walking.nodes.pipeline import Input, StampJoin, repeat, run_pending
+from closedloop_walking.nodes.pipeline import Input, StampJoin, publish, receiver, run_pending
 from closedloop_walking.nodes.process import freeze_parameters, node_main
 
 NODE_NAME = "footstep_planner_node"
@@ -295,23 +295,14 @@ class FootstepPlannerNode(Node):
         self._run_lockstep()
 
     def _lockstep_input(self, topic: str, decode):
-        def receive(msg) -> None:
-            stamp_ns = m.time_from_msg(msg.header.stamp)
-            if topic == m.PENDULUM_STATE_TOPIC and repeat(self.join, stamp_ns, _publish):
-                return
-            try:
-                value = decode(msg)
-            except m.MessageError as error:
-                self._planner_error(f"malformed {topic}: {error}")
-                value = None
-            self.join.add(topic, stamp_ns, value)
-            self._run_lockstep()
-
-        return receive
+        return receiver(
+            self.join, topic, decode, self._lockstep_answer, self._planner_error,
+            trigger=topic == m.PENDULUM_STATE_TOPIC, ready=lambda: self.stage is not None,
+        )  # fmt: skip
 
     def _run_lockstep(self) -> None:
         if self.stage is not None:
-            run_pending(self.join, self._lockstep_answer, _publish)
+            run_pending(self.join, self._lockstep_answer, publish)
 
     def _lockstep_answer(self, stamp_ns: int, inputs: dict) -> list:
         """The reference of the update at ``stamp_ns``: recovery, then the planner, from
@@ -537,10 +528,6 @@ class FootstepPlannerNode(Node):
         array = DiagnosticArray(status=[status])
         array.header.stamp = self.get_clock().now().to_msg()
         self.diagnostics_pub.publish(array)
-
-
-def _publish(publisher, message) -> None:
-    publisher.publish(message)
 
 
 def main(args: list[str] | None = None) -> int:

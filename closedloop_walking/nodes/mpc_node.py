@@ -49,7 +49,7 @@ from closedloop_walking.core.qp import InfeasibleQpError
 from closedloop_walking.core.schemes import PendulumController
 from closedloop_walking.core.zmp_dynamics import ZmpModel
 from closedloop_walking.nodes import messages as m
-from closedloop_walking.nodes.pipeline import Input, StampJoin, repeat, run_pending
+from closedloop_walking.nodes.pipeline import Input, StampJoin, receiver
 from closedloop_walking.nodes.process import node_main
 
 NODE_NAME = "mpc_node"
@@ -119,31 +119,18 @@ class MpcNode(Node):
         decoders = (m.mpc_state_from_msg, m.plan_from_msg, m.plan_from_msg)
         kinds = (JointState, JointTrajectory, JointTrajectory)
         for index, (topic, kind, decode) in enumerate(zip(topics, kinds, decoders, strict=True)):
-            self.create_subscription(
-                kind, topic, self._pipeline_receiver(topic, decode, index == 0), m.PIPELINE_QOS
-            )
-
-    def _pipeline_receiver(self, topic: str, decode, trigger: bool):
-        def receive(msg) -> None:
-            stamp_ns = m.time_from_msg(msg.header.stamp)
-            if trigger and repeat(self.join, stamp_ns, lambda pub, x: pub.publish(x)):
-                return
-            try:
-                value = decode(msg)
-            except m.MessageError as error:
-                self._count_failure("malformed_message", str(error))
-                value = None
-            self.join.add(topic, stamp_ns, value)
-            run_pending(self.join, self._answer, lambda pub, x: pub.publish(x))
-
-        return receive
+            callback = receiver(
+                self.join, topic, decode, self._answer,
+                lambda reason: self._count_failure("malformed_message", reason), index == 0,
+            )  # fmt: skip
+            self.create_subscription(kind, topic, callback, m.PIPELINE_QOS)
 
     def _answer(self, stamp_ns: int, inputs: dict) -> list:
         """One update of the pipeline (module docstring: lockstep)."""
         state = inputs[m.PENDULUM_STATE_TOPIC]
         base = inputs[m.FEASIBLE_FOOTSTEPS_TOPIC]
         reference = inputs[m.FOOTSTEPS_TOPIC] or base
-        solution, error = None, "malformed input"
+        solution, error = None, None  # a malformed input was counted when it came
         if state is not None and base is not None:
             solution, error = self.controller.solve(state, base)
         if solution is not None:
@@ -152,11 +139,12 @@ class MpcNode(Node):
             self.last_reference_xy_m = solution.zmp_reference_xy_m.copy()
             prediction = m.prediction_from_solution(solution)
         else:
-            kind = "invalid_state" if error and "non-finite" in error else "infeasible_qp"
-            self._count_failure(kind, error or "")
+            if error is not None:
+                kind = "invalid_state" if "non-finite" in error else "infeasible_qp"
+                self._count_failure(kind, error)
             self.get_logger().warning(
-                f"IS-MPC update at t = {stamp_ns / 1e9:.3f} s failed: {error}; holding the "
-                "command in force",
+                f"IS-MPC update at t = {stamp_ns / 1e9:.3f} s failed: "
+                f"{error or 'malformed input'}; holding the command in force",
                 throttle_duration_sec=WARNING_THROTTLE_S,
             )
             prediction = m.failed_prediction(stamp_ns)

@@ -89,6 +89,37 @@ class StampJoin:
             self.answered.popitem(last=False)
 
 
+def publish(publisher, message) -> None:
+    publisher.publish(message)
+
+
+def receiver(
+    join: StampJoin, topic: str, decode, answer, on_malformed, trigger: bool = False,
+    on_repeat=None, ready=lambda: True,
+):  # fmt: skip
+    """The subscription callback of one input of a stage: a trigger stamp answered before is
+    answered again from the cache (``on_repeat()``); otherwise the message is decoded (None,
+    after ``on_malformed(reason)``, if it cannot be: the stage answers with a held output),
+    stored, and, once ``ready()``, every pending stamp with all its inputs is answered."""
+
+    def receive(msg) -> None:
+        stamp_ns = m.time_from_msg(msg.header.stamp)
+        if trigger and repeat(join, stamp_ns, publish):
+            if on_repeat is not None:
+                on_repeat()
+            return
+        try:
+            value = decode(msg)
+        except (m.MessageError, ValueError) as error:
+            on_malformed(f"malformed {topic}: {error}")
+            value = None
+        join.add(topic, stamp_ns, value)
+        if ready():
+            run_pending(join, answer, publish)
+
+    return receive
+
+
 def run_pending(join: StampJoin, answer: Callable[[int, dict], list], publish) -> None:
     """Answer each pending trigger stamp whose inputs are complete, in stamp order;
     ``answer(stamp, inputs)`` gives ``[(publisher, message), ...]``, which are published and
@@ -175,33 +206,21 @@ class StageNode(Node):
         return robot, values
 
     def _receiver(self, topic: str, decode, trigger: bool):
-        def receive(msg) -> None:
-            stamp_ns = m.time_from_msg(msg.header.stamp)
-            if trigger and repeat(self.join, stamp_ns, self._publish):
-                self.counters["repeated"] += 1
-                return
-            try:
-                value = decode(msg)
-            except (m.MessageError, ValueError) as error:
-                self.counters["malformed"] += 1
-                self.problem(f"malformed {topic}: {error}")
-                value = None  # the stage answers with a held output
-            self.join.add(topic, stamp_ns, value)
-            start = time.perf_counter()
-            answered = len(self.join.answered)
-            run_pending(self.join, self._answer, self._publish)
-            if len(self.join.answered) != answered:
-                self.wall_ms = [*self.wall_ms[-999:], 1e3 * (time.perf_counter() - start)]
+        def repeated() -> None:
+            self.counters["repeated"] += 1
 
-        return receive
+        def malformed(reason: str) -> None:
+            self.counters["malformed"] += 1
+            self.problem(reason)
+
+        return receiver(self.join, topic, decode, self._answer, malformed, trigger, repeated)
 
     def _answer(self, stamp_ns: int, inputs: dict) -> list:
         self.counters["answers"] += 1
-        return self.answer(stamp_ns, inputs)
-
-    @staticmethod
-    def _publish(publisher, message) -> None:
-        publisher.publish(message)
+        start = time.perf_counter()
+        messages = self.answer(stamp_ns, inputs)
+        self.wall_ms = [*self.wall_ms[-999:], 1e3 * (time.perf_counter() - start)]
+        return messages
 
     def answer(self, stamp_ns: int, inputs: dict) -> list:
         raise NotImplementedError

@@ -288,10 +288,14 @@ class WalkingControllerNode(Node):
         if (
             self.joint_states_sub.get_publisher_count() > 0
             and self.command_pub.get_subscription_count() > 0
+            and self._pipeline_connected()
         ):
             topics = f"{m.JOINT_STATES_TOPIC}, {m.JOINT_COMMANDS_TOPIC}"
             self.get_logger().info(f"{CONNECTED_LINE} (matched {topics})")
             self._connection_timer.cancel()
+
+    def _pipeline_connected(self) -> bool:
+        return True  # the whole controller is in this node
 
     # ------------------------------------------------------------------ sensor callbacks
     def _read(self, stream, msg, read) -> None:
@@ -404,7 +408,7 @@ class WalkingControllerNode(Node):
             sensors = self._mapping.sensors(obs)
             if not self.started:
                 self._start(sensors, sample)
-            out = self._step(sensors, sample)
+            out = self._step(sensors, sample, obs)
         except InvalidInputError as error:
             self.counters["bad_ticks"] += 1
             self._bad("sensors", str(error))
@@ -413,7 +417,7 @@ class WalkingControllerNode(Node):
         if out is not None:  # None: the command comes later (wbc_node waits for the pipeline)
             self._finish(sample, obs, out)
 
-    def _step(self, sensors, sample: TickSample) -> ControllerOutput | None:
+    def _step(self, sensors, sample: TickSample, obs) -> ControllerOutput | None:
         """The controller's output for this tick (the whole controller, in this process)."""
         return self.controller.step(sensors, self._velocity_command(sample.stamp_ns))
 

@@ -59,10 +59,16 @@ from closedloop_walking.nodes.walking_controller_node import (
 )
 
 NODE_NAME = "wbc_node"
+# pendulum_resend_s: far above a healthy update (~25 ms; the first, with the stages' solvers
+# warming up on a loaded machine, once took over 1 s: a re-send then duplicated the answers
+# of tick 0 in the bag), and well inside bringup's 30 s stall limit for a restarted stage
 NODE_PARAMETERS = {
     **CONTROLLER_PARAMETERS,
-    "pendulum_resend_s": (1.0, "wall time between re-sends of a state not answered [s]"),
+    "pendulum_resend_s": (2.0, "wall time between re-sends of a state not answered [s]"),
 }
+PIPELINE_STAGES = ("footstep_planner_node", "feasibility_node", "mpc_node",
+                   "force_distribution_node")  # fmt: skip
+"""The nodes that subscribe /pendulum/state."""
 PIPELINE_OUTPUTS = (m.PREDICTION_TOPIC, m.OPTIMIZED_FOOTSTEPS_TOPIC, m.FOOT_REFERENCES_TOPIC)
 
 
@@ -85,13 +91,15 @@ class WbcNode(WalkingControllerNode):
             m.plan_from_msg,
             lambda msg: m.foot_references_from_msg(msg)[1],
         )
-        for topic, decode in zip(PIPELINE_OUTPUTS, decoders, strict=True):
+        self.output_subs = [
             self.create_subscription(JointTrajectory, topic, self._output(topic, decode), qos)
+            for topic, decode in zip(PIPELINE_OUTPUTS, decoders, strict=True)
+        ]
         self.next_update_s = -math.inf
         self.command_xy_m = None
         self.plan: FootstepPlan | None = None
         self.feet = None
-        self.waiting = None  # (sample, obs, sensors, estimate, state message, since [wall s])
+        self.waiting = None  # (sample, obs, sensors, estimate, state message, since, timings)
         self.counters |= {"updates": 0, "held_updates": 0, "resent_states": 0}
         self.wall_ms["pipeline"] = deque(maxlen=WALL_SAMPLES)  # state sent -> answers in [ms]
         steady = Clock(clock_type=ClockType.STEADY_TIME)
@@ -114,7 +122,7 @@ class WbcNode(WalkingControllerNode):
         self.plan = standing
         self.stance_pub.publish(m.plan_to_msg(standing, sample.stamp_ns))
 
-    def _step(self, sensors, sample) -> ControllerOutput | None:
+    def _step(self, sensors, sample, obs) -> ControllerOutput | None:
         timings: dict[str, float] = {}
         estimate = self.controller.estimate(sensors, timings)
         if isinstance(estimate, ControllerOutput):
@@ -131,7 +139,7 @@ class WbcNode(WalkingControllerNode):
                 self.command_xy_m,
             )  # fmt: skip
             message = m.mpc_state_to_msg(state)
-            self.waiting = (sample, sensors, estimate, message, time.monotonic(), timings)
+            self.waiting = (sample, obs, sensors, estimate, message, time.monotonic(), timings)
             self.state_pub.publish(message)
             self._try_outputs()
             return None
@@ -157,7 +165,7 @@ class WbcNode(WalkingControllerNode):
         """Finish the waiting tick once the pipeline's outputs of its stamp are in."""
         if self.waiting is None:
             return
-        sample, sensors, estimate, _, since, timings = self.waiting
+        sample, obs, sensors, estimate, _, since, timings = self.waiting
         found = self.outputs.ready(sample.stamp_ns)
         if found is None:
             return
@@ -185,21 +193,14 @@ class WbcNode(WalkingControllerNode):
             self._bad("pipeline", str(error))
             self._send_held(sample.stamp_ns)
             return
-        obs = self._observation(sample)
         self._finish(sample, obs, out)
         self._sent_at = time.perf_counter()
         self._tick_wall_s = time.monotonic()  # the sensors' timeout runs from the answer
 
-    def _observation(self, sample):
-        from closedloop_walking.nodes.tick_assembly import observation_of
-
-        held = self._held[1] if self._held is not None else self._posture
-        return observation_of(sample, held)
-
     def _resend(self) -> None:
         if self.waiting is None:
             return
-        sample, _, _, message, since, _ = self.waiting
+        sample, _, _, _, message, since, _ = self.waiting
         waited = time.monotonic() - since
         if waited < self.values_resend_s:
             return
@@ -209,6 +210,15 @@ class WbcNode(WalkingControllerNode):
             f"{waited:.1f} s; sending the state again (sim time waits)"
         )
         self.state_pub.publish(message)
+
+    def _pipeline_connected(self) -> bool:
+        """The state reaches the four stages and their outputs reach this node (else the
+        first state could be lost to discovery and wait for a re-send)."""
+        stages = len(PIPELINE_STAGES)
+        return getattr(self, "output_subs", None) is not None and (
+            self.state_pub.get_subscription_count() >= stages
+            and all(sub.get_publisher_count() >= 1 for sub in self.output_subs)
+        )
 
     def _awaiting_sensors(self) -> bool:
         return self.started and self.waiting is None  # waiting for the pipeline is not a stall
