@@ -101,10 +101,12 @@ def test_the_summary_of_the_bag_is_bringups_summary(walk, tmp_path, capsys):
         assert summary["distance_m"] == pytest.approx(live["distance_m"], abs=1e-9)
     assert summary["distance_m"] > 0.5
     # the command as received: 0.2 m/s straight ahead from the start (yaw ψ ~ 0) until the
-    # zero, which bringup publishes Δt/2 before --stop and the recorder gets within a tick
+    # zero, which bringup publishes Δt/2 before --stop (by the sim time it has received: on a
+    # busy machine a few ticks late) and which must reach the planner before its update at --stop
     segments = summary["command_segments"]
     assert [s["vx_mps"] for s in segments] == [VX_MPS, 0.0] and segments[0]["from_s"] == 0.0
-    assert abs(segments[1]["from_s"] - (STOP_S - 0.5 * ROBOT.mpc.dt_s)) <= TICK_NS / 1e9
+    zero_from_s = segments[1]["from_s"]
+    assert STOP_S - 0.5 * ROBOT.mpc.dt_s - TICK_NS / 1e9 <= zero_from_s < STOP_S, zero_from_s
     quat = next(msg for _, msg in _messages(bag, [m.ODOM_TOPIC])).pose.pose.orientation
     yaw = 2.0 * np.arctan2(quat.z, quat.w)  # the base starts upright
     heading = np.array([np.cos(yaw), np.sin(yaw)])
