@@ -4,8 +4,8 @@ Starts, each as its own process with the robot's YAML (``--ros-args --params-fil
 ``use_sim_time``: ``recorder_node`` (with ``--record DIR``), ``walking_controller_node`` and,
 once the controller is up and has matched this process's ``/cmd_vel``, ``sim_bridge_node``
 in lockstep (the controller sets the pace: a slow machine gives a slower run, not another
-one). This process is an rclpy node too: it publishes the velocity command on ``/cmd_vel``
-and watches ``/clock``, ``/ground_truth/odom`` and ``/diagnostics``. The children's output
+one). This process is an rclpy node too: it watches ``/clock``, ``/ground_truth/odom`` and
+``/diagnostics``. The children's output
 is streamed line by line, prefixed with their names. The ROS domain is ``ROS_DOMAIN_ID`` if
 set, else one derived from this process's id (so two bringups do not see each other).
 
@@ -18,11 +18,14 @@ as each sensor topic has its readers matched (``min_readers``: the whole-body no
 recorder). Every reader gets tick 0 and the controller starts at t = 0, as in process.
 
 **The command** (what :class:`~closedloop_walking.humanoid.simulate.SimulationSpec` runs in
-process): ``(vx, vy, wz)`` from the start, zero from ``stop_s`` (default 3 s before the end).
-It is published on a wall-clock timer before the simulation starts and on every ``/clock``
-tick after. The planner reads the command at its updates only, every Δt (``mpc.dt_s``) of
-sim time from the first tick; so that the update at ``stop_s`` sees the zero whatever the
-DDS latency, the zero goes out Δt/2 of sim time before ``stop_s`` (:func:`command_at`).
+process): ``(vx, vy, wz)`` from the start, zero from ``stop_s`` (default 3 s before the end),
+given to the node that follows commands (the footstep planner node; the walking controller
+node of the single graph) as its scripted command (``scripted_command``,
+:data:`~closedloop_walking.nodes.command_filter.SCRIPT_PARAMETERS`): the planner reads it at
+its update t_k exactly as in process, whatever the machine's load (a ``/cmd_vel`` message
+from this process once reached the planner 75 ms of sim time late on a loaded machine). That
+node tells the command it follows on ``/footsteps/command``. With ``--external-cmd-vel`` the
+nodes follow ``/cmd_vel`` instead, from any publisher.
 
 **The end**: at ``duration_s`` of sim time (``/clock``), on Ctrl-C or SIGTERM, or when a
 child exits by itself. Every child still running gets SIGINT (the recorder finalizes its
@@ -55,7 +58,6 @@ from pathlib import Path
 import numpy as np
 
 from closedloop_walking.core.config import RobotConfig
-from closedloop_walking.core.footstep_planner import VelocityCommand
 from closedloop_walking.humanoid.simulate import (
     FALL_HEIGHT_RATIO,
     FALL_TILT_DEG,
@@ -68,8 +70,6 @@ STOP_TIMEOUT_S = 10.0
 """Wall time a child gets to exit after SIGINT before SIGKILL [s]."""
 START_TIMEOUT_S = 120.0
 """Wall time a child gets to say it is ready [s]."""
-WALL_COMMAND_PERIOD_S = 0.05
-"""Period of /cmd_vel before the first /clock [s] (wall time)."""
 BRIDGE_COMMAND_TIMEOUT_S = 5.0
 """The bridge's lockstep timeout [s]: far above a controller tick (~5-20 ms) and above Fast
 DDS's 3 s heartbeat period (a lost reliable sample is resent within it), so that it never
@@ -165,10 +165,16 @@ class BringupSpec:
         )  # fmt: skip
 
 
-def command_at(spec: BringupSpec, t_s: float) -> VelocityCommand:
-    """The command to publish at sim time ``t_s``: the spec's, zero Δt/2 before its end."""
-    lead_s = 0.5 * spec.robot.mpc.dt_s
-    return spec.simulation_spec().command_at(t_s + lead_s)
+def script_parameters(spec: BringupSpec) -> dict[str, str]:
+    """The scripted command of the spec, as parameters of the node that follows commands
+    (none with ``external_command``)."""
+    if spec.external_command:
+        return {}
+    return {
+        "scripted_command": "true", "script_vx_mps": repr(float(spec.vx_mps)),
+        "script_vy_mps": repr(float(spec.vy_mps)), "script_wz_radps": repr(float(spec.wz_radps)),
+        "script_stop_s": repr(float(spec.simulation_spec().command_end_s)),
+    }  # fmt: skip
 
 
 # --- child processes --------------------------------------------------------------------------
@@ -191,6 +197,7 @@ def node_commands(spec: BringupSpec) -> dict[str, list[str]]:
         "scheme": spec.scheme, "adapt": _bool(spec.adapt), "recovery": _bool(spec.recovery),
         "force_distribution": _bool(spec.force_distribution),
         "step_in_place": _bool(spec.step_in_place), "robot_file": spec.robot_file or "''",
+        **script_parameters(spec),
     }  # fmt: skip
     bridge = {f"terrain.{f.name}": repr(getattr(spec.terrain, f.name))
               for f in dataclasses.fields(Terrain)}  # fmt: skip
@@ -220,7 +227,8 @@ def node_commands(spec: BringupSpec) -> dict[str, list[str]]:
             raise ValueError("the split graph always runs the force distribution")
         own = {
             "footstep_planner_node": {"lockstep": "true", "recovery": _bool(spec.recovery),
-                                      "step_in_place": _bool(spec.step_in_place)},
+                                      "step_in_place": _bool(spec.step_in_place),
+                                      **script_parameters(spec)},
             "feasibility_node": {"adapt": _bool(spec.adapt)},
             "mpc_node": {"lockstep": "true"},
             "force_distribution_node": {},
@@ -327,17 +335,17 @@ class Observer:
         self.executor = SingleThreadedExecutor(context=self.context)
         self.executor.add_node(self.node)
         qos = m.OUTPUT_QOS
-        # best effort like any teleop (the planner reads it best effort anyway): a reliable
-        # publisher beside a teleop's would make a recorder that saw it first ask for a
-        # reliable subscription, which the teleop's best-effort publisher does not match
-        self.cmd_pub = self.node.create_publisher(Twist, m.CMD_VEL_TOPIC, m.CMD_VEL_QOS)
+        if spec.external_command:  # never publishes: its matched subscriptions tell that the
+            # nodes listen to /cmd_vel (best effort like any teleop: a reliable publisher beside
+            # a teleop's could make a recorder ask for a reliable subscription the teleop's
+            # does not match)
+            self.cmd_pub = self.node.create_publisher(Twist, m.CMD_VEL_TOPIC, m.CMD_VEL_QOS)
         self.release_pub = self.node.create_publisher(JointState, m.JOINT_COMMANDS_TOPIC, qos)
         self.bridge_subscriptions = [
             self.node.create_subscription(Clock, m.CLOCK_TOPIC, self._on_clock, qos),
             self.node.create_subscription(Odometry, m.ODOM_TOPIC, self._on_odom, qos),
         ]
         self.node.create_subscription(DiagnosticArray, m.DIAGNOSTICS_TOPIC, self._on_diag, qos)
-        self.node.create_timer(WALL_COMMAND_PERIOD_S, self._publish_command)
         self.duration_ns = m.nanoseconds_from_seconds(spec.duration_s)
         self.clock_ns: int | None = None
         self.clock_wall_s = time.monotonic()  # when sim time last advanced
@@ -351,12 +359,6 @@ class Observer:
 
     def spin(self, seconds: float) -> None:
         self.executor.spin_once(timeout_sec=seconds)
-
-    def _publish_command(self) -> None:
-        if self.spec.external_command:
-            return
-        t_s = 0.0 if self.clock_ns is None else self.clock_ns / 1e9
-        self.cmd_pub.publish(self._m.velocity_command_to_twist(command_at(self.spec, t_s)))
 
     def release(self, joint_names, positions_rad) -> None:
         """Send, every RELEASE_PERIOD_S until the first /clock, the command that releases the
@@ -381,7 +383,6 @@ class Observer:
             self.first_clock = (self.clock_ns, time.monotonic())
         if self.end_wall_s is None and self.clock_ns >= self.duration_ns:
             self.end_wall_s = time.monotonic()
-        self._publish_command()
 
     def _on_odom(self, msg) -> None:
         stamp_ns, base = self._m.odometry_from_msg(msg)
@@ -492,11 +493,12 @@ class _Run:
         for name in ("recorder_node", *self.spec.controller_nodes):
             if name in commands:
                 self.start(name, commands[name])
-        # /cmd_vel readers: the recorder, the planner (split) and the whole-body node
-        readers = ("recorder_node" in self.children) + len(
-            {"footstep_planner_node", self.spec.whole_body_node} & set(self.children)
-        )
-        self.wait_for_command_readers(readers)
+        if self.spec.external_command:  # /cmd_vel readers: the recorder, the planner (split)
+            # and the whole-body node
+            readers = ("recorder_node" in self.children) + len(
+                {"footstep_planner_node", self.spec.whole_body_node} & set(self.children)
+            )
+            self.wait_for_command_readers(readers)
         self.start("sim_bridge_node", commands["sim_bridge_node"])
         self.wait_for_graph()
         self.observer.release(*self.posture)
@@ -637,7 +639,7 @@ def build_summary(spec: BringupSpec, observer: Observer, codes, died, wall_s: fl
             "vy_mps": spec.vy_mps,
             "wz_radps": spec.wz_radps,
             "until_s": spec.simulation_spec().command_end_s,
-            "published_zero_ahead_s": 0.5 * spec.robot.mpc.dt_s,
+            "source": "/cmd_vel" if spec.external_command else "scripted",
         },  # fmt: skip
         "terrain": spec.terrain.__dict__,
         "seed": spec.seed,

@@ -675,7 +675,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument(
         "--external-cmd-vel",
         action="store_true",
-        help="publish no /cmd_vel: teleop_keyboard or any Twist publisher drives the walk",
+        help="follow /cmd_vel (teleop_keyboard or any Twist publisher) instead of --vx/--vy/--wz",
     )
     p.set_defaults(func=cmd_bringup)
 

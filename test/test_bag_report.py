@@ -25,7 +25,7 @@ from rosbags.highlevel import AnyReader
 from rosbags.typesys import Stores, get_typestore
 
 from closedloop_walking import bag as rosbag
-from closedloop_walking.bringup import BringupSpec, command_at
+from closedloop_walking.bringup import BringupSpec
 from closedloop_walking.cli import main
 from closedloop_walking.core.config import load_robot_config, robot_config_path
 from closedloop_walking.core.walking_controller import WalkingController
@@ -100,21 +100,19 @@ def test_the_summary_of_the_bag_is_bringups_summary(walk, tmp_path, capsys):
         # received tick 0, published before the recorder subscribed: the bag starts at δ)
         assert summary["distance_m"] == pytest.approx(live["distance_m"], abs=1e-9)
     assert summary["distance_m"] > 0.5
-    # the command as received: 0.2 m/s straight ahead from the start (yaw ψ ~ 0) until the
-    # zero, which bringup publishes Δt/2 before --stop (by the sim time it has received: on a
-    # busy machine a few ticks late) and which must reach the planner before its update at --stop
+    # the command the planner followed: bringup's script, 0.2 m/s straight ahead from the
+    # start (yaw ψ ~ 0), zero from its update at --stop exactly (not a /cmd_vel that arrives
+    # when the machine's load lets it); bringup's commanded path is the same
     segments = summary["command_segments"]
+    assert summary["command_source"] == m.FOLLOWED_COMMAND_TOPIC
     assert [s["vx_mps"] for s in segments] == [VX_MPS, 0.0] and segments[0]["from_s"] == 0.0
-    zero_from_s = segments[1]["from_s"]
-    assert STOP_S - 0.5 * ROBOT.mpc.dt_s - TICK_NS / 1e9 <= zero_from_s < STOP_S, zero_from_s
+    assert segments[1]["from_s"] == STOP_S
+    assert np.allclose(summary["commanded_final_xy"], live["commanded_final_xy"], atol=1e-9)
     quat = next(msg for _, msg in _messages(bag, [m.ODOM_TOPIC])).pose.pose.orientation
     yaw = 2.0 * np.arctan2(quat.z, quat.w)  # the base starts upright
     heading = np.array([np.cos(yaw), np.sin(yaw)])
-    commanded = first[:2] + VX_MPS * segments[1]["from_s"] * heading
+    commanded = first[:2] + VX_MPS * STOP_S * heading
     assert np.allclose(summary["commanded_final_xy"], commanded, atol=1e-6)
-    shortfall = live["commanded_final_xy"][0] - summary["commanded_final_xy"][0]
-    expected = VX_MPS * (STOP_S - segments[1]["from_s"])
-    assert abs(shortfall - expected) < (1e-9 if same_start else 1e-4)
     assert summary["bag"]["message_counts"] == live["bag"]["message_counts"]
     assert set(summary["series_not_in_bag"]) == set(SERIES_NOT_IN_BAG)  # mpc_node's reference
     assert "timings_ms" in summary["not_in_bag"] and summary["mujoco_warnings"] == {}
@@ -224,7 +222,7 @@ def test_the_rows_are_the_in_process_loop_started_where_the_controller_started(w
     rows, touchdowns = {}, []
     while obs.time_ns < round(DURATION_S * 1e9):
         sensors = mapping.sensors(obs)
-        out = controller.step(sensors, command_at(spec, sensors.t_s))
+        out = controller.step(sensors, spec.simulation_spec().command_at(sensors.t_s))
         obs = sim.step(mapping.command(obs, out.joint_positions_rad))
         contacts = [foot for foot, state in _feet(obs).items() if state.in_contact]
         zmp, _ = _true_zmp(obs, contacts, ROBOT.feet)

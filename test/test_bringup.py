@@ -3,11 +3,12 @@
 End to end: the CLI starts the recorder, ``walking_controller_node`` and ``sim_bridge_node``
 as processes; JVRC-1 walks 8 s of sim time at 0.2 m/s (command until 5 s). Checked: the walk
 (ground-truth odometry: forward, not fallen), the MCAP bag read back with rosbags (an
-independent reader: one message per tick on every bridge topic, one command per tick), and
+independent reader: one message per tick on every bridge topic, one command per tick, the
+planner's command at its start and stop), and
 the final base position against the in-process ``run_simulation`` of the same scenario.
 Faults: a child killed mid-run (bringup exits non-zero, names it, leaves no process);
 Ctrl-C (every child stopped, the bag finalized). Plain parts without DDS: the tick assembly,
-the first-tick anchoring against the simulator's sole poses, the command's lead, settings.
+the first-tick anchoring against the simulator's sole poses, the scripted command, settings.
 Isolation as in the other node tests: this run's ROS domain, UDP-only Fast DDS.
 """
 
@@ -25,7 +26,7 @@ import pytest
 from bag_reading import bag_messages
 from dds_isolation import dds_settings
 
-from closedloop_walking.bringup import PIPELINE_NODES, BringupSpec, command_at, node_commands
+from closedloop_walking.bringup import PIPELINE_NODES, BringupSpec, node_commands
 from closedloop_walking.core.config import ConfigError, load_robot_config, robot_config_path
 from closedloop_walking.core.footstep_planner import VelocityCommand
 from closedloop_walking.core.footsteps import Foot
@@ -37,6 +38,11 @@ from closedloop_walking.humanoid.simulate import (
     run_simulation,
 )
 from closedloop_walking.nodes import messages as m
+from closedloop_walking.nodes.command_filter import (
+    SCRIPT_PARAMETERS,
+    ScriptedCommand,
+    script_from_parameters,
+)
 from closedloop_walking.nodes.tick_assembly import BAD, TickAssembler
 from closedloop_walking.nodes.walking_controller_node import (
     NODE_PARAMETERS,
@@ -128,7 +134,9 @@ def test_the_bag_has_one_message_per_tick_on_every_topic(walk):
     assert all(stamp == -1 for stamp in commands[: len(commands) - len(answers)])
     counts = summary["bag"]["message_counts"]
     assert counts[m.JOINT_STATES_TOPIC] == len(stamps[m.JOINT_STATES_TOPIC]) >= len(ticks)
-    assert counts[m.CMD_VEL_TOPIC] >= len(ticks)  # one per /clock at least
+    # no /cmd_vel: the planner follows bringup's script, and says so when the command changes
+    assert m.CMD_VEL_TOPIC not in counts
+    assert stamps[m.FOLLOWED_COMMAND_TOPIC] == [0, round(STOP_S * 1e9)]
     plans = stamps[m.OPTIMIZED_FOOTSTEPS_TOPIC]  # one per IS-MPC update, every Δt from δ
     assert plans[:160] == list(range(0, round(DURATION_S * 1e9), 50_000_000))
 
@@ -251,6 +259,8 @@ def test_the_mpc_node_killed_mid_walk_and_respawned_the_walk_goes_on(dds_env, tm
             process.wait()
     assert process.returncode == 0, stderr[-3000:]
     assert "mpc_node died (exit code -9): respawning it" in stderr
+    # the state waited for went out again once the new MPC subscribed, not after a timeout
+    assert "a restarted stage is back; sending the state again" in stderr, stderr[-3000:]
     summary = json.loads((tmp_path / "summary.json").read_text())
     (respawn,) = summary["respawned"]
     assert respawn["node"] == "mpc_node" and respawn["sim_time_s"] > 0.5
@@ -352,11 +362,32 @@ def test_the_anchoring_finds_the_simulators_sole_poses_from_the_base_pose():
     sim.close()
 
 
-def test_the_zero_command_goes_out_half_a_planner_period_before_the_stop():
+def _script_of(command_line: list[str]) -> ScriptedCommand | None:
+    """The scripted command a node gets from its ``-p key:=value`` arguments."""
+    given = dict(a.split(":=", 1) for a in command_line if ":=" in a)
+    values = {name: default for name, (default, _) in SCRIPT_PARAMETERS.items()}
+    for name, default in values.items():
+        if name in given:
+            text = given[name]
+            values[name] = text == "true" if isinstance(default, bool) else float(text)
+    return script_from_parameters(values, step_in_place=False)
+
+
+def test_the_command_goes_to_the_node_that_follows_commands_as_its_script():
     spec = BringupSpec(ROBOT, robot_config_path("jvrc1"), DURATION_S, VX_MPS, stop_s=STOP_S)
-    half_dt = 0.5 * ROBOT.mpc.dt_s
-    assert command_at(spec, STOP_S - half_dt - 1e-6).vx_mps == VX_MPS
-    assert command_at(spec, STOP_S - half_dt).is_zero
+    in_process = spec.simulation_spec()
+    for graph, follower in (("split", "footstep_planner_node"),
+                            ("single", "walking_controller_node")):  # fmt: skip
+        commands = node_commands(dataclasses.replace(spec, graph=graph))
+        script = _script_of(commands[follower])
+        others = [name for name in commands if name != follower]
+        assert all(_script_of(commands[name]) is None for name in others), graph
+        # the command of each planner update, as the in-process loop reads its scenario
+        for k in range(round(DURATION_S / ROBOT.mpc.dt_s) + 1):
+            t_ns = k * round(ROBOT.mpc.dt_s * 1e9)
+            assert script.at(t_ns) == in_process.command_at(t_ns / 1e9), (graph, k)
+        external = node_commands(dataclasses.replace(spec, graph=graph, external_command=True))
+        assert _script_of(external[follower]) is None  # /cmd_vel then
     commands = node_commands(spec)
     assert list(commands) == [*PIPELINE_NODES, "sim_bridge_node"]
     for name in commands:
@@ -378,6 +409,13 @@ def test_node_settings_are_validated_naming_the_key():
     for key, bad in (("scheme", "open"), ("adapt", 1), ("cmd_vel_timeout_s", 0.0)):
         with pytest.raises(ConfigError, match=key):
             settings_from_parameters(values | {key: bad})
+    scripted = values | {"scripted_command": True, "script_vx_mps": 0.1, "script_stop_s": 2.0}
+    script = settings_from_parameters(scripted).script
+    assert script.at(1_999_999_999).vx_mps == 0.1 and script.at(2_000_000_000).is_zero
+    assert settings_from_parameters(values | {"script_vx_mps": 0.1}).script is None  # off
+    for key in ("script_vx_mps", "script_stop_s"):
+        with pytest.raises(ConfigError, match=key):
+            settings_from_parameters(scripted | {key: float("nan")})
 
 
 # --- the node's callbacks in this process -----------------------------------------------------

@@ -652,3 +652,15 @@ def test_velocity_command_round_trip_is_exact_and_uses_the_rep103_fields():
     back = m.velocity_command_from_twist(over_the_wire(twist))
     assert back.vx_mps == math.inf and math.isnan(back.wz_radps)  # passed on, not refused
     assert back.vy_mps == 0.0 and not back.step_in_place
+
+
+def test_the_followed_command_round_trips_with_its_stamp_and_the_base_frame():
+    from geometry_msgs.msg import TwistStamped
+
+    from closedloop_walking.core.footstep_planner import VelocityCommand
+
+    command = VelocityCommand(0.25, -0.05, 0.125)
+    msg = over_the_wire(m.followed_command_to_msg(command, 2_475_000_001))
+    assert isinstance(msg, TwistStamped) and msg.header.frame_id == m.BASE_FRAME
+    assert (msg.header.stamp.sec, msg.header.stamp.nanosec) == (2, 475_000_001)
+    assert m.followed_command_from_msg(msg) == (2_475_000_001, command)

@@ -28,7 +28,9 @@ out, and the summary says so)::
     /footsteps/optimized   optional  zmp_centre_xy_m
     /mpc/zmp_reference     optional  zmp_command_xy_m (the IS-MPC's reference (22): the ZMP
                                      the closed-loop scheme sends; mpc_node publishes it)
-    /cmd_vel               optional  commanded_final_xy, command_segments
+    /footsteps/command     optional  commanded_final_xy, command_segments (the command the
+                                     planner followed, from the update that followed it)
+    /cmd_vel               optional  the same, as received, when /footsteps/command is absent
     /diagnostics           optional  the robot (hardware_id), the nodes' last diagnostics,
                                      mujoco_warnings
     /push                  optional  pushes
@@ -44,11 +46,11 @@ is rebuilt differently:
   carried that much before (the soles settling at tick 0 is no step): the QP's rule, the
   unloading standing for its "past the swing apex". The sole is drawn where it is
   one tick later, as in process.
-- ``commanded_final_xy``: of the ``/cmd_vel`` commands as received (zero before the first).
-  Bringup publishes its zero Δt/2 before ``--stop`` (so the planner has it at its update),
-  so this path ends Δt/2 · v short of the one in bringup's summary.
-- the start is the first row (t = δ after bringup, whose tick 0 goes out before discovery),
-  as in bringup's summary; in process it is t = 0.
+- ``commanded_final_xy``: of the commands the planner followed (``/footsteps/command``,
+  zero before the first): bringup's scripted command, the same path as in its summary.
+  A bag without that topic falls back on the ``/cmd_vel`` commands as received.
+- the start is the first row of the bag (t = 0 for bringup, whose bridge waits for the
+  recorder before tick 0), as in bringup's summary.
 """
 
 from __future__ import annotations
@@ -95,6 +97,7 @@ TOPIC_TYPES = {
     m.OPTIMIZED_FOOTSTEPS_TOPIC: "trajectory_msgs/msg/JointTrajectory",
     m.ZMP_REFERENCE_TOPIC: "geometry_msgs/msg/PointStamped",
     m.CMD_VEL_TOPIC: "geometry_msgs/msg/Twist",
+    m.FOLLOWED_COMMAND_TOPIC: "geometry_msgs/msg/TwistStamped",
     m.DIAGNOSTICS_TOPIC: "diagnostic_msgs/msg/DiagnosticArray",
     m.PUSH_TOPIC: "geometry_msgs/msg/WrenchStamped",
 }
@@ -117,7 +120,7 @@ NOT_IN_BAG = {
     "timings_ms": "not published (/diagnostics has the controller's tick and wait medians)",
     "real_time_factor": "the bag's log times are sim time (rosbags does not read the MCAP "
     "publish times, the publishers' wall clock)",
-    "command": "the scenario is not in the bag: command_segments are the /cmd_vel received",
+    "command": "the scenario is not in the bag: command_segments are the commands followed",
     "terrain": "a parameter of sim_bridge_node, not published",
     "seed": "a parameter of sim_bridge_node, not published",
     "controller_errors": "not published one by one (/diagnostics has the walking "
@@ -184,6 +187,7 @@ class Recording:
     plans: list[tuple[int, FootstepPlan]] = field(default_factory=list)
     zmp_references: list[tuple[int, np.ndarray]] = field(default_factory=list)
     commands: list[tuple[int, VelocityCommand]] = field(default_factory=list)
+    followed_commands: list[tuple[int, VelocityCommand]] = field(default_factory=list)
     pushes: list[dict] = field(default_factory=list)
     diagnostics: dict[str, dict[str, str]] = field(default_factory=dict)
     hardware_ids: set[str] = field(default_factory=set)
@@ -228,6 +232,10 @@ def _cmd_vel(rec: Recording, log_ns: int, msg) -> None:
     rec.commands.append((log_ns, m.velocity_command_from_twist(msg)))
 
 
+def _followed_command(rec: Recording, log_ns: int, msg) -> None:
+    rec.followed_commands.append(m.followed_command_from_msg(msg))
+
+
 def _push(rec: Recording, log_ns: int, msg) -> None:
     w = m.wrench_from_msg(msg)
     rec.pushes.append({
@@ -251,6 +259,7 @@ _DECODERS = {
     m.OPTIMIZED_FOOTSTEPS_TOPIC: _plan,
     m.ZMP_REFERENCE_TOPIC: _zmp_reference,
     m.CMD_VEL_TOPIC: _cmd_vel,
+    m.FOLLOWED_COMMAND_TOPIC: _followed_command,
     m.PUSH_TOPIC: _push,
     m.DIAGNOSTICS_TOPIC: _diagnostics,
 }
@@ -394,10 +403,12 @@ def _joint_index(names: tuple[str, ...], model_joints: tuple[str, ...]) -> np.nd
 
 
 def command_segments(rec: Recording, end_ns: int) -> list[tuple[int, VelocityCommand]]:
-    """``(from [ns], command)`` of the ``/cmd_vel`` commands received up to ``end_ns``, each
-    kept until the next different one."""
+    """``(from [ns], command)`` up to ``end_ns``, each kept until the next different one: of
+    ``/footsteps/command`` (from its stamp) if the bag has it, else of the ``/cmd_vel``
+    commands received (from their log time)."""
     segments: list[tuple[int, VelocityCommand]] = []
-    for log_ns, command in sorted(rec.commands, key=lambda entry: entry[0]):
+    timed = rec.followed_commands or rec.commands
+    for log_ns, command in sorted(timed, key=lambda entry: entry[0]):
         if log_ns <= end_ns and (not segments or segments[-1][1] != command):
             segments.append((log_ns, command))
     return segments
@@ -442,7 +453,9 @@ def bag_result(rec: Recording, robot, counts: dict[str, int], path: Path | str,
     commanded, segments = _commanded_xy(rec, robot, end_ns, start)
     not_in_bag = dict(NOT_IN_BAG)
     if not segments:
-        not_in_bag["command_segments"] = "no /cmd_vel in the bag: commanded to stand"
+        not_in_bag["command_segments"] = (
+            f"no {m.FOLLOWED_COMMAND_TOPIC} or {m.CMD_VEL_TOPIC} in the bag: commanded to stand"
+        )
     warnings = _mujoco_warnings(rec.diagnostics)
     if warnings is None:
         not_in_bag["mujoco_warnings"] = "no diagnostics of sim_bridge_node in the bag"
@@ -457,6 +470,7 @@ def bag_result(rec: Recording, robot, counts: dict[str, int], path: Path | str,
         **walk_summary(series, start.position_m[:2], commanded, rows.fell, rows.landings),
         "first_tick_s": float(series["t_s"][0]),
         "command_segments": segments,
+        "command_source": m.FOLLOWED_COMMAND_TOPIC if rec.followed_commands else m.CMD_VEL_TOPIC,
         "pushes": rec.pushes,
         **({} if warnings is None else {"mujoco_warnings": warnings}),
         "diagnostics": rec.diagnostics,

@@ -28,7 +28,7 @@ import math
 from collections.abc import Callable
 from dataclasses import dataclass
 
-from closedloop_walking.core.config import StepConfig
+from closedloop_walking.core.config import ConfigError, StepConfig
 from closedloop_walking.core.footstep_planner import VelocityCommand
 
 REJECTION_KINDS = ("non_finite", "absurd")
@@ -143,3 +143,66 @@ def _toward(value: float, target: float, max_change: float) -> float:
 
 def _deadband(value: float, band: float) -> float:
     return 0.0 if abs(value) < band else value
+
+
+# --- a scripted command -----------------------------------------------------------------------
+
+SCRIPT_PARAMETERS: dict[str, tuple[object, str]] = {
+    "scripted_command": (False, "follow the script_* command, not /cmd_vel (deterministic runs)"),
+    "script_vx_mps": (0.0, "scripted command: v_x [m/s]"),
+    "script_vy_mps": (0.0, "scripted command: v_y [m/s]"),
+    "script_wz_radps": (0.0, "scripted command: w_z [rad/s]"),
+    "script_stop_s": (-1.0, "sim time from which the scripted command is zero [s]; < 0: never"),
+}
+"""The parameters of a :class:`ScriptedCommand`, shared by the nodes that follow commands."""
+
+
+@dataclass(frozen=True)
+class ScriptedCommand:
+    """A command given as parameters instead of ``/cmd_vel``: ``command`` from the start, zero
+    from ``stop_ns`` on (never if None), read by the planner at its update t_k as the
+    in-process loop reads its scenario. A ``/cmd_vel`` message arrives when DDS and the
+    machine's load let it, so a run driven by one is repeatable to a tick at best; a scripted
+    one is the same run whatever the load (the lockstep pipeline's promise)."""
+
+    command: VelocityCommand
+    stop_ns: int | None = None
+
+    def at(self, t_ns: int) -> VelocityCommand:
+        if self.stop_ns is None or t_ns < self.stop_ns:
+            return self.command
+        return VelocityCommand()
+
+
+def script_from_parameters(
+    values: dict[str, object], step_in_place: bool
+) -> ScriptedCommand | None:
+    """The :class:`ScriptedCommand` of the :data:`SCRIPT_PARAMETERS` values (None unless
+    ``scripted_command``); :class:`ConfigError` naming the key of a non-finite value."""
+    if not values["scripted_command"]:
+        return None
+    for name in ("script_vx_mps", "script_vy_mps", "script_wz_radps", "script_stop_s"):
+        if not math.isfinite(values[name]):
+            raise ConfigError(name, f"must be finite, got {values[name]}")
+    command = VelocityCommand(
+        values["script_vx_mps"], values["script_vy_mps"], values["script_wz_radps"],
+        step_in_place,
+    )  # fmt: skip
+    stop_s = values["script_stop_s"]
+    return ScriptedCommand(command, None if stop_s < 0.0 else round(stop_s * _NS_PER_S))
+
+
+class FollowedCommand:
+    """The command a node follows, told when it changes: ``publish(command, t_ns)`` on the
+    first and on every different one (``/footsteps/command``); :attr:`published` counts."""
+
+    def __init__(self, publish: Callable[[VelocityCommand, int], None]) -> None:
+        self._publish = publish
+        self.last: VelocityCommand | None = None
+        self.published = 0
+
+    def follow(self, command: VelocityCommand, t_ns: int) -> None:
+        if command != self.last:
+            self._publish(command, t_ns)
+            self.last = command
+            self.published += 1

@@ -24,7 +24,10 @@ counted; the last accepted command stays. Without an accepted command for
 ``command_timeout_s`` of sim time the command ramps to zero and the robot stops standing.
 Accelerations are limited to ``max_linear_accel_mps2``, ``max_angular_accel_radps2``
 (0: the robot's velocity limit per second, per axis); the planner clamps to the robot's
-range and every clamp is counted and logged (throttled).
+range and every clamp is counted and logged (throttled). With ``scripted_command`` the node
+follows ``script_vx_mps``, ``script_vy_mps``, ``script_wz_radps`` until ``script_stop_s``
+instead (no ``/cmd_vel`` subscription): bringup's scenarios, the same run whatever the
+machine's load. The command followed goes out on ``/footsteps/command`` when it changes.
 
 ``/diagnostics`` (steady-clock period ``diagnostics_period_s``, and after an update in which a
 command was refused): counters (``updates``, ``plans_published``, ``commands``, ``rejected``
@@ -44,7 +47,7 @@ import sys
 from dataclasses import dataclass
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
-from geometry_msgs.msg import Twist
+from geometry_msgs.msg import Twist, TwistStamped
 from rclpy.clock import Clock, ClockType
 from rclpy.exceptions import ParameterException
 from rclpy.node import Node
@@ -68,9 +71,13 @@ from closedloop_walking.core.zmp_dynamics import ZmpModel
 from closedloop_walking.nodes import messages as m
 from closedloop_walking.nodes.command_filter import (
     REJECTION_KINDS,
+    SCRIPT_PARAMETERS,
     CommandFilter,
     CommandLimits,
     FilteredCommand,
+    FollowedCommand,
+    ScriptedCommand,
+    script_from_parameters,
 )
 from closedloop_walking.nodes.pipeline import Input, StampJoin, publish, receiver, run_pending
 from closedloop_walking.nodes.process import freeze_parameters, node_main
@@ -101,6 +108,7 @@ NODE_PARAMETERS: dict[str, tuple[object, str]] = {
     "lockstep": (False, "plan on each /pendulum/state, a stage of the lockstep pipeline"),
     "recovery": (True, "lockstep: standing step recovery (Sec. IV-E)"),
     "diagnostics_period_s": (1.0, "steady-clock period of /diagnostics [s]"),
+    **SCRIPT_PARAMETERS,
 }
 """The node's own parameters: name → (default, description); the rest is the robot file."""
 COUNTERS = (
@@ -129,6 +137,8 @@ class PlannerNodeSettings:
     diagnostics_period_s: float
     lockstep: bool = False
     recovery: bool = True
+    script: ScriptedCommand | None = None
+    """Follow this command instead of ``/cmd_vel`` (``scripted_command``)."""
 
 
 def _value(name: str, values: dict[str, object]) -> object:
@@ -144,7 +154,7 @@ def _value(name: str, values: dict[str, object]) -> object:
 def settings_from_parameters(values: dict[str, object], robot: RobotConfig) -> PlannerNodeSettings:
     """:class:`PlannerNodeSettings` of the node's parameter values; ConfigError naming the key."""
     v = {name: _value(name, values) for name in NODE_PARAMETERS}
-    finite = ("initial_x_m", "initial_y_m", "initial_yaw_rad")
+    finite = ("initial_x_m", "initial_y_m", "initial_yaw_rad", *SCRIPT_PARAMETERS)
     for name, value in v.items():
         if isinstance(value, float) and not abs(value) < float("inf"):
             raise ConfigError(name, f"must be finite, got {value}")
@@ -179,6 +189,7 @@ def settings_from_parameters(values: dict[str, object], robot: RobotConfig) -> P
         diagnostics_period_s=v["diagnostics_period_s"],
         lockstep=v["lockstep"],
         recovery=v["recovery"],
+        script=script_from_parameters(v, v["step_in_place"]),
     )
 
 
@@ -199,6 +210,12 @@ def _command_values(prefix: str, command: VelocityCommand | None) -> list[tuple[
         (f"{prefix}_vy_mps", repr(command.vy_mps)),
         (f"{prefix}_wz_radps", repr(command.wz_radps)),
     ]
+
+
+def _script_text(script: ScriptedCommand) -> str:
+    c = script.command
+    until = "" if script.stop_ns is None else f" until t = {script.stop_ns / 1e9:g} s, then zero"
+    return f"(v_x {c.vx_mps:g} m/s, v_y {c.vy_mps:g} m/s, w_z {c.wz_radps:g} rad/s{until})"
 
 
 class FootstepPlannerNode(Node):
@@ -237,7 +254,14 @@ class FootstepPlannerNode(Node):
         self.diagnostics_pub = self.create_publisher(
             DiagnosticArray, m.DIAGNOSTICS_TOPIC, m.OUTPUT_QOS
         )
-        self.create_subscription(Twist, m.CMD_VEL_TOPIC, self._on_cmd_vel, m.CMD_VEL_QOS)
+        followed_pub = self.create_publisher(TwistStamped, m.FOLLOWED_COMMAND_TOPIC, m.OUTPUT_QOS)
+        self.followed = FollowedCommand(
+            lambda command, t_ns: followed_pub.publish(m.followed_command_to_msg(command, t_ns))
+        )
+        if s.script is None:
+            self.create_subscription(Twist, m.CMD_VEL_TOPIC, self._on_cmd_vel, m.CMD_VEL_QOS)
+        else:
+            self.get_logger().info(f"following the scripted command {_script_text(s.script)}")
         steady = Clock(clock_type=ClockType.STEADY_TIME)
         self.create_timer(s.diagnostics_period_s, self._publish_diagnostics, clock=steady)
         if s.lockstep:
@@ -312,6 +336,7 @@ class FootstepPlannerNode(Node):
             self.plan = executed
         self.last_tick_ns = stamp_ns
         command = self._lockstep_command(stamp_ns)
+        self.followed.follow(command, stamp_ns)
         if state is not None:
             measured = PendulumMeasurement(
                 state.t_s, state.com_xy_m, state.com_velocity_xy_mps, state.zmp_xy_m
@@ -334,7 +359,9 @@ class FootstepPlannerNode(Node):
 
     def _lockstep_command(self, t_ns: int) -> VelocityCommand:
         """The newest accepted command (zero once stale), as the in-process loop gives it:
-        no ramp; the planner clamps it to the robot's range."""
+        no ramp; the planner clamps it to the robot's range. The scripted one if given."""
+        if self.settings.script is not None:
+            return self.settings.script.at(t_ns)
         stale = self.filter.is_stale(t_ns)
         if stale and not self._was_stale:
             self.counters["stale_stops"] += 1
@@ -415,7 +442,10 @@ class FootstepPlannerNode(Node):
             self.counters["missed_ticks"] += (t_ns - last) // self.dt_ns - 1
         elapsed_s = self.robot.mpc.dt_s if last is None else (t_ns - last) / 1e9
         self.last_tick_ns = t_ns
+        if self.settings.script is not None:  # through the ramp, as a message would go
+            self.filter.receive(self.settings.script.at(t_ns), t_ns)
         filtered = self.filter.update(t_ns, elapsed_s)
+        self.followed.follow(filtered.command, t_ns)
         output = self._update(t_ns, filtered.command)
         self.counters["updates"] += 1
         self._report(t_ns, filtered, output)

@@ -51,6 +51,11 @@ node, its counters as KeyValue strings.
 VelocityCommand`, CMD_VEL_QOS (best effort, depth 10): linear.x, linear.y [m/s],
 angular.z [rad/s] in the robot's heading frame; the other components are ignored.
 
+``/footsteps/command`` — geometry_msgs/TwistStamped, OUTPUT_QOS, frame ``base_link``: the
+command the planner follows (``/cmd_vel`` accepted, zero once stale, or the scripted one),
+before the planner's clamp to the robot's range; published when it changes, stamped with
+the first update (planner node) or tick (walking controller node) that follows it.
+
 Simulation topics (``sim_bridge_node``), all OUTPUT_QOS, stamped in sim time [ns]; frames:
 ``world`` as above, ``base_link`` the robot's base body (``model.base_body``), ``left_sole`` /
 ``right_sole`` the sole frames (sole centre on the sole surface, x forward, z up out of the
@@ -116,6 +121,7 @@ from geometry_msgs.msg import (
     PoseWithCovariance,
     Quaternion,
     Twist,
+    TwistStamped,
     TwistWithCovariance,
     Vector3,
     Wrench,
@@ -932,3 +938,18 @@ def velocity_command_from_twist(msg: Twist) -> VelocityCommand:
     return VelocityCommand(
         vx_mps=msg.linear.x, vy_mps=msg.linear.y, wz_radps=msg.angular.z, step_in_place=False
     )
+
+
+FOLLOWED_COMMAND_TOPIC = "/footsteps/command"
+
+
+def followed_command_to_msg(command: VelocityCommand, stamp_ns: int) -> TwistStamped:
+    """``/footsteps/command`` of the command followed from ``stamp_ns`` on (module table)."""
+    return TwistStamped(
+        header=_stamped(stamp_ns, BASE_FRAME), twist=velocity_command_to_twist(command)
+    )
+
+
+def followed_command_from_msg(msg: TwistStamped) -> tuple[int, VelocityCommand]:
+    """``(stamp [ns], command)`` of a ``/footsteps/command`` message."""
+    return time_from_msg(msg.header.stamp), velocity_command_from_twist(msg.twist)

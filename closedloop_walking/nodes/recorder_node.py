@@ -27,7 +27,9 @@ Parameters (``-p name:=value``):
 - ``discovery_period_s`` (double, 0.1 s): period of the topic discovery.
 - ``progress_period_s`` (double, 5 s): period of the progress line on stderr (messages
   written per topic; 0 disables it).
-- ``queue_depth`` (int, 100): depth of each subscription's history (KEEP_LAST).
+- ``queue_depth`` (int, 1000): depth of each subscription's history (KEEP_LAST): the
+  recorder may fall 1000 messages behind on a topic (5 s of a 200 Hz one) without a loss
+  (with 100, a loaded machine once lost 31 ticks of /clock).
 - ``compression`` (string, ``none``): MCAP chunk compression, ``none``, ``lz4`` or ``zstd``.
 
 Ctrl-C or SIGTERM: the bag is finalized (MCAP summary, ``metadata.yaml``), one line
@@ -192,7 +194,7 @@ class RecorderNode(Node):
             include_hidden_topics=declare("include_hidden_topics", False, "record /_x topics"),
             discovery_period_s=declare("discovery_period_s", 0.1, "topic discovery period [s]"),
             progress_period_s=declare("progress_period_s", 5.0, "progress line period [s]"),
-            queue_depth=declare("queue_depth", 100, "subscription history depth"),
+            queue_depth=declare("queue_depth", 1000, "subscription history depth"),
             compression=declare("compression", "none", "MCAP chunk compression"),
         )
         if settings.discovery_period_s <= 0.0:

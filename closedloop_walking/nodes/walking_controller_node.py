@@ -33,7 +33,11 @@ tick at which it arrived). NaN/inf or absurd commands (beyond :data:`ABSURD_COMM
 times the robot's limit) are refused and counted
 (:class:`~closedloop_walking.nodes.command_filter.CommandFilter` without its ramp: the
 in-process loop gives the planner the command as it is; the planner clamps it). The planner
-reads the command at its updates, every Δt = ``mpc.dt_s`` from the first tick.
+reads the command at its updates, every Δt = ``mpc.dt_s`` from the first tick. With
+``scripted_command`` the node follows ``script_vx_mps``, ``script_vy_mps``,
+``script_wz_radps`` until ``script_stop_s`` instead, as the in-process loop follows its
+scenario (no ``/cmd_vel`` subscription; the same run whatever the load). The command followed
+goes out on ``/footsteps/command`` (geometry_msgs/TwistStamped) when it changes.
 
 **Bad input.** A sensor message that cannot be read (malformed, joints of the model missing)
 makes its tick *bad*: the last command is sent again stamped t_k (the half-sitting posture
@@ -73,7 +77,7 @@ from dataclasses import dataclass
 import numpy as np
 import pinocchio as pin
 from diagnostic_msgs.msg import DiagnosticArray
-from geometry_msgs.msg import Twist, WrenchStamped
+from geometry_msgs.msg import Twist, TwistStamped, WrenchStamped
 from nav_msgs.msg import Odometry
 from rclpy.clock import Clock, ClockType
 from rclpy.exceptions import ParameterException
@@ -94,7 +98,14 @@ from closedloop_walking.core.walking_controller import (
 )
 from closedloop_walking.humanoid.simulate import SensorMap
 from closedloop_walking.nodes import messages as m
-from closedloop_walking.nodes.command_filter import CommandFilter, CommandLimits
+from closedloop_walking.nodes.command_filter import (
+    SCRIPT_PARAMETERS,
+    CommandFilter,
+    CommandLimits,
+    FollowedCommand,
+    ScriptedCommand,
+    script_from_parameters,
+)
 from closedloop_walking.nodes.process import freeze_parameters, node_main
 from closedloop_walking.nodes.tick_assembly import BAD, TickAssembler, TickSample, observation_of
 from sim_bridge.simulator import BaseState
@@ -113,6 +124,7 @@ NODE_PARAMETERS: dict[str, tuple[object, str]] = {
     "cmd_vel_timeout_s": (0.5, "sim time without an accepted /cmd_vel before zero [s]"),
     "diagnostics_period_s": (1.0, "wall-time period of /diagnostics [s]"),
     "sensor_timeout_s": (1.0, "wall time without a sensor tick before holding and warning [s]"),
+    **SCRIPT_PARAMETERS,
 }
 """The node's own parameters: name → (default, description); the rest is the robot file."""
 COUNTERS = ("ticks", "sensor_gaps", "bad_ticks", "controller_errors", "cmd_vel", "cmd_vel_refused",
@@ -134,6 +146,8 @@ class ControllerNodeSettings:
     cmd_vel_timeout_s: float
     diagnostics_period_s: float
     sensor_timeout_s: float = 1.0
+    script: ScriptedCommand | None = None
+    """Follow this command instead of ``/cmd_vel`` (``scripted_command``)."""
 
 
 def settings_from_parameters(values: dict[str, object]) -> ControllerNodeSettings:
@@ -163,6 +177,7 @@ def settings_from_parameters(values: dict[str, object]) -> ControllerNodeSetting
         cmd_vel_timeout_s=v["cmd_vel_timeout_s"],
         diagnostics_period_s=v["diagnostics_period_s"],
         sensor_timeout_s=v["sensor_timeout_s"],
+        script=script_from_parameters(v, v["step_in_place"]),
     )
 
 
@@ -262,7 +277,15 @@ class WalkingControllerNode(Node):
             self.create_subscription(WrenchStamped, topic, self._wrench_receiver(foot), qos)
         self.create_subscription(Imu, m.IMU_TOPIC, self._on_imu, qos)
         self.create_subscription(Odometry, m.ODOM_TOPIC, self._on_odom, qos)
-        self.create_subscription(Twist, m.CMD_VEL_TOPIC, self._on_cmd_vel, m.CMD_VEL_QOS)
+        if self.PUBLISHES_PLAN:  # the node follows the commands (wbc_node: the planner node)
+            followed_pub = self.create_publisher(
+                TwistStamped, m.FOLLOWED_COMMAND_TOPIC, m.OUTPUT_QOS
+            )
+            self.followed = FollowedCommand(
+                lambda c, t_ns: followed_pub.publish(m.followed_command_to_msg(c, t_ns))
+            )
+        if self.settings.script is None:
+            self.create_subscription(Twist, m.CMD_VEL_TOPIC, self._on_cmd_vel, m.CMD_VEL_QOS)
 
     # ------------------------------------------------------------------ parameters
     def _read_parameters(self, source_name: str) -> tuple[RobotConfig, ControllerNodeSettings]:
@@ -396,10 +419,16 @@ class WalkingControllerNode(Node):
             self._send_held(self.last_tick_ns)
 
     def _velocity_command(self, t_ns: int) -> VelocityCommand:
-        if self.commands.is_stale(t_ns):
-            return VelocityCommand()
-        c = self.commands.accepted
-        return VelocityCommand(c.vx_mps, c.vy_mps, c.wz_radps, self.settings.step_in_place)
+        """The command the planner follows at tick ``t_ns`` (told on ``/footsteps/command``)."""
+        if self.settings.script is not None:
+            command = self.settings.script.at(t_ns)
+        elif self.commands.is_stale(t_ns):
+            command = VelocityCommand()
+        else:
+            c = self.commands.accepted
+            command = VelocityCommand(c.vx_mps, c.vy_mps, c.wz_radps, self.settings.step_in_place)
+        self.followed.follow(command, t_ns)
+        return command
 
     def _control(self, sample: TickSample) -> None:
         held = self._held[1] if self._held is not None else self._posture

@@ -21,9 +21,12 @@ stance it anchored on (``/footsteps/stance``, a standing plan, transient-local) 
 planner.
 
 **A stage that stops answering** (killed, restarting): sim time stands still with the
-bridge; every ``pendulum_resend_s`` of wall time the state is sent again, and the stages
-that answered it already send their answers again, so that a restarted stage picks up the
-update it missed. Waiting is logged (WARN on ``/diagnostics`` with the time waited). The
+bridge. Once a new reader of ``/pendulum/state`` appears (the restarted stage) and the graph
+is whole again, and otherwise every ``pendulum_resend_s`` of wall time (a lost message), the
+state is sent again; the stages that answered it already send their answers again, so that
+a restarted stage picks up the update it missed. A stage that is only slow (the first
+update on a loaded machine once took over 2 s) gets no copy: a copy would repeat every
+stage's answer in the bag. Waiting is logged (WARN on ``/diagnostics`` with the time waited). The
 pendulum layer runs the closed-loop scheme only (Sec. III); the baselines run in
 ``walking_controller_node`` or in process.
 """
@@ -59,13 +62,23 @@ from closedloop_walking.nodes.walking_controller_node import (
 )
 
 NODE_NAME = "wbc_node"
-# pendulum_resend_s: far above a healthy update (~25 ms; the first, with the stages' solvers
-# warming up on a loaded machine, once took over 1 s: a re-send then duplicated the answers
-# of tick 0 in the bag), and well inside bringup's 30 s stall limit for a restarted stage
+# pendulum_resend_s: the re-send for a lost state (a restarted stage is served at once, see
+# the module docstring): far above a healthy update (~25 ms; the first, with the stages'
+# solvers warming up on a loaded machine, took 1-2 s and more, and a re-send then repeated
+# the answers of tick 0 in the bag), well inside bringup's 30 s stall limit
 NODE_PARAMETERS = {
     **CONTROLLER_PARAMETERS,
-    "pendulum_resend_s": (2.0, "wall time between re-sends of a state not answered [s]"),
+    "pendulum_resend_s": (10.0, "wall time before a state not answered is sent again [s]"),
 }
+RESEND_POLL_S = 0.1
+"""Period of the check for a restarted stage [s] (steady clock)."""
+RESEND_MARGIN_S = 0.5
+"""Wall time between a new reader of /pendulum/state and the first re-send (discovery of the
+restarted stage's publishers by this node) [s]."""
+RESTART_RESEND_S = 1.0
+"""After a restart, the period of the re-sends until an answer comes [s]: the restarted
+stage may still be matching its own inputs, and a copy of a stage's answer sent before it
+matched is lost (volatile)."""
 PIPELINE_STAGES = ("footstep_planner_node", "feasibility_node", "mpc_node",
                    "force_distribution_node")  # fmt: skip
 """The nodes that subscribe /pendulum/state."""
@@ -103,12 +116,17 @@ class WbcNode(WalkingControllerNode):
         self.counters |= {"updates": 0, "held_updates": 0, "resent_states": 0}
         self.wall_ms["pipeline"] = deque(maxlen=WALL_SAMPLES)  # state sent -> answers in [ms]
         steady = Clock(clock_type=ClockType.STEADY_TIME)
-        self.create_timer(self.values_resend_s, self._resend, clock=steady)
+        self._readers_seen = 0  # of /pendulum/state, at the last check
+        self._new_reader_s: float | None = None  # when a reader appeared while waiting
+        self._sent_s = 0.0  # when the state waited for was (last) sent
+        self.create_timer(RESEND_POLL_S, self._resend, clock=steady)
 
     def _settings(self, flat: dict[str, object]) -> ControllerNodeSettings:
         settings = super()._settings(flat)
         if settings.scheme != "closed-loop":
             raise ConfigError("scheme", "the node graph runs the closed-loop scheme only")
+        if settings.script is not None:
+            raise ConfigError("scripted_command", "footstep_planner_node follows the commands")
         resend = flat["pendulum_resend_s"]
         if not isinstance(resend, (int, float)) or isinstance(resend, bool) or resend <= 0:
             raise ConfigError("pendulum_resend_s", f"must be a number > 0, got {resend!r}")
@@ -140,6 +158,7 @@ class WbcNode(WalkingControllerNode):
             )  # fmt: skip
             message = m.mpc_state_to_msg(state)
             self.waiting = (sample, obs, sensors, estimate, message, time.monotonic(), timings)
+            self._sent_s = time.monotonic()
             self.state_pub.publish(message)
             self._try_outputs()
             return None
@@ -169,7 +188,7 @@ class WbcNode(WalkingControllerNode):
         found = self.outputs.ready(sample.stamp_ns)
         if found is None:
             return
-        self.waiting = None
+        self.waiting, self._new_reader_s = None, None
         self.wall_ms["pipeline"].append(1e3 * (time.monotonic() - since))
         prediction = found[m.PREDICTION_TOPIC]
         plan = found[m.OPTIMIZED_FOOTSTEPS_TOPIC]
@@ -198,17 +217,35 @@ class WbcNode(WalkingControllerNode):
         self._tick_wall_s = time.monotonic()  # the sensors' timeout runs from the answer
 
     def _resend(self) -> None:
+        """Send the state waited for again: after a stage restarted (a new reader of
+        ``/pendulum/state``), :data:`RESEND_MARGIN_S` after it appeared, the graph whole, and
+        every :data:`RESTART_RESEND_S` until an answer comes; otherwise only after
+        ``pendulum_resend_s`` without an answer (a lost message)."""
+        now = time.monotonic()
+        readers = self.state_pub.get_subscription_count()
+        if readers > self._readers_seen and self.waiting is not None:
+            self._new_reader_s = now
+        self._readers_seen = readers
         if self.waiting is None:
             return
         sample, _, _, _, message, since, _ = self.waiting
-        waited = time.monotonic() - since
-        if waited < self.values_resend_s:
+        restarted = self._new_reader_s is not None
+        if restarted:
+            due = (
+                now - self._new_reader_s >= RESEND_MARGIN_S
+                and now - self._sent_s >= RESTART_RESEND_S
+                and self._pipeline_connected()
+            )
+        else:
+            due = now - self._sent_s >= self.values_resend_s
+        if not due:
             return
         self.counters["resent_states"] += 1
+        why = "a restarted stage is back" if restarted else f"no answer for {now - since:.1f} s"
         self._note(
-            f"t = {sample.stamp_ns / 1e9:.3f} s: no answer from the pendulum pipeline for "
-            f"{waited:.1f} s; sending the state again (sim time waits)"
+            f"t = {sample.stamp_ns / 1e9:.3f} s: {why}; sending the state again (sim time waits)"
         )
+        self._sent_s = now
         self.state_pub.publish(message)
 
     def _pipeline_connected(self) -> bool:
