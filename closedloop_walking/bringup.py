@@ -70,10 +70,11 @@ STOP_TIMEOUT_S = 10.0
 """Wall time a child gets to exit after SIGINT before SIGKILL [s]."""
 START_TIMEOUT_S = 120.0
 """Wall time a child gets to say it is ready [s]."""
-BRIDGE_COMMAND_TIMEOUT_S = 5.0
-"""The bridge's lockstep timeout [s]: far above a controller tick (~5-20 ms) and above Fast
-DDS's 3 s heartbeat period (a lost reliable sample is resent within it), so that it never
-fires in a healthy run; the summary reports the bridge's timeouts."""
+BRIDGE_COMMAND_TIMEOUT_S = 10.0
+"""The bridge's lockstep timeout [s]: far above a controller tick (~5-20 ms), the first
+pipeline update on a loaded machine (over 2 s seen), a stage's restart (3-5 s) and Fast DDS's
+3 s heartbeat period (a lost reliable sample is resent within it), so that it never fires in
+a healthy run; the summary reports the bridge's timeouts."""
 RELEASE_PERIOD_S = 0.1
 """Wall period at which the release of tick 0 is sent until the first /clock [s]."""
 STALL_TIMEOUT_S = 30.0
