@@ -207,6 +207,17 @@ def _shifted(values: np.ndarray, first: float) -> np.ndarray:
     return out
 
 
+def _ratio_to_previous(values: np.ndarray) -> np.ndarray:
+    """``values / (1, v_0, ..., v_{n−2})``: each over the one before it, the first over 1
+    (the quotients of ``values / _shifted(values, 1.0)``, bit for bit)."""
+    out = values.copy()
+    out[1:] /= values[:-1]
+    return out
+
+
+_add_reduce = np.add.reduce  # ndarray.sum without its Python wrapper (the same reduction)
+
+
 def _offsets(normals: np.ndarray, half_m: np.ndarray, centre_xy_m: np.ndarray) -> np.ndarray:
     """O = ½(dx, dy, dx, dy) + N̄ c of (45) for half sizes ``half_m`` (..., 2)."""
     return half_m.take(_TWICE, axis=-1) + centre_xy_m @ normals.T
@@ -349,6 +360,7 @@ class _Problem:
     xy_hat: np.ndarray  # reference positions (n, 2) [m]
     steps_hat: _Steps  # the reference positions as the start of the BCD
     td_r: np.ndarray  # μ of the touchdown of each free contact = td_r @ μ (n, V)
+    td_scale: np.ndarray  # the one non-zero of each row of td_r: td_r @ μ = td_scale μ[td_col]
     f_hat: np.ndarray  # reference max(1 − μ^{i,0}/μ^{i−1,0}, f_min) of (52) (n,)
     f_min: float  # 1 − e^{−ω T_min}, T_min = _STEP_WEIGHT_MIN_T_S: the floor of f and f̂
     m_box: np.ndarray  # (V, 2) bounds on μ from the boxes on the times
@@ -362,6 +374,7 @@ class _Problem:
     time_g: np.ndarray  # (V,)
     td_before: np.ndarray  # td_r shifted (n, V)
     step_k: np.ndarray  # K_s / f̂² (n,)
+    neg_xy_hat: np.ndarray  # −P̂_f flattened (2n,) [m]
 
 
 @dataclass(eq=False, slots=True)
@@ -381,6 +394,8 @@ class _Iterate:
     half: np.ndarray
     centre_c: np.ndarray
     centre_w: np.ndarray
+    td: np.ndarray  # μ^{i−1,0} of the touchdown before each free contact (n,)
+    f0: np.ndarray  # 1 − μ^{i,0}/μ^{i−1,0} before the floor (n,)
 
 
 @dataclass(eq=False, slots=True)
@@ -428,10 +443,15 @@ class FeasibilitySolver:
         self._kinematic = {foot: kinematic_bounds(foot, *self.box) for foot in Foot}
         # 1 − e^{−ω T_min}, the floor of the step term of (52)
         self._f_min = -math.expm1(-self.omega * _STEP_WEIGHT_MIN_T_S)
+        p = self.params  # the weights of (51)-(52), read by every cost evaluation
+        self._w_t, self._eps = p.timing_weight, p.timing_relative_weight
+        self._w_step = p.step_weight_per_m2
+        self._w_slack, self._w_slack_linear = p.slack_weight_per_m2, p.slack_linear_weight_per_m
         self._workspaces: dict = {}
         self._layouts: dict = {}
         self._pairs: dict = {}
         self._kinematic_memo: dict = {}  # layout -> (yaws, rows, bounds) of its last plan
+        self._duration_memo: dict = {}  # shape -> durations checked by _durations_hold
 
     # ------------------------------------------------------------------ region
     def region(self, plan: FootstepPlan, t_s: float) -> FeasibilityRegion:
@@ -556,17 +576,21 @@ class FeasibilitySolver:
         feasible. ``current`` is (:class:`_Iterate`, :class:`_Steps`); returns the new one,
         its cost and the part kept."""
         point0, xy0 = current
-        if block == "timings":
-            m0, m1 = point0.m, self._mu(problem.chain, candidate)
+        timings = block == "timings"
+        if timings:
+            t0, omega = problem.chain.t0, self.omega
+            m0 = point0.m
+            dm = np.exp(-omega * (candidate - t0)) - m0  # :meth:`_mu` of the candidate − m0
+        else:
+            d_xy = candidate - xy0.xy
+        tol = None if cost is None else cost + 1e-12 * max(1.0, abs(cost))
         for fraction in (1.0, 0.5, 0.25, 0.125):
-            point, xy = point0, xy0
-            if block == "timings":
-                theta = problem.chain.t0 - np.log(m0 + fraction * (m1 - m0)) / self.omega  # (47)
-                point = self._iterate(problem, theta)
-            else:
-                xy = self._steps(problem, xy0.xy + fraction * (candidate - xy0.xy))
+            if timings:
+                point, xy = self._iterate(problem, t0 - np.log(m0 + fraction * dm) / omega), xy0
+            else:  # (47) above
+                point, xy = point0, self._steps(problem, xy0.xy + fraction * d_xy)
             new_cost = self._cost(problem, point, xy)
-            if cost is None or new_cost <= cost + 1e-12 * max(1.0, abs(cost)):
+            if tol is None or new_cost <= tol:
                 return (point, xy), new_cost, fraction
         return (point0, xy0), cost, 0.0
 
@@ -579,10 +603,12 @@ class FeasibilitySolver:
         layout, t0 = chain.layout, chain.t0
         n = len(layout.free)
         const, coef = chain.s_c[layout.touchdown], layout.td_coef  # a unit coefficient each
-        td_r = coef * np.exp(-self.omega * const)[:, None]  # const: offset of the rigid tail
-        td_hat = np.exp(-self.omega * (const + coef @ theta_hat - t0))
+        td_scale = np.exp(-self.omega * const)  # const: offset of the rigid tail
+        td_r = coef * td_scale[:, None]
+        col = layout.td_col  # coef @ θ̂ = θ̂[col], bit for bit (one unit entry per row)
+        td_hat = np.exp(-self.omega * (const + theta_hat[col] - t0))
         f_min = self._f_min
-        f_hat = np.maximum(1.0 - td_hat / _shifted(td_hat, 1.0), f_min)
+        f_hat = np.maximum(1.0 - _ratio_to_previous(td_hat), f_min)
         box = np.array(chain.box, dtype=float).reshape(-1, 2)
         m_box = np.exp(-self.omega * (box[:, ::-1] - t0))
         # (29)-(31): R(ψ^{i−1})ᵀ (p^i − p^{i−1}) in [lo, hi], p^{i−1} fixed for the first one
@@ -604,11 +630,11 @@ class FeasibilitySolver:
         return _Problem(
             chain=chain, target=chain.normals @ dcm, m_hat=scale,
             xy_hat=xy_hat, steps_hat=_Steps(xy_hat.copy(), np.zeros(n)),
-            td_r=td_r, f_hat=f_hat, f_min=f_min, m_box=m_box,
+            td_r=td_r, td_scale=td_scale, f_hat=f_hat, f_min=f_min, m_box=m_box,
             kin_rows=kin_rows, kin_lower=lo.ravel(), kin_upper=hi.ravel(),
             nu_box=(m_box / scale[:, None]).T, pair_rows=pair_rows,
             time_h=2.0 * w_t * squares, time_g=-2.0 * w_t * squares, td_before=td_before,
-            step_k=self.params.step_weight_per_m2 / f_hat**2,
+            step_k=self.params.step_weight_per_m2 / f_hat**2, neg_xy_hat=-xy_hat.ravel(),
         )  # fmt: skip
 
     def _kinematic_rows(self, layout: _Layout, plan: FootstepPlan, first_foot: Foot):
@@ -637,49 +663,53 @@ class FeasibilitySolver:
 
     def _iterate(self, problem: _Problem, theta: np.ndarray, piece_mu=None) -> _Iterate:
         """θ and what the QPs, (51) and the region need of it (:class:`_Iterate`);
-        ``piece_mu``: :meth:`_dmu` of θ, if known."""
-        p, chain = self.params, problem.chain
-        m = self._mu(chain, theta)
-        relative = p.timing_relative_weight * (m / problem.m_hat - 1.0) ** 2
-        time_cost = p.timing_weight * float(((m - problem.m_hat) ** 2 + relative).sum())
-        mu, dmu = piece_mu or self._dmu(chain, theta)
-        scale = self._step_scale(problem, m)
+        ``piece_mu``: :meth:`_dmu` of θ, if known (:meth:`_mu` and :meth:`_dmu` are written
+        out: the line searches call this up to five times per update).
+
+        The step scale max(1 − μ^{i,0}/μ^{i−1,0}, f_min) of every free contact: a step
+        landing within T_min of the previous touchdown (or of t⁰) weighs as one landing
+        T_min after it. The step term of (51)-(52) is K_s^i this², K_s^i = K_s / (1 −
+        μ̂^{i,0}/μ̂^{i−1,0})². 1 − μ^{i,0}/μ^{i−1,0} = 1 − e^{−ω T_i}, T_i the time from the
+        previous touchdown (t⁰ for the first step): the paper's (μ^{i,0} − μ^{i−1,0})² is
+        this times (μ^{i−1,0})², which also shrinks when a step only comes later; with it the
+        BCD buys cheap step moves with later and longer steps. This one only rewards shorter
+        steps."""
+        chain, omega, t0 = problem.chain, self.omega, problem.chain.t0
+        m = np.exp(-omega * (theta - t0))
+        m_hat = problem.m_hat
+        relative = self._eps * (m / m_hat - 1.0) ** 2
+        time_cost = self._w_t * float(_add_reduce((m - m_hat) ** 2 + relative))
+        if piece_mu is None:
+            mu = np.exp(-omega * (chain.node_c + chain.node_a @ theta - t0))
+            mu[0] = 1.0
+            dmu = mu.copy()
+            dmu[:-1] -= mu[1:]  # μ_k − μ_{k+1}, μ_P = 0
+        else:
+            mu, dmu = piece_mu
+        td = problem.td_scale * m[chain.layout.td_col]  # = td_r @ m, bit for bit
+        f0 = 1.0 - _ratio_to_previous(td)
+        scale = np.maximum(f0, problem.f_min)
         return _Iterate(
-            theta, m, mu, dmu, self.params.step_weight_per_m2 * (scale / problem.f_hat) ** 2,
-            time_cost, dmu @ chain.half, dmu @ chain.centre_c, dmu @ chain.centre_w,
+            theta, m, mu, dmu, self._w_step * (scale / problem.f_hat) ** 2, time_cost,
+            dmu @ chain.half, dmu @ chain.centre_c, dmu @ chain.centre_w, td, f0,
         )  # fmt: skip
 
     @staticmethod
     def _steps(problem: _Problem, xy: np.ndarray) -> _Steps:
-        return _Steps(xy, ((xy - problem.xy_hat) ** 2).sum(axis=1))
+        d = xy - problem.xy_hat
+        return _Steps(xy, _add_reduce(d * d, axis=1))
 
     def _cost(self, problem: _Problem, point: _Iterate, steps: _Steps) -> float:
         """(51) at (P_f, θ), rescaled, with the smallest slack that satisfies (44)."""
-        p = self.params
         cost = point.time_cost + float(point.weights @ steps.squares)
         centre = point.centre_c + point.centre_w @ steps.xy
-        offsets = _offsets(problem.chain.normals, point.half, centre)
+        offsets = point.half.take(_TWICE) + centre @ problem.chain.normals.T  # _offsets
         slack = np.maximum(problem.target - offsets, 0.0)  # O_u of (44) above
         return (
             cost
-            + p.slack_weight_per_m2 * float(slack @ slack)
-            + p.slack_linear_weight_per_m * float(slack.sum())
+            + self._w_slack * float(slack @ slack)
+            + self._w_slack_linear * float(_add_reduce(slack))
         )
-
-    @staticmethod
-    def _step_scale(problem: _Problem, m: np.ndarray) -> np.ndarray:
-        """max(1 − μ^{i,0}/μ^{i−1,0}, f_min) for every free contact, for μ ``m`` of the free
-        phase ends: a step landing within T_min of the previous touchdown (or of t⁰) weighs
-        as one landing T_min after it. The step term of (51)-(52) is K_s^i this²,
-        K_s^i = K_s / (1 − μ̂^{i,0}/μ̂^{i−1,0})².
-
-        1 − μ^{i,0}/μ^{i−1,0} = 1 − e^{−ω T_i}, T_i the time from the previous touchdown (t⁰
-        for the first step): the paper's (μ^{i,0} − μ^{i−1,0})² is this times (μ^{i−1,0})²,
-        which also shrinks when a step only comes later; with it the BCD buys cheap step
-        moves with later and longer steps. This one only rewards shorter steps.
-        """
-        td = problem.td_r @ m  # over the previous touchdown's μ, 1 (t⁰) for the first step
-        return np.maximum(1.0 - td / _shifted(td, 1.0), problem.f_min)
 
     def _workspace(self, key, n_var: int, n_in: int, init=None) -> _Workspace:
         """Solver and matrices of one QP of the BCD (its stage 0-3 and size), constant blocks
@@ -859,20 +889,48 @@ class FeasibilitySolver:
     def _durations_hold(self, plan: FootstepPlan, phase: str, c: int, phase_times=None) -> bool:
         """Whether every duration that :meth:`_repair` would clamp is inside (48), within half
         its tolerance (then the forward pass, which also bounds a double support by the step
-        bounds less the single support's, would change nothing)."""
+        bounds less the single support's, would change nothing): the durations of
+        :meth:`_duration_checks`, all at once."""
         t_ds, t_s = phase_times or plan.phase_times()
-        before = _shifted(t_s, plan.start_s if plan.starts_from_stance else np.nan)
-        first_ds = c if phase == "double" else c + 1
-        ds = (t_ds - before)[first_ds:]
-        ss, step = (t_s - t_ds)[c:-1], (t_s - before)[c:-1]
-        if c == 0 and not plan.starts_from_stance:
-            ds, step = ds[~np.isnan(ds)], step[1:]  # nothing before the first step
-        tol = 0.5 * _TOL_S
-        for d, phase_name in zip((ds, ss, step), _PHASES, strict=True):
-            lo, hi = self.bounds[phase_name]
-            if d.size and not (d.min() >= lo - tol and d.max() <= hi + tol):  # NaN: False
-                return False
-        return True
+        n = len(t_ds)
+        end, start, lo, hi = self._duration_checks(phase, c, n, plan.starts_from_stance)
+        times = np.concatenate((t_ds, t_s, (plan.start_s,)))
+        d = times[end] - times[start]  # NaN-free: (48) fails on NaN below, as min/max did
+        return bool(np.logical_and.reduce((d >= lo) & (d <= hi)))
+
+    def _duration_checks(self, phase: str, c: int, n: int, starts_from_stance: bool):
+        """Indices (end, start) into (t_ds (n), t_s (n), start_s) of the durations checked by
+        :meth:`_durations_hold`, and their bounds (48) widened by half the tolerance: the
+        double supports from that of the current phase (from the next one in single
+        support), the single supports and steps from the current contact's on, none that
+        starts before the plan (a plan under way); by the shape, once."""
+        key = (phase, c, n, starts_from_stance)
+        found = self._duration_memo.get(key)
+        if found is None:
+            tol = 0.5 * _TOL_S
+            ends, starts, los, his = [], [], [], []
+
+            def add(end, start, phase_name):
+                lo, hi = self.bounds[phase_name]
+                ends.append(end), starts.append(start), los.append(lo - tol), his.append(hi + tol)
+
+            def before(i):  # index of t_s^{i−1}, or of the plan's start (None: no start)
+                if i > 0:
+                    return n + i - 1
+                return 2 * n if starts_from_stance else None
+
+            for i in range(c if phase == "double" else c + 1, n):
+                if before(i) is not None:
+                    add(i, before(i), "double_support")
+            for i in range(c, n - 1):
+                add(n + i, i, "single_support")
+            for i in range(c, n - 1):
+                if before(i) is not None:
+                    add(n + i, before(i), "step")
+            found = (np.array(ends, dtype=int), np.array(starts, dtype=int), np.array(los),
+                     np.array(his))  # fmt: skip
+            self._duration_memo[key] = found
+        return found
 
     def _step_offsets(self, plan: FootstepPlan) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """R(ψ^{i−1})ᵀ (p^i − p^{i−1}) for steps i = 1..S−1, and its bounds (29)-(31) [m]."""
@@ -900,15 +958,27 @@ class FeasibilitySolver:
         xy, yaw = plan.points_xy(), plan.points_yaw()
         t_ds, t_s = plan.phase_times()
         start_s = plan.start_s if plan.starts_from_stance and plan.steps else 0.0
-        finite = np.isfinite(xy).all() and np.isfinite(yaw).all() and math.isfinite(start_s)
-        if not (finite and np.isfinite(t_ds).all() and np.isfinite(t_s).all()):
-            require_finite("footstep positions", xy)  # raises, naming what is not finite
-            require_finite("footstep yaws", yaw)
-            times = [t for s in plan.steps for t in (s.t_ds_s, s.t_s_s)]
-            require_finite("phase times", times + ([start_s] if plan.starts_from_stance else []))
-        pairs, following, following_left = self._contact_pairs(plan)
+        # a finite sum has finite terms (an overflowing one falls to the checks per entry)
+        total = _add_reduce(xy, axis=None) + _add_reduce(yaw) + _add_reduce(t_ds)
+        if not math.isfinite(total + _add_reduce(t_s) + start_s):
+            finite = np.isfinite(xy).all() and np.isfinite(yaw).all() and math.isfinite(start_s)
+            if not (finite and np.isfinite(t_ds).all() and np.isfinite(t_s).all()):
+                require_finite("footstep positions", xy)  # raises, naming what is not finite
+                require_finite("footstep yaws", yaw)
+                times = [t for s in plan.steps for t in (s.t_ds_s, s.t_s_s)]
+                times += [start_s] if plan.starts_from_stance else []
+                require_finite("phase times", times)
+        pairs, following, following_left, sign = self._contact_pairs(plan)
+        xy_a, yaw_a, d = xy[pairs], yaw[pairs], xy[following]
+        d -= xy_a
+        width = self.sole_size[1] * (1.0 - 1e-9)
+        # the side of _crossed_or_overlapping (where(left, side, −side) = side × ±1): both
+        # checks pass when every pair is at least a sole width to its side
+        side = (-np.sin(yaw_a) * d[:, 0] + np.cos(yaw_a) * d[:, 1]) * sign
+        if not side.size or side.min() >= width:
+            return
         crossed, overlap = _crossed_or_overlapping(
-            xy[pairs], yaw[pairs], xy[following], yaw[following], following_left, self.sole_size[1]
+            xy_a, yaw_a, xy[following], yaw[following], following_left, self.sole_size[1]
         )
         if not (crossed.any() or overlap.any()):
             return
@@ -919,10 +989,10 @@ class FeasibilitySolver:
                 raise FeasibilityError(f"self-intersecting plan: the {what} {name} the sole "
                                        "before it")  # fmt: skip
 
-    def _contact_pairs(self, plan: FootstepPlan) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    def _contact_pairs(self, plan: FootstepPlan) -> tuple[np.ndarray, ...]:
         """Plan points k with (k, k + 1) consecutive contacts of opposite feet, the points
-        k + 1, and whether they are left soles; by the plan's shape (its steps alternate
-        feet), once."""
+        k + 1, whether they are left soles (and that as ±1); by the plan's shape (its steps
+        alternate feet), once."""
         key = (len(plan.steps), plan.steps[0].foot if plan.steps else None)
         key += (plan.starts_from_stance,)
         found = self._pairs.get(key)
@@ -931,7 +1001,9 @@ class FeasibilitySolver:
             pairs = np.flatnonzero(left[1:] != left[:-1])  # (k, k + 1): consecutive contacts
             if not plan.starts_from_stance:
                 pairs = pairs[pairs >= 2]  # a plan under way: its stance is not its past
-            found = self._pairs[key] = (pairs, pairs + 1, left[pairs + 1])
+            following_left = left[pairs + 1]
+            sign = np.where(following_left, 1.0, -1.0)
+            found = self._pairs[key] = (pairs, pairs + 1, following_left, sign)
         return found
 
     def _result(self, plan, new_plan, t0, dcm, before, after, costs, fractions, failed):
@@ -1007,7 +1079,8 @@ class _Layout:
     ``s_c[piece_prev]`` and ``ds_c[piece_next]`` by ``1 − a`` and ``a``; their half sizes
     ``half_tail``; ``centre_beta``: the weights of contact c in the pieces of step c + 1 (the
     only fixed contact among the later pieces). (52) and (29): the ``touchdown`` contacts
-    (before each free one), ``td_coef`` = ``s_a[touchdown]``, ``odd`` (the feet alternate),
+    (before each free one), ``td_coef`` = ``s_a[touchdown]`` (one unit entry per row, in
+    column ``td_col``), ``odd`` (the feet alternate),
     and the (row, column) of the kinematic rows' entries.
     """
 
@@ -1035,6 +1108,7 @@ class _Layout:
     centre_beta: np.ndarray = field(default_factory=lambda: np.zeros((0, 1)))
     touchdown: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=int))
     td_coef: np.ndarray = field(default_factory=lambda: np.zeros((0, 0)))
+    td_col: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=int))
     odd: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=bool))
     kin_index: tuple = (np.zeros(0, dtype=int), np.zeros(0, dtype=int))
     moving_ds: tuple[bool, ...] = ()
@@ -1179,9 +1253,14 @@ def _step_rows(c: int, n_steps: int, times: dict) -> dict:
     cols = [2 * k, 2 * k + 1, 2 * k, 2 * k + 1]
     rows += [r[1:] for r in rows]
     cols += [q[1:] - 2 for q in cols]
+    td_coef = times["s_a"][touchdown]
+    td_col = td_coef.argmax(axis=1) if td_coef.size else np.zeros(n, dtype=int)
+    if not np.array_equal(td_coef, np.eye(td_coef.shape[1])[td_col]):  # by construction
+        raise AssertionError("a touchdown time is not one free phase end")
     return {
         "touchdown": touchdown,
-        "td_coef": times["s_a"][touchdown],
+        "td_coef": td_coef,
+        "td_col": td_col,
         "odd": k % 2 == 1,
         "kin_index": (np.concatenate(rows), np.concatenate(cols)),
     }
