@@ -338,7 +338,9 @@ class FeasibilityResult:
 class _Workspace:
     """One QP size: its solver and matrices (constant blocks filled once), in DAQP's form
     (``lower <= c x <= upper``, ``sense`` 0: inequalities), passed to it without copies;
-    ``h_diag`` is a view of the diagonal of ``h``."""
+    ``h_diag`` is a view of the diagonal of ``h``. Both QPs of a block (stages 0 and 2, 1
+    and 3) share one: ``owner`` is the :class:`_Problem` whose constant rows (bounds, (29),
+    (49)) it holds, written by its first QP; ``views``: the QP's own views of its blocks."""
 
     qp: ActiveSetQp
     h: np.ndarray
@@ -348,6 +350,8 @@ class _Workspace:
     upper: np.ndarray
     sense: np.ndarray
     h_diag: np.ndarray
+    owner: object = None
+    views: tuple = ()
 
 
 @dataclass
@@ -361,9 +365,12 @@ class _Problem:
     steps_hat: _Steps  # the reference positions as the start of the BCD
     td_r: np.ndarray  # μ of the touchdown of each free contact = td_r @ μ (n, V)
     td_scale: np.ndarray  # the one non-zero of each row of td_r: td_r @ μ = td_scale μ[td_col]
+    neg_td_r: np.ndarray  # −td_r
     f_hat: np.ndarray  # reference max(1 − μ^{i,0}/μ^{i−1,0}, f_min) of (52) (n,)
     f_min: float  # 1 − e^{−ω T_min}, T_min = _STEP_WEIGHT_MIN_T_S: the floor of f and f̂
     m_box: np.ndarray  # (V, 2) bounds on μ from the boxes on the times
+    m_lo: np.ndarray  # m_box[:, 0] (V,)
+    m_hi: np.ndarray  # m_box[:, 1] (V,)
     kin_rows: np.ndarray  # (29) rows on the positions (2n, 2n)
     kin_lower: np.ndarray  # (2n,) [m]
     kin_upper: np.ndarray  # (2n,) [m]
@@ -630,7 +637,8 @@ class FeasibilitySolver:
         return _Problem(
             chain=chain, target=chain.normals @ dcm, m_hat=scale,
             xy_hat=xy_hat, steps_hat=_Steps(xy_hat.copy(), np.zeros(n)),
-            td_r=td_r, td_scale=td_scale, f_hat=f_hat, f_min=f_min, m_box=m_box,
+            td_r=td_r, td_scale=td_scale, neg_td_r=-td_r, f_hat=f_hat, f_min=f_min, m_box=m_box,
+            m_lo=m_box[:, 0].copy(), m_hi=m_box[:, 1].copy(),
             kin_rows=kin_rows, kin_lower=lo.ravel(), kin_upper=hi.ravel(),
             nu_box=(m_box / scale[:, None]).T, pair_rows=pair_rows,
             time_h=2.0 * w_t * squares, time_g=-2.0 * w_t * squares, td_before=td_before,
@@ -700,7 +708,10 @@ class FeasibilitySolver:
         return _Steps(xy, _add_reduce(d * d, axis=1))
 
     def _cost(self, problem: _Problem, point: _Iterate, steps: _Steps) -> float:
-        """(51) at (P_f, θ), rescaled, with the smallest slack that satisfies (44)."""
+        """(51) at (P_f, θ), rescaled, with the smallest slack that satisfies (44). (Its sums
+        are kept as they are: w_1 = 1e4 times the rounding of O_u, ~1e-16 m, is at the line
+        searches' 1e-12 threshold when the cost is small, and any other order of the same
+        sums flips some of their decisions.)"""
         cost = point.time_cost + float(point.weights @ steps.squares)
         centre = point.centre_c + point.centre_w @ steps.xy
         offsets = point.half.take(_TWICE) + centre @ problem.chain.normals.T  # _offsets
@@ -751,19 +762,27 @@ class FeasibilitySolver:
         Hessian block of P_f is diagonal: only its diagonal is written.
         """
         chain, n = problem.chain, len(problem.chain.free)
-        ws = self._workspace((stage, n), 2 * n + 4, 8 + 2 * n)
-        rho = np.repeat(2.0 * point.weights, 2)
-        ws.h_diag[: 2 * n] = rho
-        ws.g[: 2 * n] = -rho * problem.xy_hat.ravel()
+        ws = self._workspaces.get(("positions", n))
+        if ws is None:
+            ws = self._workspace(("positions", n), 2 * n + 4, 8 + 2 * n)
+            rows = ws.c[:4, : 2 * n].reshape(4, n, 2)  # (44) rows per contact and axis
+            if not np.shares_memory(rows, ws.c):
+                raise AssertionError("the (44) rows are not a view of the workspace")
+            ws.views = (ws.h_diag[: 2 * n], ws.g[: 2 * n], rows, ws.lower[:4])
+        h_diag, g, rows, lower = ws.views
+        if ws.owner is not problem:  # (29)-(31): each step in the box of the previous one
+            kin = slice(4, 4 + 2 * n)
+            ws.c[kin, : 2 * n] = problem.kin_rows
+            ws.lower[kin], ws.upper[kin] = problem.kin_lower, problem.kin_upper
+            ws.owner = problem
+        rho = (2.0 * point.weights).repeat(2)
+        h_diag[:] = rho
+        np.multiply(rho, problem.neg_xy_hat, out=g)  # −ρ P̂_f
         # (44): the region's centre is C_0 + Σ_i w_i p_f^i, w_i = Σ_k g_{k,i} Δμ_k
-        rows = (chain.normals[:, None, :] * point.centre_w[None, :, None]).reshape(4, 2 * n)
-        fixed = _offsets(chain.normals, point.half, point.centre_c)
-        ws.c[:4, : 2 * n] = _ROW_SCALE * rows
-        ws.lower[:4] = _ROW_SCALE * (problem.target - fixed)
-        # (29)-(31): each step in the box of the previous one
-        kin = slice(4, 4 + 2 * n)
-        ws.c[kin, : 2 * n] = problem.kin_rows
-        ws.lower[kin], ws.upper[kin] = problem.kin_lower, problem.kin_upper
+        np.multiply(chain.normals[:, None, :], point.centre_w[None, :, None], out=rows)
+        rows *= _ROW_SCALE
+        fixed = point.half.take(_TWICE) + point.centre_c @ chain.normals.T  # _offsets
+        lower[:] = _ROW_SCALE * (problem.target - fixed)
         x = self._solve(ws, "feasibility positions QP")
         return x[: 2 * n].reshape(n, 2)
 
@@ -782,39 +801,48 @@ class FeasibilitySolver:
         linearization point is the current iterate μ⁰; the step term is linearized there
         too (Gauss-Newton).
         """
-        chain, v = problem.chain, problem.chain.n_vars
+        chain = problem.chain
+        v = len(chain.layout.var_keys)
         n_pairs = len(problem.pair_rows) // 2
-        key = (stage, chain.phase, v, n_pairs)  # the pair rows are rewritten every time
-        ws = self._workspace(key, v + 4, 8 + v + 2 * n_pairs, lambda ws: _timing_rows(ws, v))
+        key = ("timings", chain.phase, v, n_pairs)
+        ws = self._workspaces.get(key)
+        if ws is None:
+            ws = self._workspace(key, v + 4, 8 + v + 2 * n_pairs, lambda ws: _timing_rows(ws, v))
+            ws.views = (ws.c[:4, :v], ws.lower[:4], ws.h[:v, :v], ws.h_diag[:v], ws.g[:v])
+        c4, lower, h, h_diag, g = ws.views
+        if ws.owner is not problem:  # boxes on the free ends, then (49) for each pair a < b
+            ws.lower[4 : 4 + v], ws.upper[4 : 4 + v] = problem.nu_box
+            ws.c[4 + v : -4, :v] = problem.pair_rows
+            ws.owner = problem
         mu, m0, scale = point.mu, point.m, problem.m_hat
-        pieces = _offsets(chain.normals, chain.half, chain.centre_c + chain.centre_w @ steps.xy)
+        pieces = chain.half4 + (chain.centre_c + chain.centre_w @ steps.xy) @ chain.normals.T
         jumps = pieces.copy()
         jumps[1:] -= pieces[:-1]  # O_k − O_{k−1}, O_{−1} = 0
         # (44): ∂μ_k/∂μ_v = a_kv μ_k / μ_v, exact for phase ends and the rigid tail, the tangent
         # of μ_a^{1−α} μ_b^α inside a double support
-        jacobian = jumps.T @ (chain.node_a * mu[:, None])  # times μ_v / μ⁰_v
-        ws.c[:4, :v] = _ROW_SCALE * jacobian * (scale / m0)
-        ws.lower[:4] = _ROW_SCALE * (problem.target - jumps.T @ mu + jacobian.sum(axis=1))
-        # boxes on the free ends, then (49) for each pair a < b: lo <= t_b − t_a <= hi
-        ws.lower[4 : 4 + v], ws.upper[4 : 4 + v] = problem.nu_box
-        ws.c[4 + v : -4, :v] = problem.pair_rows
+        jumps_t = jumps.T
+        jacobian = jumps_t @ (chain.node_a * mu[:, None])  # times μ_v / μ⁰_v
+        c4[:] = _ROW_SCALE * jacobian * (scale / m0)
+        lower[:] = _ROW_SCALE * (problem.target - jumps_t @ mu + _add_reduce(jacobian, axis=1))
         # step term, Gauss-Newton: f_i = 1 − μ^{i,0}/μ^{i−1,0} ≈ f_i⁰ + ∇f_i (μ − μ⁰)
-        td = problem.td_r @ m0
-        before = _shifted(td, 1.0)
-        grad = -problem.td_r / before[:, None] + (td / before**2)[:, None] * problem.td_before
-        f0 = 1.0 - td / before
+        td = point.td
+        before = np.empty_like(td)
+        before[0], before[1:] = 1.0, td[:-1]  # μ of the touchdown before (t⁰ for the first)
+        grad = problem.neg_td_r / before[:, None]
+        grad += (td / (before * before))[:, None] * problem.td_before
+        f0 = point.f0  # 1 − td / before
         floored = f0 < problem.f_min  # max(f, f_min) is flat there
         grad[floored] = 0.0
         offset = np.where(floored, problem.f_min, f0 - grad @ m0)
         k = problem.step_k * steps.squares
-        grad = grad * scale
+        grad *= scale
         weighted = 2.0 * (grad.T * k)
         # cost, quadratic in ν with the positions fixed: the μ terms (diagonal), the step term
-        ws.h[:v, :v] = weighted @ grad
-        ws.h_diag[:v] += problem.time_h
-        ws.g[:v] = problem.time_g + weighted @ offset
+        h[:] = weighted @ grad
+        h_diag += problem.time_h
+        np.add(problem.time_g, weighted @ offset, out=g)
         x = self._solve(ws, "feasibility timings QP")
-        m_new = np.minimum(np.maximum(x[:v] * scale, problem.m_box[:, 0]), problem.m_box[:, 1])
+        m_new = np.minimum(np.maximum(x[:v] * scale, problem.m_lo), problem.m_hi)
         return chain.t0 - np.log(m_new) / self.omega  # (47)
 
     # ------------------------------------------------------------------ plans
@@ -1301,6 +1329,11 @@ class _Chain:
     s_a = property(lambda self: self.layout.s_a)
     node_a = property(lambda self: self.layout.node_a)
     centre_w = property(lambda self: self.layout.centre_w)
+
+    @cached_property
+    def half4(self) -> np.ndarray:
+        """½(dx, dy, dx, dy) of every piece (P, 4): the half sizes in rows of (45)."""
+        return self.half.take(_TWICE, axis=-1)
 
 
 def _build_chain(plan: FootstepPlan, t0: float, solver: FeasibilitySolver) -> _Chain:
