@@ -216,6 +216,7 @@ def _ratio_to_previous(values: np.ndarray) -> np.ndarray:
 
 
 _add_reduce = np.add.reduce  # ndarray.sum without its Python wrapper (the same reduction)
+_max_reduce = np.maximum.reduce
 
 
 def _offsets(normals: np.ndarray, half_m: np.ndarray, centre_xy_m: np.ndarray) -> np.ndarray:
@@ -412,6 +413,7 @@ class _Steps:
 
     xy: np.ndarray
     squares: np.ndarray
+    centres: np.ndarray | None = None  # the pieces' centres (P, 2) [m], once a QP needs them
 
 
 def steps_for_lagged_zmp(steps, zmp_model: ZmpModel):
@@ -488,10 +490,11 @@ class FeasibilitySolver:
         dmu[:-1] -= mu[1:]  # μ_k − μ_{k+1}, μ_P = 0
         return mu, dmu
 
-    def _region(self, chain: _Chain, mu, dmu, xy: np.ndarray) -> FeasibilityRegion:
+    def _region(self, chain: _Chain, mu, dmu, xy: np.ndarray, centres=None) -> FeasibilityRegion:
         """The region (44) for the piece starts ``mu`` (and their Δμ ``dmu``) of :meth:`_dmu`
-        and the free positions ``xy`` [m]."""
-        centres = chain.centre_c + chain.centre_w @ xy
+        and the free positions ``xy`` [m] (the pieces' centres ``centres`` there, if known)."""
+        if centres is None:
+            centres = chain.centre_c + chain.centre_w @ xy
         half = dmu @ chain.half
         return FeasibilityRegion(
             t_s=chain.t0,
@@ -518,7 +521,15 @@ class FeasibilitySolver:
         """
         finite_float = isinstance(t_s, float) and math.isfinite(t_s)
         t0 = float(t_s) if finite_float else float(require_finite("time", t_s))
-        dcm = require_finite("DCM", dcm_xy_m).reshape(2)
+        if (
+            type(dcm_xy_m) is np.ndarray
+            and dcm_xy_m.dtype == np.float64
+            and dcm_xy_m.shape == (2,)
+            and math.isfinite(dcm_xy_m[0] + dcm_xy_m[1])  # a finite sum: finite entries
+        ):
+            dcm = dcm_xy_m  # what require_finite returns for it, without its checks
+        else:
+            dcm = require_finite("DCM", dcm_xy_m).reshape(2)
         if plan.is_standing_plan:
             raise FeasibilityError(
                 "the empty plan is standing: there are no steps to adapt "
@@ -565,7 +576,7 @@ class FeasibilitySolver:
         xy = positions.xy
         new_plan, times = self._plan(chain, repaired, point.theta, xy)
         # = region(new_plan, t0): same phase at t⁰
-        after = self._region(chain, point.mu, point.dmu, xy)
+        after = self._region(chain, point.mu, point.dmu, xy, positions.centres)
         clamped = self._repair(new_plan, t0, phase_times=times)  # QPs meet (48) to a tolerance
         if clamped is not new_plan:  # report the region and cost of the plan returned
             new_plan, after = clamped, self.region(clamped, t0)
@@ -591,11 +602,13 @@ class FeasibilitySolver:
         else:
             d_xy = candidate - xy0.xy
         tol = None if cost is None else cost + 1e-12 * max(1.0, abs(cost))
+        step = dm if timings else d_xy
         for fraction in (1.0, 0.5, 0.25, 0.125):
+            part = step if fraction == 1.0 else fraction * step  # 1.0 × step is step, bit for bit
             if timings:
-                point, xy = self._iterate(problem, t0 - np.log(m0 + fraction * dm) / omega), xy0
+                point, xy = self._iterate(problem, t0 - np.log(m0 + part) / omega), xy0
             else:  # (47) above
-                point, xy = point0, self._steps(problem, xy0.xy + fraction * d_xy)
+                point, xy = point0, self._steps(problem, xy0.xy + part)
             new_cost = self._cost(problem, point, xy)
             if tol is None or new_cost <= tol:
                 return (point, xy), new_cost, fraction
@@ -628,11 +641,11 @@ class FeasibilitySolver:
         a, b, mu_min, mu_max = layout.pair_arrays
         ratio = scale[a] / scale[b]
         pair_rows = layout.pair_rows.copy()  # the unit entries of μ_b
-        rows = layout.pair_row_index
-        pair_rows[rows, a], pair_rows[rows + 1, a] = -mu_min * ratio, -mu_max * ratio
+        flat, (lo_index, hi_index) = pair_rows.reshape(-1), layout.pair_flat_index
+        flat[lo_index], flat[hi_index] = -mu_min * ratio, -mu_max * ratio  # [rows (+ 1), a]
         w_t, eps = self.params.timing_weight, self.params.timing_relative_weight
         squares = scale**2 + eps
-        td_before = np.zeros_like(td_r)
+        td_before = np.zeros(td_r.shape)
         td_before[1:] = td_r[:-1]
         return _Problem(
             chain=chain, target=chain.normals @ dcm, m_hat=scale,
@@ -715,7 +728,10 @@ class FeasibilitySolver:
         cost = point.time_cost + float(point.weights @ steps.squares)
         centre = point.centre_c + point.centre_w @ steps.xy
         offsets = point.half.take(_TWICE) + centre @ problem.chain.normals.T  # _offsets
-        slack = np.maximum(problem.target - offsets, 0.0)  # O_u of (44) above
+        violation = problem.target - offsets  # O_u of (44) above where positive
+        if _max_reduce(violation) <= 0.0:  # no slack: both slack terms are + 0.0 (cost >= 0)
+            return cost
+        slack = np.maximum(violation, 0.0)
         return (
             cost
             + self._w_slack * float(slack @ slack)
@@ -815,7 +831,10 @@ class FeasibilitySolver:
             ws.c[4 + v : -4, :v] = problem.pair_rows
             ws.owner = problem
         mu, m0, scale = point.mu, point.m, problem.m_hat
-        pieces = chain.half4 + (chain.centre_c + chain.centre_w @ steps.xy) @ chain.normals.T
+        centres = steps.centres
+        if centres is None:  # kept for the region of the output plan
+            centres = steps.centres = chain.centre_c + chain.centre_w @ steps.xy
+        pieces = chain.half4 + centres @ chain.normals.T
         jumps = pieces.copy()
         jumps[1:] -= pieces[:-1]  # O_k − O_{k−1}, O_{−1} = 0
         # (44): ∂μ_k/∂μ_v = a_kv μ_k / μ_v, exact for phase ends and the rigid tail, the tangent
@@ -868,7 +887,10 @@ class FeasibilitySolver:
                 ds = t_ds[i] if moving_ds[i] else step.t_ds_s
                 s = t_s[i] if moving_s[i] else step.t_s_s
                 steps[i] = Footstep(step.foot, step.pose, ds, s)
-        return replace(plan, steps=tuple(steps)), times
+        new_plan = FootstepPlan(  # replace(plan, steps=...) without its field lookups
+            plan.stance, plan.start_s, tuple(steps), plan.ends_standing, plan.starts_from_stance
+        )
+        return new_plan, times
 
     def _repair(self, plan: FootstepPlan, t0: float, located=None, phase_times=None):
         """The plan with every future duration clamped into (48) by a forward pass (the
@@ -1102,7 +1124,8 @@ class _Layout:
     constant is 0); the rigid tail (times from ``first_tail`` on minus the last variable's
     reference ``anchor``). (48)/(49): ``box_sources`` (variable, kind "ds"/"s"/"start" and
     step of its past start, min [s], max [s]); ``pair_arrays`` (a, b, e^{−ω min}, e^{−ω max})
-    and ``pair_rows`` (their unit entries) of the pairs of variables. Pieces
+    and ``pair_rows`` (their unit entries) of the pairs of variables, ``pair_flat_index`` the
+    flat indices of their entries of μ_a (rows ``pair_row_index`` and the next ones). Pieces
     (:func:`_pieces`): ``node_a``, ``centre_w``; the later pieces' starts mix
     ``s_c[piece_prev]`` and ``ds_c[piece_next]`` by ``1 − a`` and ``a``; their half sizes
     ``half_tail``; ``centre_beta``: the weights of contact c in the pieces of step c + 1 (the
@@ -1126,6 +1149,7 @@ class _Layout:
     pair_arrays: tuple = (np.zeros(0, dtype=int), np.zeros(0, dtype=int), np.zeros(0), np.zeros(0))
     pair_rows: np.ndarray = field(default_factory=lambda: np.zeros((0, 0)))
     pair_row_index: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=int))
+    pair_flat_index: tuple = (np.zeros(0, dtype=int), np.zeros(0, dtype=int))
     node_a: np.ndarray = field(default_factory=lambda: np.zeros((1, 0)))
     centre_w: np.ndarray = field(default_factory=lambda: np.zeros((1, 0)))
     piece_prev: np.ndarray = field(default_factory=lambda: np.zeros((0, 1), dtype=int))
@@ -1226,11 +1250,13 @@ def _time_bounds(times: dict, n_steps: int, starts_from_stance: bool, bounds, om
     rows = 2 * np.arange(len(a))
     pair_rows = np.zeros((2 * len(a), len(var_keys)))
     pair_rows[rows, b] = pair_rows[rows + 1, b] = 1.0
+    width = len(var_keys)
     return {
         "box_sources": tuple(sources),
         "pair_arrays": (a, b, np.exp(-omega * pairs[:, 2]), np.exp(-omega * pairs[:, 3])),
         "pair_rows": pair_rows,
         "pair_row_index": rows,
+        "pair_flat_index": (rows * width + a, (rows + 1) * width + a),
     }
 
 
