@@ -283,7 +283,7 @@ class FeasibilityRegion:
     def contains(self, point_xy_m: np.ndarray, margin_m: float = 0.0) -> bool:
         """Whether the point is inside, ``margin_m`` away from every edge (negative: outside
         by at most that much)."""
-        return bool((self.violation_m(point_xy_m) <= -margin_m).all())
+        return bool(_max_reduce(self.violation_m(point_xy_m)) <= -margin_m)  # NaN: False
 
 
 # ---------------------------------------------------------------------------- solver output
@@ -552,7 +552,7 @@ class FeasibilitySolver:
             chain = self._chain(repaired, t0)
         problem = self._problem(chain, repaired, dcm, theta_hat, xy_hat)
         if repaired is plan:  # the start is the reference, whose μ the region used
-            point = self._iterate(problem, theta_hat, mu_hat)
+            point = self._iterate(problem, theta_hat, mu_hat, problem.m_hat)
         else:
             point = self._iterate(problem, _theta(chain, repaired))
         positions = problem.steps_hat
@@ -682,10 +682,10 @@ class FeasibilitySolver:
         _, kin_rows, lo, hi, axes = kept
         return kin_rows, lo.copy(), hi.copy(), axes
 
-    def _iterate(self, problem: _Problem, theta: np.ndarray, piece_mu=None) -> _Iterate:
+    def _iterate(self, problem: _Problem, theta: np.ndarray, piece_mu=None, m=None) -> _Iterate:
         """θ and what the QPs, (51) and the region need of it (:class:`_Iterate`);
-        ``piece_mu``: :meth:`_dmu` of θ, if known (:meth:`_mu` and :meth:`_dmu` are written
-        out: the line searches call this up to five times per update).
+        ``piece_mu``: :meth:`_dmu` of θ and ``m``: :meth:`_mu` of θ, if known (both are
+        written out: the line searches call this up to five times per update).
 
         The step scale max(1 − μ^{i,0}/μ^{i−1,0}, f_min) of every free contact: a step
         landing within T_min of the previous touchdown (or of t⁰) weighs as one landing
@@ -696,7 +696,8 @@ class FeasibilitySolver:
         BCD buys cheap step moves with later and longer steps. This one only rewards shorter
         steps."""
         chain, omega, t0 = problem.chain, self.omega, problem.chain.t0
-        m = np.exp(-omega * (theta - t0))
+        if m is None:
+            m = np.exp(-omega * (theta - t0))
         m_hat = problem.m_hat
         relative = self._eps * (m / m_hat - 1.0) ** 2
         time_cost = self._w_t * float(_add_reduce((m - m_hat) ** 2 + relative))
@@ -1061,7 +1062,7 @@ class FeasibilitySolver:
         return FeasibilityResult(
             plan=new_plan,
             changed=new_plan is not plan,
-            feasible=bool((slack <= _TOL_M).all()),
+            feasible=bool(_max_reduce(slack) <= _TOL_M),
             region_before=before,
             region_after=after,
             slack_m=slack,
