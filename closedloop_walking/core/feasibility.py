@@ -663,7 +663,7 @@ class FeasibilitySolver:
         on p^{i−1}), copies of the bounds [m] (n, 2) before the first contact's is moved by
         R(ψ^{i−1})ᵀ p^{i−1} (p^{i−1} on the ground), and that R(ψ^{i−1})ᵀ. They depend on the
         yaws and feet only: the last ones of each layout are kept (one walking phase)."""
-        yaw = plan.points_yaw()[2 + layout.touchdown]
+        yaw = plan.points_yaw()[layout.touchdown_point]
         key = (first_foot, tuple(yaw.tolist()))
         kept = self._kinematic_memo.get(layout)
         if kept is None or kept[0] != key:
@@ -1019,9 +1019,9 @@ class FeasibilitySolver:
                 times = [t for s in plan.steps for t in (s.t_ds_s, s.t_s_s)]
                 times += [start_s] if plan.starts_from_stance else []
                 require_finite("phase times", times)
-        pairs, following, following_left, sign = self._contact_pairs(plan)
-        xy_a, yaw_a, d = xy[pairs], yaw[pairs], xy[following]
-        d -= xy_a
+        pairs, following, following_left, sign, (at, after) = self._contact_pairs(plan)
+        xy_a, yaw_a = xy[at], yaw[at]  # slices when the pairs are consecutive points
+        d = xy[after] - xy_a
         width = self.sole_size[1] * (1.0 - 1e-9)
         # the side of _crossed_or_overlapping (where(left, side, −side) = side × ±1): both
         # checks pass when every pair is at least a sole width to its side
@@ -1042,8 +1042,8 @@ class FeasibilitySolver:
 
     def _contact_pairs(self, plan: FootstepPlan) -> tuple[np.ndarray, ...]:
         """Plan points k with (k, k + 1) consecutive contacts of opposite feet, the points
-        k + 1, whether they are left soles (and that as ±1); by the plan's shape (its steps
-        alternate feet), once."""
+        k + 1, whether they are left soles (and that as ±1), and indices of both (slices when
+        the k are consecutive); by the plan's shape (its steps alternate feet), once."""
         key = (len(plan.steps), plan.steps[0].foot if plan.steps else None)
         key += (plan.starts_from_stance,)
         found = self._pairs.get(key)
@@ -1054,7 +1054,11 @@ class FeasibilitySolver:
                 pairs = pairs[pairs >= 2]  # a plan under way: its stance is not its past
             following_left = left[pairs + 1]
             sign = np.where(following_left, 1.0, -1.0)
-            found = self._pairs[key] = (pairs, pairs + 1, following_left, sign)
+            index = (pairs, pairs + 1)
+            if len(pairs) and np.array_equal(pairs, np.arange(pairs[0], pairs[-1] + 1)):
+                first, end = int(pairs[0]), int(pairs[-1]) + 1
+                index = (slice(first, end), slice(first + 1, end + 1))
+            found = self._pairs[key] = (pairs, pairs + 1, following_left, sign, index)
         return found
 
     def _result(self, plan, new_plan, t0, dcm, before, after, costs, fractions, failed):
@@ -1131,9 +1135,9 @@ class _Layout:
     ``s_c[piece_prev]`` and ``ds_c[piece_next]`` by ``1 − a`` and ``a``; their half sizes
     ``half_tail``; ``centre_beta``: the weights of contact c in the pieces of step c + 1 (the
     only fixed contact among the later pieces). (52) and (29): the ``touchdown`` contacts
-    (before each free one), ``td_coef`` = ``s_a[touchdown]`` (one unit entry per row, in
-    column ``td_col``), ``odd`` (the feet alternate),
-    and the (row, column) of the kinematic rows' entries.
+    (before each free one; ``touchdown_point``: their plan points), ``td_coef`` =
+    ``s_a[touchdown]`` (one unit entry per row, in column ``td_col``), ``odd`` (the feet
+    alternate), and the (row, column) of the kinematic rows' entries.
     """
 
     phase: str
@@ -1160,6 +1164,7 @@ class _Layout:
     half_tail: np.ndarray = field(default_factory=lambda: np.zeros((0, 2)))
     centre_beta: np.ndarray = field(default_factory=lambda: np.zeros((0, 1)))
     touchdown: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=int))
+    touchdown_point: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=int))
     td_coef: np.ndarray = field(default_factory=lambda: np.zeros((0, 0)))
     td_col: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=int))
     odd: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=bool))
@@ -1314,6 +1319,7 @@ def _step_rows(c: int, n_steps: int, times: dict) -> dict:
         raise AssertionError("a touchdown time is not one free phase end")
     return {
         "touchdown": touchdown,
+        "touchdown_point": touchdown + 2,
         "td_coef": td_coef,
         "td_col": td_col,
         "odd": k % 2 == 1,

@@ -4,6 +4,7 @@ the workspace kept across calls (warm start), and the error that carries a faile
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -11,6 +12,15 @@ import numpy as np
 import proxsuite
 
 _UNBOUNDED = 1e20
+_DAQP = []  # the daqp module, imported on first use (only the solvers that use it pay for it)
+
+
+def _daqp():
+    if not _DAQP:
+        import daqp  # noqa: PLC0415
+
+        _DAQP.append(daqp)
+    return _DAQP[0]
 
 
 @dataclass(frozen=True)
@@ -161,12 +171,13 @@ class ActiveSetQp:
         DAQP's flags, 0 for an inequality); DAQP changes none of them, so a caller can keep
         them preallocated. A failure carries ``problem``, by default a copy of these arrays
         as an inequality QP (a caller's workspace is overwritten by its next QP)."""
-        import daqp  # noqa: PLC0415 - only the solvers that use it pay for the import
-
+        daqp = _daqp()
         x, _, flag, info = daqp.solve(H, g, rows, upper, lower, sense, iter_limit=self.iter_limit)
         self.last_iterations = int(info["iterations"])
         x = np.asarray(x, dtype=float)
-        if flag not in self._OPTIMAL or not np.isfinite(x).all():
+        # a finite sum has finite entries (one that overflows falls to the check per entry)
+        finite = math.isfinite(np.add.reduce(x)) or bool(np.isfinite(x).all())
+        if flag not in self._OPTIMAL or not finite:
             if problem is None:
                 empty = np.zeros((0, len(g)))
                 problem = QpProblem(
