@@ -461,6 +461,7 @@ class FeasibilitySolver:
         self._pairs: dict = {}
         self._kinematic_memo: dict = {}  # layout -> (yaws, rows, bounds) of its last plan
         self._duration_memo: dict = {}  # shape -> durations checked by _durations_hold
+        self._normals_memo: tuple | None = None  # (yaw, N̄) of the last update
 
     # ------------------------------------------------------------------ region
     def region(self, plan: FootstepPlan, t_s: float) -> FeasibilityRegion:
@@ -473,6 +474,16 @@ class FeasibilitySolver:
 
     def _chain(self, plan: FootstepPlan, t0: float) -> _Chain:
         return _build_chain(plan, t0, self)
+
+    def _normals(self, yaw_rad: float) -> np.ndarray:
+        """N̄ = rows (26) of the frame of yaw ψ (4, 2), read only; the last one kept (the
+        support, hence ψ, stays for a whole phase)."""
+        kept = self._normals_memo
+        if kept is None or kept[0] != yaw_rad:
+            normals = _SIGNS @ _axes(yaw_rad)
+            normals.flags.writeable = False  # shared by the regions of every update
+            kept = self._normals_memo = (yaw_rad, normals)
+        return kept[1]
 
     def _layout(self, shape: tuple) -> _Layout:
         """The :class:`_Layout` of a plan shape, built on first use."""
@@ -882,12 +893,11 @@ class FeasibilitySolver:
                 t_ds[i] if moving_ds[i] else step.t_ds_s,
                 t_s[i] if moving_s[i] else step.t_s_s,
             ))  # fmt: skip
-        for i in range(first):  # the current contact's phase ends may move
+        for i in layout.moving_fixed:  # the current contact's phase ends may move
             step = steps[i]
-            if moving_ds[i] or moving_s[i]:
-                ds = t_ds[i] if moving_ds[i] else step.t_ds_s
-                s = t_s[i] if moving_s[i] else step.t_s_s
-                steps[i] = Footstep(step.foot, step.pose, ds, s)
+            ds = t_ds[i] if moving_ds[i] else step.t_ds_s
+            s = t_s[i] if moving_s[i] else step.t_s_s
+            steps[i] = Footstep(step.foot, step.pose, ds, s)
         new_plan = FootstepPlan(  # replace(plan, steps=...) without its field lookups
             plan.stance, plan.start_s, tuple(steps), plan.ends_standing, plan.starts_from_stance
         )
@@ -1171,6 +1181,7 @@ class _Layout:
     kin_index: tuple = (np.zeros(0, dtype=int), np.zeros(0, dtype=int))
     moving_ds: tuple[bool, ...] = ()
     moving_s: tuple[bool, ...] = ()
+    moving_fixed: tuple[int, ...] = ()
 
     @property
     def n_vars(self) -> int:
@@ -1223,6 +1234,9 @@ def _time_expressions(phase: str, c: int, n_steps: int, timing_steps: int) -> di
         "first_tail": first_tail,
         "moving_ds": tuple(bool(x) for x in ds_a.any(axis=1)),
         "moving_s": tuple(bool(x) for x in s_a.any(axis=1)),
+        "moving_fixed": tuple(
+            i for i in range(c + 1) if ds_a[i].any() or s_a[i].any()
+        ),  # steps on the ground (up to c) with a free phase end
     }
 
 
@@ -1387,7 +1401,7 @@ def _build_chain(plan: FootstepPlan, t0: float, solver: FeasibilitySolver) -> _C
         phase = "final"  # the last double support, then standing on the same two soles
     layout = solver._layout((phase, c, len(steps), plan.ends_standing, plan.starts_from_stance))
     yaw, first_centre, first_half = float(first[1]), np.asarray(first[0], dtype=float), first[2]
-    normals = _SIGNS @ _axes(first[1])
+    normals = solver._normals(yaw)
     first_half = np.asarray(first_half)
     if phase in ("standing", "final"):
         empty = np.zeros(0)
