@@ -217,6 +217,7 @@ def _ratio_to_previous(values: np.ndarray) -> np.ndarray:
 
 _add_reduce = np.add.reduce  # ndarray.sum without its Python wrapper (the same reduction)
 _max_reduce = np.maximum.reduce
+_min_reduce = np.minimum.reduce
 
 
 def _offsets(normals: np.ndarray, half_m: np.ndarray, centre_xy_m: np.ndarray) -> np.ndarray:
@@ -361,6 +362,7 @@ class _Problem:
 
     chain: _Chain
     target: np.ndarray  # N̄ p_u (4,)
+    target_list: list  # the same, as floats
     m_hat: np.ndarray  # reference μ of the free times (V,)
     xy_hat: np.ndarray  # reference positions (n, 2) [m]
     steps_hat: _Steps  # the reference positions as the start of the BCD
@@ -656,10 +658,11 @@ class FeasibilitySolver:
         flat[lo_index], flat[hi_index] = -mu_min * ratio, -mu_max * ratio  # [rows (+ 1), a]
         w_t, eps = self.params.timing_weight, self.params.timing_relative_weight
         squares = scale**2 + eps
+        target = chain.normals @ dcm
         td_before = np.zeros(td_r.shape)
         td_before[1:] = td_r[:-1]
         return _Problem(
-            chain=chain, target=chain.normals @ dcm, m_hat=scale,
+            chain=chain, target=target, target_list=target.tolist(), m_hat=scale,
             xy_hat=xy_hat, steps_hat=_Steps(xy_hat.copy(), np.zeros(n)),
             td_r=td_r, td_scale=td_scale, neg_td_r=-td_r, f_hat=f_hat, f_min=f_min, m_box=m_box,
             m_lo=m_box[:, 0].copy(), m_hi=m_box[:, 1].copy(),
@@ -739,11 +742,15 @@ class FeasibilitySolver:
         sums flips some of their decisions.)"""
         cost = point.time_cost + float(point.weights @ steps.squares)
         centre = point.centre_c + point.centre_w @ steps.xy
-        offsets = point.half.take(_TWICE) + centre @ problem.chain.normals.T  # _offsets
-        violation = problem.target - offsets  # O_u of (44) above where positive
-        if _max_reduce(violation) <= 0.0:  # no slack: both slack terms are + 0.0 (cost >= 0)
-            return cost
-        slack = np.maximum(violation, 0.0)
+        # O_u = ½(dx, dy, dx, dy) + N̄ c (_offsets), then N̄ p_u − O_u, in floats: the same
+        # IEEE sums as numpy's on the 4 rows
+        u0, u1, u2, u3 = (centre @ problem.chain.normals.T).tolist()
+        h0, h1 = point.half.tolist()
+        n0, n1, n2, n3 = problem.target_list
+        v0, v1, v2, v3 = n0 - (h0 + u0), n1 - (h1 + u1), n2 - (h0 + u2), n3 - (h1 + u3)
+        if v0 <= 0.0 and v1 <= 0.0 and v2 <= 0.0 and v3 <= 0.0:  # NaN: not here
+            return cost  # no slack: both slack terms are + 0.0 (cost >= 0)
+        slack = np.maximum(np.array((v0, v1, v2, v3)), 0.0)  # O_u of (44) above
         return (
             cost
             + self._w_slack * float(slack @ slack)
@@ -862,9 +869,12 @@ class FeasibilitySolver:
         grad = problem.neg_td_r / before[:, None]
         grad += (td / (before * before))[:, None] * problem.td_before
         f0 = point.f0  # 1 − td / before
-        floored = f0 < problem.f_min  # max(f, f_min) is flat there
-        grad[floored] = 0.0
-        offset = np.where(floored, problem.f_min, f0 - grad @ m0)
+        if _min_reduce(f0) < problem.f_min:  # max(f, f_min) is flat where floored
+            floored = f0 < problem.f_min
+            grad[floored] = 0.0
+            offset = np.where(floored, problem.f_min, f0 - grad @ m0)
+        else:  # NaN: as unfloored
+            offset = f0 - grad @ m0
         k = problem.step_k * steps.squares
         grad *= scale
         weighted = 2.0 * (grad.T * k)
