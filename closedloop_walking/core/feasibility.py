@@ -364,6 +364,7 @@ class _Problem:
     target: np.ndarray  # N̄ p_u (4,)
     target_list: list  # the same, as floats
     m_hat: np.ndarray  # reference μ of the free times (V,)
+    m_hat_list: list  # the same, as floats
     xy_hat: np.ndarray  # reference positions (n, 2) [m]
     steps_hat: _Steps  # the reference positions as the start of the BCD
     td_r: np.ndarray  # μ of the touchdown of each free contact = td_r @ μ (n, V)
@@ -663,6 +664,7 @@ class FeasibilitySolver:
         td_before[1:] = td_r[:-1]
         return _Problem(
             chain=chain, target=target, target_list=target.tolist(), m_hat=scale,
+            m_hat_list=scale.tolist(),
             xy_hat=xy_hat, steps_hat=_Steps(xy_hat.copy(), np.zeros(n)),
             td_r=td_r, td_scale=td_scale, neg_td_r=-td_r, f_hat=f_hat, f_min=f_min, m_box=m_box,
             m_lo=m_box[:, 0].copy(), m_hi=m_box[:, 1].copy(),
@@ -713,8 +715,15 @@ class FeasibilitySolver:
         if m is None:
             m = np.exp(-omega * (theta - t0))
         m_hat = problem.m_hat
-        relative = self._eps * (m / m_hat - 1.0) ** 2
-        time_cost = self._w_t * float(_add_reduce((m - m_hat) ** 2 + relative))
+        if len(m) < 8:  # in floats: numpy sums fewer than 8 terms in order, bit for bit the same
+            eps, total = self._eps, 0.0
+            for a, b in zip(m.tolist(), problem.m_hat_list, strict=True):
+                d, r = a - b, a / b - 1.0
+                total += d * d + eps * (r * r)
+            time_cost = self._w_t * total
+        else:
+            relative = self._eps * (m / m_hat - 1.0) ** 2
+            time_cost = self._w_t * float(_add_reduce((m - m_hat) ** 2 + relative))
         if piece_mu is None:
             mu = np.exp(-omega * (chain.node_c + chain.node_a @ theta - t0))
             mu[0] = 1.0
