@@ -734,8 +734,11 @@ class FeasibilitySolver:
         td = problem.td_scale * m[chain.layout.td_col]  # = td_r @ m, bit for bit
         f0 = 1.0 - _ratio_to_previous(td)
         scale = np.maximum(f0, problem.f_min)
+        weights = (scale / problem.f_hat) ** 2
+        if self._w_step != 1.0:  # K_s (1 × x is x, bit for bit)
+            weights = self._w_step * weights
         return _Iterate(
-            theta, m, mu, dmu, self._w_step * (scale / problem.f_hat) ** 2, time_cost,
+            theta, m, mu, dmu, weights, time_cost,
             dmu @ chain.half, dmu @ chain.centre_c, dmu @ chain.centre_w, td, f0,
         )  # fmt: skip
 
@@ -759,11 +762,11 @@ class FeasibilitySolver:
         v0, v1, v2, v3 = n0 - (h0 + u0), n1 - (h1 + u1), n2 - (h0 + u2), n3 - (h1 + u3)
         if v0 <= 0.0 and v1 <= 0.0 and v2 <= 0.0 and v3 <= 0.0:  # NaN: not here
             return cost  # no slack: both slack terms are + 0.0 (cost >= 0)
-        slack = np.maximum(np.array((v0, v1, v2, v3)), 0.0)  # O_u of (44) above
+        # max(v, 0) as np.maximum (v >= 0 or NaN: v); Σ s in order as numpy's (4 terms)
+        s0, s1, s2, s3 = (v if v >= 0.0 or v != v else 0.0 for v in (v0, v1, v2, v3))
+        slack = np.array((s0, s1, s2, s3))  # O_u of (44) above
         return (
-            cost
-            + self._w_slack * float(slack @ slack)
-            + self._w_slack_linear * float(_add_reduce(slack))
+            cost + self._w_slack * float(slack @ slack) + self._w_slack_linear * (s0 + s1 + s2 + s3)
         )
 
     def _workspace(self, key, n_var: int, n_in: int, init=None) -> _Workspace:
