@@ -356,7 +356,7 @@ class _Workspace:
     views: tuple = ()
 
 
-@dataclass
+@dataclass(eq=False, slots=True)
 class _Problem:
     """Reference and constant data of one BCD solve; n free contacts, V free times."""
 
@@ -865,7 +865,10 @@ class FeasibilitySolver:
         centres = steps.centres
         if centres is None:  # kept for the region of the output plan
             centres = steps.centres = chain.centre_c + chain.centre_w @ steps.xy
-        pieces = chain.half4 + centres @ chain.normals.T
+        half4 = chain.half4
+        if half4 is None:  # the half sizes in rows of (45)
+            half4 = chain.half4 = chain.half.take(_TWICE, axis=-1)
+        pieces = half4 + centres @ chain.normals.T
         jumps = pieces.copy()
         jumps[1:] -= pieces[:-1]  # O_k − O_{k−1}, O_{−1} = 0
         # (44): ∂μ_k/∂μ_v = a_kv μ_k / μ_v, exact for phase ends and the rigid tail, the tangent
@@ -1363,7 +1366,7 @@ def _step_rows(c: int, n_steps: int, times: dict) -> dict:
     }
 
 
-@dataclass(eq=False)
+@dataclass(eq=False, slots=True)
 class _Chain:
     """The plan at t⁰ as functions of the decision variables: its :class:`_Layout` and the
     plan's values.
@@ -1388,6 +1391,7 @@ class _Chain:
     half: np.ndarray
     centre_c: np.ndarray
     box: list
+    half4: np.ndarray | None = None  # ½(dx, dy, dx, dy) of every piece (P, 4), once needed
 
     phase = property(lambda self: self.layout.phase)
     support = property(lambda self: self.layout.support)
@@ -1398,11 +1402,6 @@ class _Chain:
     s_a = property(lambda self: self.layout.s_a)
     node_a = property(lambda self: self.layout.node_a)
     centre_w = property(lambda self: self.layout.centre_w)
-
-    @cached_property
-    def half4(self) -> np.ndarray:
-        """½(dx, dy, dx, dy) of every piece (P, 4): the half sizes in rows of (45)."""
-        return self.half.take(_TWICE, axis=-1)
 
 
 def _build_chain(plan: FootstepPlan, t0: float, solver: FeasibilitySolver) -> _Chain:
