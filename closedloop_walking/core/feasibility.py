@@ -478,15 +478,15 @@ class FeasibilitySolver:
     def _chain(self, plan: FootstepPlan, t0: float) -> _Chain:
         return _build_chain(plan, t0, self)
 
-    def _normals(self, yaw_rad: float) -> np.ndarray:
-        """N̄ = rows (26) of the frame of yaw ψ (4, 2), read only; the last one kept (the
-        support, hence ψ, stays for a whole phase)."""
+    def _normals(self, yaw_rad: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """N̄ = rows (26) of the frame of yaw ψ (4, 2), read only, and its views N̄ᵀ and
+        N̄[:, None, :]; the last ones kept (the support, hence ψ, stays for a whole phase)."""
         kept = self._normals_memo
         if kept is None or kept[0] != yaw_rad:
             normals = _SIGNS @ _axes(yaw_rad)
             normals.flags.writeable = False  # shared by the regions of every update
-            kept = self._normals_memo = (yaw_rad, normals)
-        return kept[1]
+            kept = self._normals_memo = (yaw_rad, normals, normals.T, normals[:, None, :])
+        return kept[1:]
 
     def _layout(self, shape: tuple) -> _Layout:
         """The :class:`_Layout` of a plan shape, built on first use."""
@@ -756,7 +756,7 @@ class FeasibilitySolver:
         centre = point.centre_c + point.centre_w @ steps.xy
         # O_u = ½(dx, dy, dx, dy) + N̄ c (_offsets), then N̄ p_u − O_u, in floats: the same
         # IEEE sums as numpy's on the 4 rows
-        u0, u1, u2, u3 = (centre @ problem.chain.normals.T).tolist()
+        u0, u1, u2, u3 = (centre @ problem.chain.normals_t).tolist()
         h0, h1 = point.half.tolist()
         n0, n1, n2, n3 = problem.target_list
         v0, v1, v2, v3 = n0 - (h0 + u0), n1 - (h1 + u1), n2 - (h0 + u2), n3 - (h1 + u3)
@@ -826,9 +826,8 @@ class FeasibilitySolver:
         h_diag[:] = rho
         np.multiply(rho, problem.neg_xy_hat, out=g)  # −ρ P̂_f
         # (44): the region's centre is C_0 + Σ_i w_i p_f^i, w_i = Σ_k g_{k,i} Δμ_k
-        np.multiply(chain.normals[:, None, :], point.centre_w[None, :, None], out=rows)
-        rows *= _ROW_SCALE
-        fixed = point.half.take(_TWICE) + point.centre_c @ chain.normals.T  # _offsets
+        np.multiply(_ROW_SCALE, chain.normals3 * point.centre_w[:, None], out=rows)
+        fixed = point.half.take(_TWICE) + point.centre_c @ chain.normals_t  # _offsets
         lower[:] = _ROW_SCALE * (problem.target - fixed)
         x = self._solve(ws, "feasibility positions QP")
         return x[: 2 * n].reshape(n, 2)
@@ -868,7 +867,7 @@ class FeasibilitySolver:
         half4 = chain.half4
         if half4 is None:  # the half sizes in rows of (45)
             half4 = chain.half4 = chain.half.take(_TWICE, axis=-1)
-        pieces = half4 + centres @ chain.normals.T
+        pieces = half4 + centres @ chain.normals_t
         jumps = pieces.copy()
         jumps[1:] -= pieces[:-1]  # O_k − O_{k−1}, O_{−1} = 0
         # (44): ∂μ_k/∂μ_v = a_kv μ_k / μ_v, exact for phase ends and the rigid tail, the tangent
@@ -1392,6 +1391,8 @@ class _Chain:
     centre_c: np.ndarray
     box: list
     half4: np.ndarray | None = None  # ½(dx, dy, dx, dy) of every piece (P, 4), once needed
+    normals_t: np.ndarray | None = None  # N̄ᵀ (a view)
+    normals3: np.ndarray | None = None  # N̄[:, None, :] (4, 1, 2) (a view)
 
     phase = property(lambda self: self.layout.phase)
     support = property(lambda self: self.layout.support)
@@ -1422,13 +1423,14 @@ def _build_chain(plan: FootstepPlan, t0: float, solver: FeasibilitySolver) -> _C
         phase = "final"  # the last double support, then standing on the same two soles
     layout = solver._layout((phase, c, len(steps), plan.ends_standing, plan.starts_from_stance))
     yaw, first_centre, first_half = float(first[1]), np.asarray(first[0], dtype=float), first[2]
-    normals = solver._normals(yaw)
+    normals, normals_t, normals3 = solver._normals(yaw)
     first_half = np.asarray(first_half)
     if phase in ("standing", "final"):
         empty = np.zeros(0)
         return _Chain(
             layout, located, t0, yaw, normals, first_centre, first_half, empty, empty,
             np.array([t0]), first_half[None], first_centre[None], [],
+            normals_t=normals_t, normals3=normals3,
         )  # fmt: skip
     ds_c, s_c, box = _chain_times(layout, plan, t0)
     k0 = layout.first_piece
@@ -1449,7 +1451,7 @@ def _build_chain(plan: FootstepPlan, t0: float, solver: FeasibilitySolver) -> _C
     centre_c[k0 : k0 + len(layout.centre_beta)] = layout.centre_beta * xy_c
     return _Chain(
         layout, located, t0, yaw, normals, first_centre, first_half, ds_c, s_c, node_c, half,
-        centre_c, box,
+        centre_c, box, normals_t=normals_t, normals3=normals3,
     )  # fmt: skip
 
 
