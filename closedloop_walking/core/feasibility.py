@@ -647,10 +647,7 @@ class FeasibilitySolver:
         m_box = np.exp(-self.omega * (box[:, ::-1] - t0))
         # (29)-(31): R(ψ^{i−1})ᵀ (p^i − p^{i−1}) in [lo, hi], p^{i−1} fixed for the first one
         first = plan.steps[layout.support]  # the first free contact's previous one
-        kin_rows, lo, hi, axes = self._kinematic_rows(layout, plan, first.foot)
-        if n:
-            shift = axes @ first.xy
-            lo[0], hi[0] = lo[0] + shift, hi[0] + shift
+        kin_rows, kin_lower, kin_upper = self._kinematic_rows(layout, plan, first)
         scale = self._mu(chain, theta_hat)
         a, b, mu_min, mu_max = layout.pair_arrays
         ratio = scale[a] / scale[b]
@@ -668,19 +665,20 @@ class FeasibilitySolver:
             xy_hat=xy_hat, steps_hat=_Steps(xy_hat.copy(), np.zeros(n)),
             td_r=td_r, td_scale=td_scale, neg_td_r=-td_r, f_hat=f_hat, f_min=f_min, m_box=m_box,
             m_lo=m_box[:, 0].copy(), m_hi=m_box[:, 1].copy(),
-            kin_rows=kin_rows, kin_lower=lo.ravel(), kin_upper=hi.ravel(),
+            kin_rows=kin_rows, kin_lower=kin_lower, kin_upper=kin_upper,
             nu_box=(m_box / scale[:, None]).T, pair_rows=pair_rows,
             time_h=2.0 * w_t * squares, time_g=-2.0 * w_t * squares, td_before=td_before,
             step_k=self.params.step_weight_per_m2 / f_hat**2, neg_xy_hat=-xy_hat.ravel(),
         )  # fmt: skip
 
-    def _kinematic_rows(self, layout: _Layout, plan: FootstepPlan, first_foot: Foot):
+    def _kinematic_rows(self, layout: _Layout, plan: FootstepPlan, first: Footstep):
         """(29)-(31) on the free contacts: the rows (blocks R(ψ^{i−1})ᵀ on p^i, −R(ψ^{i−1})ᵀ
-        on p^{i−1}), copies of the bounds [m] (n, 2) before the first contact's is moved by
-        R(ψ^{i−1})ᵀ p^{i−1} (p^{i−1} on the ground), and that R(ψ^{i−1})ᵀ. They depend on the
-        yaws and feet only: the last ones of each layout are kept (one walking phase)."""
+        on p^{i−1}) and the bounds [m] (2n,), the first contact's moved by R(ψ^{i−1})ᵀ p^{i−1}
+        (p^{i−1} = ``first``, on the ground). They depend on the yaws, the feet and that
+        contact only: the last ones of each layout are kept (one walking phase), read only."""
         yaw = plan.points_yaw()[layout.touchdown_point]
-        key = (first_foot, tuple(yaw.tolist()))
+        pose = first.pose
+        key = (first.foot, tuple(yaw.tolist()), pose.x_m, pose.y_m)
         kept = self._kinematic_memo.get(layout)
         if kept is None or kept[0] != key:
             n = len(layout.free)
@@ -689,14 +687,18 @@ class FeasibilitySolver:
             kin_rows[layout.kin_index] = np.concatenate(
                 [c, si, -si, c, -c[1:], -si[1:], si[1:], -c[1:]]
             )  # blocks R(ψ^{i−1})ᵀ on p^i, −R(ψ^{i−1})ᵀ on p^{i−1}
-            after_right = layout.odd != (first_foot is Foot.RIGHT)  # the feet alternate
+            after_right = layout.odd != (first.foot is Foot.RIGHT)  # the feet alternate
             left, right = self._kinematic[Foot.LEFT], self._kinematic[Foot.RIGHT]
             lo = np.where(after_right[:, None], right[0], left[0])
             hi = np.where(after_right[:, None], right[1], left[1])
-            axes = np.array([[c[0], si[0]], [-si[0], c[0]]]) if n else np.eye(2)
-            kept = self._kinematic_memo[layout] = (key, kin_rows, lo, hi, axes)
-        _, kin_rows, lo, hi, axes = kept
-        return kin_rows, lo.copy(), hi.copy(), axes
+            if n:
+                shift = np.array([[c[0], si[0]], [-si[0], c[0]]]) @ first.xy
+                lo[0], hi[0] = lo[0] + shift, hi[0] + shift
+            arrays = (kin_rows, lo.ravel(), hi.ravel())
+            for array in arrays:
+                array.flags.writeable = False
+            kept = self._kinematic_memo[layout] = (key, *arrays)
+        return kept[1:]
 
     def _iterate(self, problem: _Problem, theta: np.ndarray, piece_mu=None, m=None) -> _Iterate:
         """θ and what the QPs, (51) and the region need of it (:class:`_Iterate`);
@@ -822,13 +824,12 @@ class FeasibilitySolver:
             ws.c[kin, : 2 * n] = problem.kin_rows
             ws.lower[kin], ws.upper[kin] = problem.kin_lower, problem.kin_upper
             ws.owner = problem
-        rho = (2.0 * point.weights).repeat(2)
-        h_diag[:] = rho
-        np.multiply(rho, problem.neg_xy_hat, out=g)  # −ρ P̂_f
+        np.multiply(2.0, point.weights.repeat(2), out=h_diag)  # ρ
+        np.multiply(h_diag, problem.neg_xy_hat, out=g)  # −ρ P̂_f
         # (44): the region's centre is C_0 + Σ_i w_i p_f^i, w_i = Σ_k g_{k,i} Δμ_k
         np.multiply(_ROW_SCALE, chain.normals3 * point.centre_w[:, None], out=rows)
         fixed = point.half.take(_TWICE) + point.centre_c @ chain.normals_t  # _offsets
-        lower[:] = _ROW_SCALE * (problem.target - fixed)
+        np.multiply(_ROW_SCALE, problem.target - fixed, out=lower)
         x = self._solve(ws, "feasibility positions QP")
         return x[: 2 * n].reshape(n, 2)
 
@@ -874,8 +875,9 @@ class FeasibilitySolver:
         # of μ_a^{1−α} μ_b^α inside a double support
         jumps_t = jumps.T
         jacobian = jumps_t @ (chain.node_a * mu[:, None])  # times μ_v / μ⁰_v
-        c4[:] = _ROW_SCALE * jacobian * (scale / m0)
-        lower[:] = _ROW_SCALE * (problem.target - jumps_t @ mu + _add_reduce(jacobian, axis=1))
+        np.multiply(_ROW_SCALE * jacobian, scale / m0, out=c4)
+        sums = problem.target - jumps_t @ mu + _add_reduce(jacobian, axis=1)
+        np.multiply(_ROW_SCALE, sums, out=lower)
         # step term, Gauss-Newton: f_i = 1 − μ^{i,0}/μ^{i−1,0} ≈ f_i⁰ + ∇f_i (μ − μ⁰)
         td = point.td
         before = np.empty_like(td)
