@@ -1164,9 +1164,10 @@ class _Layout:
     ``ds_a``/``s_a``; the steps whose t_ds/t_s is a variable (``ds_free``/``s_free``, their
     constant is 0); the rigid tail (times from ``first_tail`` on minus the last variable's
     reference ``anchor``). (48)/(49): ``box_sources`` (variable, kind "ds"/"s"/"start" and
-    step of its past start, min [s], max [s]); ``pair_arrays`` (a, b, e^{−ω min}, e^{−ω max})
-    and ``pair_rows`` (their unit entries) of the pairs of variables, ``pair_flat_index`` the
-    flat indices of their entries of μ_a (rows ``pair_row_index`` and the next ones). Pieces
+    step of its past start, min [s], max [s]; ``box_bounded``: those variables);
+    ``pair_arrays`` (a, b, e^{−ω min}, e^{−ω max}) and ``pair_rows`` (their unit entries) of
+    the pairs of variables, ``pair_flat_index`` the flat indices of their entries of μ_a
+    (rows ``pair_row_index`` and the next ones). Pieces
     (:func:`_pieces`): ``node_a``, ``centre_w``; the later pieces' starts mix
     ``s_c[piece_prev]`` and ``ds_c[piece_next]`` by ``1 − a`` and ``a``; their half sizes
     ``half_tail``; ``centre_beta``: the weights of contact c in the pieces of step c + 1 (the
@@ -1187,6 +1188,7 @@ class _Layout:
     anchor: tuple[int, str] | None = None
     first_tail: int = 0
     box_sources: tuple = ()
+    box_bounded: tuple[int, ...] = ()
     pair_arrays: tuple = (np.zeros(0, dtype=int), np.zeros(0, dtype=int), np.zeros(0), np.zeros(0))
     pair_rows: np.ndarray = field(default_factory=lambda: np.zeros((0, 0)))
     pair_row_index: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=int))
@@ -1299,6 +1301,7 @@ def _time_bounds(times: dict, n_steps: int, starts_from_stance: bool, bounds, om
     width = len(var_keys)
     return {
         "box_sources": tuple(sources),
+        "box_bounded": tuple(sorted({source[0] for source in sources})),
         "pair_arrays": (a, b, np.exp(-omega * pairs[:, 2]), np.exp(-omega * pairs[:, 3])),
         "pair_rows": pair_rows,
         "pair_row_index": rows,
@@ -1471,11 +1474,13 @@ def _chain_times(layout: _Layout, plan: FootstepPlan, t0: float):
         s_c[layout.first_tail : last] -= anchor_s
     held = 0.0 if plan.ends_standing else plan.steps[-1].t_s_s - plan.steps[-1].t_ds_s
     s_c[-1] = ds_c[-1] + held
-    box = [[t0 + _MIN_REMAINING_S, math.inf] for _ in range(layout.n_vars)]
+    earliest = t0 + _MIN_REMAINING_S
+    box = [[earliest, math.inf] for _ in range(layout.n_vars)]
     for b, kind, i, lo, hi in layout.box_sources:
         start = float(plan.start_s) if kind == "start" else reference[kind][i]
         box[b][0], box[b][1] = max(box[b][0], start + lo), min(box[b][1], start + hi)
-    for limits in box:
+    for b in layout.box_bounded:  # the others are [earliest, inf]
+        limits = box[b]
         limits[1] = max(limits[1], limits[0])  # an overdue current phase ends now
     return ds_c, s_c, box
 
