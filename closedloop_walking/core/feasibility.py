@@ -207,11 +207,11 @@ def _shifted(values: np.ndarray, first: float) -> np.ndarray:
     return out
 
 
-def _ratio_to_previous(values: np.ndarray) -> np.ndarray:
-    """``values / (1, v_0, ..., v_{n−2})``: each over the one before it, the first over 1
-    (the quotients of ``values / _shifted(values, 1.0)``, bit for bit)."""
-    out = values.copy()
-    out[1:] /= values[:-1]
+def _previous(values: np.ndarray) -> np.ndarray:
+    """``(1, v_0, ..., v_{n−2})``: each entry's previous one, 1 for the first (``values /
+    _previous(values)`` is ``values / _shifted(values, 1.0)``, bit for bit)."""
+    out = np.empty_like(values)
+    out[:1], out[1:] = 1.0, values[:-1]
     return out
 
 
@@ -405,7 +405,8 @@ class _Iterate:
     half: np.ndarray
     centre_c: np.ndarray
     centre_w: np.ndarray
-    td: np.ndarray  # μ^{i−1,0} of the touchdown before each free contact (n,)
+    td: np.ndarray  # μ^{i,0} of the touchdown of each free contact (n,)
+    before: np.ndarray  # μ^{i−1,0}: that of the one before (1, t⁰, for the first) (n,)
     f0: np.ndarray  # 1 − μ^{i,0}/μ^{i−1,0} before the floor (n,)
 
 
@@ -642,7 +643,7 @@ class FeasibilitySolver:
         col = layout.td_col  # coef @ θ̂ = θ̂[col], bit for bit (one unit entry per row)
         td_hat = np.exp(-self.omega * (const + theta_hat[col] - t0))
         f_min = self._f_min
-        f_hat = np.maximum(1.0 - _ratio_to_previous(td_hat), f_min)
+        f_hat = np.maximum(1.0 - td_hat / _previous(td_hat), f_min)
         box = np.array(chain.box, dtype=float).reshape(-1, 2)
         m_box = np.exp(-self.omega * (box[:, ::-1] - t0))
         # (29)-(31): R(ψ^{i−1})ᵀ (p^i − p^{i−1}) in [lo, hi], p^{i−1} fixed for the first one
@@ -734,14 +735,15 @@ class FeasibilitySolver:
         else:
             mu, dmu = piece_mu
         td = problem.td_scale * m[chain.layout.td_col]  # = td_r @ m, bit for bit
-        f0 = 1.0 - _ratio_to_previous(td)
+        before = _previous(td)  # μ of the touchdown before (t⁰ for the first)
+        f0 = 1.0 - td / before
         scale = np.maximum(f0, problem.f_min)
         weights = (scale / problem.f_hat) ** 2
         if self._w_step != 1.0:  # K_s (1 × x is x, bit for bit)
             weights = self._w_step * weights
         return _Iterate(
             theta, m, mu, dmu, weights, time_cost,
-            dmu @ chain.half, dmu @ chain.centre_c, dmu @ chain.centre_w, td, f0,
+            dmu @ chain.half, dmu @ chain.centre_c, dmu @ chain.centre_w, td, before, f0,
         )  # fmt: skip
 
     @staticmethod
@@ -870,7 +872,7 @@ class FeasibilitySolver:
             half4 = chain.half4 = chain.half.take(_TWICE, axis=-1)
         pieces = half4 + centres @ chain.normals_t
         jumps = pieces.copy()
-        jumps[1:] -= pieces[:-1]  # O_k − O_{k−1}, O_{−1} = 0
+        np.subtract(pieces[1:], pieces[:-1], out=jumps[1:])  # O_k − O_{k−1}, O_{−1} = 0
         # (44): ∂μ_k/∂μ_v = a_kv μ_k / μ_v, exact for phase ends and the rigid tail, the tangent
         # of μ_a^{1−α} μ_b^α inside a double support
         jumps_t = jumps.T
@@ -880,8 +882,7 @@ class FeasibilitySolver:
         np.multiply(_ROW_SCALE, sums, out=lower)
         # step term, Gauss-Newton: f_i = 1 − μ^{i,0}/μ^{i−1,0} ≈ f_i⁰ + ∇f_i (μ − μ⁰)
         td = point.td
-        before = np.empty_like(td)
-        before[0], before[1:] = 1.0, td[:-1]  # μ of the touchdown before (t⁰ for the first)
+        before = point.before
         grad = problem.neg_td_r / before[:, None]
         grad += (td / (before * before))[:, None] * problem.td_before
         f0 = point.f0  # 1 − td / before
