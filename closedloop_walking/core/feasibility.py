@@ -617,12 +617,16 @@ class FeasibilitySolver:
         else:
             d_xy = candidate - xy0.xy
         tol = None if cost is None else cost + 1e-12 * max(1.0, abs(cost))
+        bound = None if tol is None else (tol, xy0)
         step = dm if timings else d_xy
         for fraction in (1.0, 0.5, 0.25, 0.125):
             part = step if fraction == 1.0 else fraction * step  # 1.0 × step is step, bit for bit
-            if timings:
-                point, xy = self._iterate(problem, t0 - np.log(m0 + part) / omega), xy0
-            else:  # (47) above
+            if timings:  # (47)
+                theta = t0 - np.log(m0 + part) / omega
+                point, xy = self._iterate(problem, theta, bound=bound), xy0
+                if point is None:  # its cost is above tol
+                    continue
+            else:
                 point, xy = point0, self._steps(problem, xy0.xy + part)
             new_cost = self._cost(problem, point, xy)
             if tol is None or new_cost <= tol:
@@ -701,10 +705,15 @@ class FeasibilitySolver:
             kept = self._kinematic_memo[layout] = (key, *arrays)
         return kept[1:]
 
-    def _iterate(self, problem: _Problem, theta: np.ndarray, piece_mu=None, m=None) -> _Iterate:
+    def _iterate(
+        self, problem: _Problem, theta: np.ndarray, piece_mu=None, m=None, bound=None
+    ) -> _Iterate | None:
         """θ and what the QPs, (51) and the region need of it (:class:`_Iterate`);
         ``piece_mu``: :meth:`_dmu` of θ and ``m``: :meth:`_mu` of θ, if known (both are
-        written out: the line searches call this up to five times per update).
+        written out: the line searches call this up to five times per update). ``bound``:
+        (cost, steps) of a line search: None, before the pieces' terms, when the timing and
+        step terms of (51) at ``steps`` already exceed that cost (the slack terms only add
+        to them, so :meth:`_accept` would reject the point).
 
         The step scale max(1 − μ^{i,0}/μ^{i−1,0}, f_min) of every free contact: a step
         landing within T_min of the previous touchdown (or of t⁰) weighs as one landing
@@ -727,13 +736,6 @@ class FeasibilitySolver:
         else:
             relative = self._eps * (m / m_hat - 1.0) ** 2
             time_cost = self._w_t * float(_add_reduce((m - m_hat) ** 2 + relative))
-        if piece_mu is None:
-            mu = np.exp(-omega * (chain.node_c + chain.node_a @ theta - t0))
-            mu[0] = 1.0
-            dmu = mu.copy()
-            dmu[:-1] -= mu[1:]  # μ_k − μ_{k+1}, μ_P = 0
-        else:
-            mu, dmu = piece_mu
         td = problem.td_scale * m[chain.layout.td_col]  # = td_r @ m, bit for bit
         before = _previous(td)  # μ of the touchdown before (t⁰ for the first)
         f0 = 1.0 - td / before
@@ -741,6 +743,15 @@ class FeasibilitySolver:
         weights = (scale / problem.f_hat) ** 2
         if self._w_step != 1.0:  # K_s (1 × x is x, bit for bit)
             weights = self._w_step * weights
+        if bound is not None and time_cost + float(weights @ bound[1].squares) > bound[0]:
+            return None  # as _cost's first sum
+        if piece_mu is None:
+            mu = np.exp(-omega * (chain.node_c + chain.node_a @ theta - t0))
+            mu[0] = 1.0
+            dmu = mu.copy()
+            dmu[:-1] -= mu[1:]  # μ_k − μ_{k+1}, μ_P = 0
+        else:
+            mu, dmu = piece_mu
         return _Iterate(
             theta, m, mu, dmu, weights, time_cost,
             dmu @ chain.half, dmu @ chain.centre_c, dmu @ chain.centre_w, td, before, f0,
