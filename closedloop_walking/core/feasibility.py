@@ -367,14 +367,13 @@ class _Problem:
     m_hat_list: list  # the same, as floats
     xy_hat: np.ndarray  # reference positions (n, 2) [m]
     steps_hat: _Steps  # the reference positions as the start of the BCD
-    td_r: np.ndarray  # μ of the touchdown of each free contact = td_r @ μ (n, V)
     td_scale: np.ndarray  # the one non-zero of each row of td_r: td_r @ μ = td_scale μ[td_col]
-    neg_td_r: np.ndarray  # −td_r
+    td_col: np.ndarray  # its column in each row (the layout's)
+    neg_td_r: np.ndarray  # −td_r; td_r @ μ: μ of the touchdown of each free contact (n, V)
     f_hat: np.ndarray  # reference max(1 − μ^{i,0}/μ^{i−1,0}, f_min) of (52) (n,)
     f_min: float  # 1 − e^{−ω T_min}, T_min = _STEP_WEIGHT_MIN_T_S: the floor of f and f̂
-    m_box: np.ndarray  # (V, 2) bounds on μ from the boxes on the times
-    m_lo: np.ndarray  # m_box[:, 0] (V,)
-    m_hi: np.ndarray  # m_box[:, 1] (V,)
+    m_lo: np.ndarray  # lower bounds on μ from the boxes on the times (V,)
+    m_hi: np.ndarray  # upper bounds (V,)
     kin_rows: np.ndarray  # (29) rows on the positions (2n, 2n)
     kin_lower: np.ndarray  # (2n,) [m]
     kin_upper: np.ndarray  # (2n,) [m]
@@ -668,7 +667,7 @@ class FeasibilitySolver:
             chain=chain, target=target, target_list=target.tolist(), m_hat=scale,
             m_hat_list=scale.tolist(),
             xy_hat=xy_hat, steps_hat=_Steps(xy_hat.copy(), np.zeros(n)),
-            td_r=td_r, td_scale=td_scale, neg_td_r=-td_r, f_hat=f_hat, f_min=f_min, m_box=m_box,
+            td_scale=td_scale, td_col=col, neg_td_r=-td_r, f_hat=f_hat, f_min=f_min,
             m_lo=m_box[:, 0].copy(), m_hi=m_box[:, 1].copy(),
             kin_rows=kin_rows, kin_lower=kin_lower, kin_upper=kin_upper,
             nu_box=(m_box / scale[:, None]).T, pair_rows=pair_rows,
@@ -736,7 +735,7 @@ class FeasibilitySolver:
         else:
             relative = self._eps * (m / m_hat - 1.0) ** 2
             time_cost = self._w_t * float(_add_reduce((m - m_hat) ** 2 + relative))
-        td = problem.td_scale * m[chain.layout.td_col]  # = td_r @ m, bit for bit
+        td = problem.td_scale * m[problem.td_col]  # = td_r @ m, bit for bit
         before = _previous(td)  # μ of the touchdown before (t⁰ for the first)
         f0 = 1.0 - td / before
         scale = np.maximum(f0, problem.f_min)
@@ -1073,8 +1072,8 @@ class FeasibilitySolver:
         width = self.sole_size[1] * (1.0 - 1e-9)
         # the side of _crossed_or_overlapping (where(left, side, −side) = side × ±1): both
         # checks pass when every pair is at least a sole width to its side
-        side = (-np.sin(yaw_a) * d[:, 0] + np.cos(yaw_a) * d[:, 1]) * sign
-        if not side.size or side.min() >= width:
+        side = (np.cos(yaw_a) * d[:, 1] - np.sin(yaw_a) * d[:, 0]) * sign  # the same bits
+        if not side.size or _min_reduce(side) >= width:
             return
         crossed, overlap = _crossed_or_overlapping(
             xy_a, yaw_a, xy[following], yaw[following], following_left, self.sole_size[1]
@@ -1457,7 +1456,7 @@ def _build_chain(plan: FootstepPlan, t0: float, solver: FeasibilitySolver) -> _C
     half[0], half[k0:] = first_half, layout.half_tail
     centre_c = np.zeros((len(node_c), 2))
     centre_c[0] = first_centre
-    xy_c = steps[c].xy
+    xy_c = first_centre if phase == "single" else steps[c].xy  # single: the same sole
     if k0 == 2:  # single support on contact c, already on the ground, after the current DS
         node_c[1] = ds_c[c]
         half[1] = inscribed_half_size(zmp_half, steps[c].pose.yaw_rad - yaw)
