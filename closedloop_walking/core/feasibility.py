@@ -728,8 +728,9 @@ class FeasibilitySolver:
         m_hat = problem.m_hat
         if len(m) < 8:  # in floats: numpy sums fewer than 8 terms in order, bit for bit the same
             eps, total = self._eps, 0.0
-            for a, b in zip(m.tolist(), problem.m_hat_list, strict=True):
-                d, r = a - b, a / b - 1.0
+            for a, b in zip(m.tolist(), problem.m_hat_list, strict=False):  # both (V,)
+                d = a - b
+                r = a / b - 1.0
                 total += d * d + eps * (r * r)
             time_cost = self._w_t * total
         else:
