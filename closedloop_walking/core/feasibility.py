@@ -514,7 +514,7 @@ class FeasibilitySolver:
             t_s=chain.t0,
             yaw_rad=chain.yaw,
             normals=chain.normals,
-            offsets_m=_offsets(chain.normals, half, dmu @ centres),
+            offsets_m=half.take(_TWICE) + (dmu @ centres) @ chain.normals_t,  # _offsets
             half_size_m=half,
             first_centre_xy_m=chain.first_centre,
             first_half_size_m=chain.first_half,
@@ -992,7 +992,8 @@ class FeasibilitySolver:
         :meth:`_duration_checks`, all at once."""
         t_ds, t_s = phase_times or plan.phase_times()
         n = len(t_ds)
-        end, start, lo, hi = self._duration_checks(phase, c, n, plan.starts_from_stance)
+        found = self._duration_memo.get((phase, c, n, plan.starts_from_stance))
+        end, start, lo, hi = found or self._duration_checks(phase, c, n, plan.starts_from_stance)
         times = np.concatenate((t_ds, t_s, (plan.start_s,)))
         d = times[end] - times[start]  # NaN-free: (48) fails on NaN below, as min/max did
         return bool(np.logical_and.reduce((d >= lo) & (d <= hi)))
