@@ -207,6 +207,19 @@ def _shifted(values: np.ndarray, first: float) -> np.ndarray:
     return out
 
 
+def _previous(values: np.ndarray) -> np.ndarray:
+    """``(1, v_0, ..., v_{n−2})``: each entry's previous one, 1 for the first (``values /
+    _previous(values)`` is ``values / _shifted(values, 1.0)``, bit for bit)."""
+    out = np.empty_like(values)
+    out[:1], out[1:] = 1.0, values[:-1]
+    return out
+
+
+_add_reduce = np.add.reduce  # ndarray.sum without its Python wrapper (the same reduction)
+_max_reduce = np.maximum.reduce
+_min_reduce = np.minimum.reduce
+
+
 def _offsets(normals: np.ndarray, half_m: np.ndarray, centre_xy_m: np.ndarray) -> np.ndarray:
     """O = ½(dx, dy, dx, dy) + N̄ c of (45) for half sizes ``half_m`` (..., 2)."""
     return half_m.take(_TWICE, axis=-1) + centre_xy_m @ normals.T
@@ -271,7 +284,7 @@ class FeasibilityRegion:
     def contains(self, point_xy_m: np.ndarray, margin_m: float = 0.0) -> bool:
         """Whether the point is inside, ``margin_m`` away from every edge (negative: outside
         by at most that much)."""
-        return bool((self.violation_m(point_xy_m) <= -margin_m).all())
+        return bool(_max_reduce(self.violation_m(point_xy_m)) <= -margin_m)  # NaN: False
 
 
 # ---------------------------------------------------------------------------- solver output
@@ -327,7 +340,9 @@ class FeasibilityResult:
 class _Workspace:
     """One QP size: its solver and matrices (constant blocks filled once), in DAQP's form
     (``lower <= c x <= upper``, ``sense`` 0: inequalities), passed to it without copies;
-    ``h_diag`` is a view of the diagonal of ``h``."""
+    ``h_diag`` is a view of the diagonal of ``h``. Both QPs of a block (stages 0 and 2, 1
+    and 3) share one: ``owner`` is the :class:`_Problem` whose constant rows (bounds, (29),
+    (49)) it holds, written by its first QP; ``views``: the QP's own views of its blocks."""
 
     qp: ActiveSetQp
     h: np.ndarray
@@ -337,21 +352,28 @@ class _Workspace:
     upper: np.ndarray
     sense: np.ndarray
     h_diag: np.ndarray
+    owner: object = None
+    views: tuple = ()
 
 
-@dataclass
+@dataclass(eq=False, slots=True)
 class _Problem:
     """Reference and constant data of one BCD solve; n free contacts, V free times."""
 
     chain: _Chain
     target: np.ndarray  # N̄ p_u (4,)
+    target_list: list  # the same, as floats
     m_hat: np.ndarray  # reference μ of the free times (V,)
+    m_hat_list: list  # the same, as floats
     xy_hat: np.ndarray  # reference positions (n, 2) [m]
     steps_hat: _Steps  # the reference positions as the start of the BCD
-    td_r: np.ndarray  # μ of the touchdown of each free contact = td_r @ μ (n, V)
+    td_scale: np.ndarray  # the one non-zero of each row of td_r: td_r @ μ = td_scale μ[td_col]
+    td_col: np.ndarray  # its column in each row (the layout's)
+    neg_td_r: np.ndarray  # −td_r; td_r @ μ: μ of the touchdown of each free contact (n, V)
     f_hat: np.ndarray  # reference max(1 − μ^{i,0}/μ^{i−1,0}, f_min) of (52) (n,)
     f_min: float  # 1 − e^{−ω T_min}, T_min = _STEP_WEIGHT_MIN_T_S: the floor of f and f̂
-    m_box: np.ndarray  # (V, 2) bounds on μ from the boxes on the times
+    m_lo: np.ndarray  # lower bounds on μ from the boxes on the times (V,)
+    m_hi: np.ndarray  # upper bounds (V,)
     kin_rows: np.ndarray  # (29) rows on the positions (2n, 2n)
     kin_lower: np.ndarray  # (2n,) [m]
     kin_upper: np.ndarray  # (2n,) [m]
@@ -362,6 +384,7 @@ class _Problem:
     time_g: np.ndarray  # (V,)
     td_before: np.ndarray  # td_r shifted (n, V)
     step_k: np.ndarray  # K_s / f̂² (n,)
+    neg_xy_hat: np.ndarray  # −P̂_f flattened (2n,) [m]
 
 
 @dataclass(eq=False, slots=True)
@@ -381,6 +404,9 @@ class _Iterate:
     half: np.ndarray
     centre_c: np.ndarray
     centre_w: np.ndarray
+    td: np.ndarray  # μ^{i,0} of the touchdown of each free contact (n,)
+    before: np.ndarray  # μ^{i−1,0}: that of the one before (1, t⁰, for the first) (n,)
+    f0: np.ndarray  # 1 − μ^{i,0}/μ^{i−1,0} before the floor (n,)
 
 
 @dataclass(eq=False, slots=True)
@@ -390,6 +416,7 @@ class _Steps:
 
     xy: np.ndarray
     squares: np.ndarray
+    centres: np.ndarray | None = None  # the pieces' centres (P, 2) [m], once a QP needs them
 
 
 def steps_for_lagged_zmp(steps, zmp_model: ZmpModel):
@@ -428,10 +455,16 @@ class FeasibilitySolver:
         self._kinematic = {foot: kinematic_bounds(foot, *self.box) for foot in Foot}
         # 1 − e^{−ω T_min}, the floor of the step term of (52)
         self._f_min = -math.expm1(-self.omega * _STEP_WEIGHT_MIN_T_S)
+        p = self.params  # the weights of (51)-(52), read by every cost evaluation
+        self._w_t, self._eps = p.timing_weight, p.timing_relative_weight
+        self._w_step = p.step_weight_per_m2
+        self._w_slack, self._w_slack_linear = p.slack_weight_per_m2, p.slack_linear_weight_per_m
         self._workspaces: dict = {}
         self._layouts: dict = {}
         self._pairs: dict = {}
         self._kinematic_memo: dict = {}  # layout -> (yaws, rows, bounds) of its last plan
+        self._duration_memo: dict = {}  # shape -> durations checked by _durations_hold
+        self._normals_memo: tuple | None = None  # (yaw, N̄) of the last update
 
     # ------------------------------------------------------------------ region
     def region(self, plan: FootstepPlan, t_s: float) -> FeasibilityRegion:
@@ -444,6 +477,16 @@ class FeasibilitySolver:
 
     def _chain(self, plan: FootstepPlan, t0: float) -> _Chain:
         return _build_chain(plan, t0, self)
+
+    def _normals(self, yaw_rad: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """N̄ = rows (26) of the frame of yaw ψ (4, 2), read only, and its views N̄ᵀ and
+        N̄[:, None, :]; the last ones kept (the support, hence ψ, stays for a whole phase)."""
+        kept = self._normals_memo
+        if kept is None or kept[0] != yaw_rad:
+            normals = _SIGNS @ _axes(yaw_rad)
+            normals.flags.writeable = False  # shared by the regions of every update
+            kept = self._normals_memo = (yaw_rad, normals, normals.T, normals[:, None, :])
+        return kept[1:]
 
     def _layout(self, shape: tuple) -> _Layout:
         """The :class:`_Layout` of a plan shape, built on first use."""
@@ -461,16 +504,17 @@ class FeasibilitySolver:
         dmu[:-1] -= mu[1:]  # μ_k − μ_{k+1}, μ_P = 0
         return mu, dmu
 
-    def _region(self, chain: _Chain, mu, dmu, xy: np.ndarray) -> FeasibilityRegion:
+    def _region(self, chain: _Chain, mu, dmu, xy: np.ndarray, centres=None) -> FeasibilityRegion:
         """The region (44) for the piece starts ``mu`` (and their Δμ ``dmu``) of :meth:`_dmu`
-        and the free positions ``xy`` [m]."""
-        centres = chain.centre_c + chain.centre_w @ xy
+        and the free positions ``xy`` [m] (the pieces' centres ``centres`` there, if known)."""
+        if centres is None:
+            centres = chain.centre_c + chain.centre_w @ xy
         half = dmu @ chain.half
         return FeasibilityRegion(
             t_s=chain.t0,
             yaw_rad=chain.yaw,
             normals=chain.normals,
-            offsets_m=_offsets(chain.normals, half, dmu @ centres),
+            offsets_m=half.take(_TWICE) + (dmu @ centres) @ chain.normals_t,  # _offsets
             half_size_m=half,
             first_centre_xy_m=chain.first_centre,
             first_half_size_m=chain.first_half,
@@ -491,7 +535,15 @@ class FeasibilitySolver:
         """
         finite_float = isinstance(t_s, float) and math.isfinite(t_s)
         t0 = float(t_s) if finite_float else float(require_finite("time", t_s))
-        dcm = require_finite("DCM", dcm_xy_m).reshape(2)
+        if (
+            type(dcm_xy_m) is np.ndarray
+            and dcm_xy_m.dtype == np.float64
+            and dcm_xy_m.shape == (2,)
+            and math.isfinite(dcm_xy_m[0] + dcm_xy_m[1])  # a finite sum: finite entries
+        ):
+            dcm = dcm_xy_m  # what require_finite returns for it, without its checks
+        else:
+            dcm = require_finite("DCM", dcm_xy_m).reshape(2)
         if plan.is_standing_plan:
             raise FeasibilityError(
                 "the empty plan is standing: there are no steps to adapt "
@@ -514,7 +566,7 @@ class FeasibilitySolver:
             chain = self._chain(repaired, t0)
         problem = self._problem(chain, repaired, dcm, theta_hat, xy_hat)
         if repaired is plan:  # the start is the reference, whose μ the region used
-            point = self._iterate(problem, theta_hat, mu_hat)
+            point = self._iterate(problem, theta_hat, mu_hat, problem.m_hat)
         else:
             point = self._iterate(problem, _theta(chain, repaired))
         positions = problem.steps_hat
@@ -538,7 +590,7 @@ class FeasibilitySolver:
         xy = positions.xy
         new_plan, times = self._plan(chain, repaired, point.theta, xy)
         # = region(new_plan, t0): same phase at t⁰
-        after = self._region(chain, point.mu, point.dmu, xy)
+        after = self._region(chain, point.mu, point.dmu, xy, positions.centres)
         clamped = self._repair(new_plan, t0, phase_times=times)  # QPs meet (48) to a tolerance
         if clamped is not new_plan:  # report the region and cost of the plan returned
             new_plan, after = clamped, self.region(clamped, t0)
@@ -556,17 +608,27 @@ class FeasibilitySolver:
         feasible. ``current`` is (:class:`_Iterate`, :class:`_Steps`); returns the new one,
         its cost and the part kept."""
         point0, xy0 = current
-        if block == "timings":
-            m0, m1 = point0.m, self._mu(problem.chain, candidate)
+        timings = block == "timings"
+        if timings:
+            t0, omega = problem.chain.t0, self.omega
+            m0 = point0.m
+            dm = np.exp(-omega * (candidate - t0)) - m0  # :meth:`_mu` of the candidate − m0
+        else:
+            d_xy = candidate - xy0.xy
+        tol = None if cost is None else cost + 1e-12 * max(1.0, abs(cost))
+        bound = None if tol is None else (tol, xy0)
+        step = dm if timings else d_xy
         for fraction in (1.0, 0.5, 0.25, 0.125):
-            point, xy = point0, xy0
-            if block == "timings":
-                theta = problem.chain.t0 - np.log(m0 + fraction * (m1 - m0)) / self.omega  # (47)
-                point = self._iterate(problem, theta)
+            part = step if fraction == 1.0 else fraction * step  # 1.0 × step is step, bit for bit
+            if timings:  # (47)
+                theta = t0 - np.log(m0 + part) / omega
+                point, xy = self._iterate(problem, theta, bound=bound), xy0
+                if point is None:  # its cost is above tol
+                    continue
             else:
-                xy = self._steps(problem, xy0.xy + fraction * (candidate - xy0.xy))
+                point, xy = point0, self._steps(problem, xy0.xy + part)
             new_cost = self._cost(problem, point, xy)
-            if cost is None or new_cost <= cost + 1e-12 * max(1.0, abs(cost)):
+            if tol is None or new_cost <= tol:
                 return (point, xy), new_cost, fraction
         return (point0, xy0), cost, 0.0
 
@@ -579,45 +641,48 @@ class FeasibilitySolver:
         layout, t0 = chain.layout, chain.t0
         n = len(layout.free)
         const, coef = chain.s_c[layout.touchdown], layout.td_coef  # a unit coefficient each
-        td_r = coef * np.exp(-self.omega * const)[:, None]  # const: offset of the rigid tail
-        td_hat = np.exp(-self.omega * (const + coef @ theta_hat - t0))
+        td_scale = np.exp(-self.omega * const)  # const: offset of the rigid tail
+        td_r = coef * td_scale[:, None]
+        col = layout.td_col  # coef @ θ̂ = θ̂[col], bit for bit (one unit entry per row)
+        td_hat = np.exp(-self.omega * (const + theta_hat[col] - t0))
         f_min = self._f_min
-        f_hat = np.maximum(1.0 - td_hat / _shifted(td_hat, 1.0), f_min)
+        f_hat = np.maximum(1.0 - td_hat / _previous(td_hat), f_min)
         box = np.array(chain.box, dtype=float).reshape(-1, 2)
         m_box = np.exp(-self.omega * (box[:, ::-1] - t0))
         # (29)-(31): R(ψ^{i−1})ᵀ (p^i − p^{i−1}) in [lo, hi], p^{i−1} fixed for the first one
         first = plan.steps[layout.support]  # the first free contact's previous one
-        kin_rows, lo, hi, axes = self._kinematic_rows(layout, plan, first.foot)
-        if n:
-            shift = axes @ first.xy
-            lo[0], hi[0] = lo[0] + shift, hi[0] + shift
+        kin_rows, kin_lower, kin_upper = self._kinematic_rows(layout, plan, first)
         scale = self._mu(chain, theta_hat)
         a, b, mu_min, mu_max = layout.pair_arrays
         ratio = scale[a] / scale[b]
         pair_rows = layout.pair_rows.copy()  # the unit entries of μ_b
-        rows = layout.pair_row_index
-        pair_rows[rows, a], pair_rows[rows + 1, a] = -mu_min * ratio, -mu_max * ratio
+        flat, (lo_index, hi_index) = pair_rows.reshape(-1), layout.pair_flat_index
+        flat[lo_index], flat[hi_index] = -mu_min * ratio, -mu_max * ratio  # [rows (+ 1), a]
         w_t, eps = self.params.timing_weight, self.params.timing_relative_weight
         squares = scale**2 + eps
-        td_before = np.zeros_like(td_r)
+        target = chain.normals @ dcm
+        td_before = np.zeros(td_r.shape)
         td_before[1:] = td_r[:-1]
         return _Problem(
-            chain=chain, target=chain.normals @ dcm, m_hat=scale,
+            chain=chain, target=target, target_list=target.tolist(), m_hat=scale,
+            m_hat_list=scale.tolist(),
             xy_hat=xy_hat, steps_hat=_Steps(xy_hat.copy(), np.zeros(n)),
-            td_r=td_r, f_hat=f_hat, f_min=f_min, m_box=m_box,
-            kin_rows=kin_rows, kin_lower=lo.ravel(), kin_upper=hi.ravel(),
+            td_scale=td_scale, td_col=col, neg_td_r=-td_r, f_hat=f_hat, f_min=f_min,
+            m_lo=m_box[:, 0].copy(), m_hi=m_box[:, 1].copy(),
+            kin_rows=kin_rows, kin_lower=kin_lower, kin_upper=kin_upper,
             nu_box=(m_box / scale[:, None]).T, pair_rows=pair_rows,
             time_h=2.0 * w_t * squares, time_g=-2.0 * w_t * squares, td_before=td_before,
-            step_k=self.params.step_weight_per_m2 / f_hat**2,
+            step_k=self.params.step_weight_per_m2 / f_hat**2, neg_xy_hat=-xy_hat.ravel(),
         )  # fmt: skip
 
-    def _kinematic_rows(self, layout: _Layout, plan: FootstepPlan, first_foot: Foot):
+    def _kinematic_rows(self, layout: _Layout, plan: FootstepPlan, first: Footstep):
         """(29)-(31) on the free contacts: the rows (blocks R(ψ^{i−1})ᵀ on p^i, −R(ψ^{i−1})ᵀ
-        on p^{i−1}), copies of the bounds [m] (n, 2) before the first contact's is moved by
-        R(ψ^{i−1})ᵀ p^{i−1} (p^{i−1} on the ground), and that R(ψ^{i−1})ᵀ. They depend on the
-        yaws and feet only: the last ones of each layout are kept (one walking phase)."""
-        yaw = plan.points_yaw()[2 + layout.touchdown]
-        key = (first_foot, tuple(yaw.tolist()))
+        on p^{i−1}) and the bounds [m] (2n,), the first contact's moved by R(ψ^{i−1})ᵀ p^{i−1}
+        (p^{i−1} = ``first``, on the ground). They depend on the yaws, the feet and that
+        contact only: the last ones of each layout are kept (one walking phase), read only."""
+        yaw = plan.points_yaw()[layout.touchdown_point]
+        pose = first.pose
+        key = (first.foot, tuple(yaw.tolist()), pose.x_m, pose.y_m)
         kept = self._kinematic_memo.get(layout)
         if kept is None or kept[0] != key:
             n = len(layout.free)
@@ -626,60 +691,98 @@ class FeasibilitySolver:
             kin_rows[layout.kin_index] = np.concatenate(
                 [c, si, -si, c, -c[1:], -si[1:], si[1:], -c[1:]]
             )  # blocks R(ψ^{i−1})ᵀ on p^i, −R(ψ^{i−1})ᵀ on p^{i−1}
-            after_right = layout.odd != (first_foot is Foot.RIGHT)  # the feet alternate
+            after_right = layout.odd != (first.foot is Foot.RIGHT)  # the feet alternate
             left, right = self._kinematic[Foot.LEFT], self._kinematic[Foot.RIGHT]
             lo = np.where(after_right[:, None], right[0], left[0])
             hi = np.where(after_right[:, None], right[1], left[1])
-            axes = np.array([[c[0], si[0]], [-si[0], c[0]]]) if n else np.eye(2)
-            kept = self._kinematic_memo[layout] = (key, kin_rows, lo, hi, axes)
-        _, kin_rows, lo, hi, axes = kept
-        return kin_rows, lo.copy(), hi.copy(), axes
+            if n:
+                shift = np.array([[c[0], si[0]], [-si[0], c[0]]]) @ first.xy
+                lo[0], hi[0] = lo[0] + shift, hi[0] + shift
+            arrays = (kin_rows, lo.ravel(), hi.ravel())
+            for array in arrays:
+                array.flags.writeable = False
+            kept = self._kinematic_memo[layout] = (key, *arrays)
+        return kept[1:]
 
-    def _iterate(self, problem: _Problem, theta: np.ndarray, piece_mu=None) -> _Iterate:
+    def _iterate(
+        self, problem: _Problem, theta: np.ndarray, piece_mu=None, m=None, bound=None
+    ) -> _Iterate | None:
         """θ and what the QPs, (51) and the region need of it (:class:`_Iterate`);
-        ``piece_mu``: :meth:`_dmu` of θ, if known."""
-        p, chain = self.params, problem.chain
-        m = self._mu(chain, theta)
-        relative = p.timing_relative_weight * (m / problem.m_hat - 1.0) ** 2
-        time_cost = p.timing_weight * float(((m - problem.m_hat) ** 2 + relative).sum())
-        mu, dmu = piece_mu or self._dmu(chain, theta)
-        scale = self._step_scale(problem, m)
+        ``piece_mu``: :meth:`_dmu` of θ and ``m``: :meth:`_mu` of θ, if known (both are
+        written out: the line searches call this up to five times per update). ``bound``:
+        (cost, steps) of a line search: None, before the pieces' terms, when the timing and
+        step terms of (51) at ``steps`` already exceed that cost (the slack terms only add
+        to them, so :meth:`_accept` would reject the point).
+
+        The step scale max(1 − μ^{i,0}/μ^{i−1,0}, f_min) of every free contact: a step
+        landing within T_min of the previous touchdown (or of t⁰) weighs as one landing
+        T_min after it. The step term of (51)-(52) is K_s^i this², K_s^i = K_s / (1 −
+        μ̂^{i,0}/μ̂^{i−1,0})². 1 − μ^{i,0}/μ^{i−1,0} = 1 − e^{−ω T_i}, T_i the time from the
+        previous touchdown (t⁰ for the first step): the paper's (μ^{i,0} − μ^{i−1,0})² is
+        this times (μ^{i−1,0})², which also shrinks when a step only comes later; with it the
+        BCD buys cheap step moves with later and longer steps. This one only rewards shorter
+        steps."""
+        chain, omega, t0 = problem.chain, self.omega, problem.chain.t0
+        if m is None:
+            m = np.exp(-omega * (theta - t0))
+        m_hat = problem.m_hat
+        if len(m) < 8:  # in floats: numpy sums fewer than 8 terms in order, bit for bit the same
+            eps, total = self._eps, 0.0
+            for a, b in zip(m.tolist(), problem.m_hat_list, strict=False):  # both (V,)
+                d = a - b
+                r = a / b - 1.0
+                total += d * d + eps * (r * r)
+            time_cost = self._w_t * total
+        else:
+            relative = self._eps * (m / m_hat - 1.0) ** 2
+            time_cost = self._w_t * float(_add_reduce((m - m_hat) ** 2 + relative))
+        td = problem.td_scale * m[problem.td_col]  # = td_r @ m, bit for bit
+        before = _previous(td)  # μ of the touchdown before (t⁰ for the first)
+        f0 = 1.0 - td / before
+        scale = np.maximum(f0, problem.f_min)
+        weights = (scale / problem.f_hat) ** 2
+        if self._w_step != 1.0:  # K_s (1 × x is x, bit for bit)
+            weights = self._w_step * weights
+        if bound is not None and time_cost + float(weights @ bound[1].squares) > bound[0]:
+            return None  # as _cost's first sum
+        if piece_mu is None:
+            mu = np.exp(-omega * (chain.node_c + chain.node_a @ theta - t0))
+            mu[0] = 1.0
+            dmu = mu.copy()
+            dmu[:-1] -= mu[1:]  # μ_k − μ_{k+1}, μ_P = 0
+        else:
+            mu, dmu = piece_mu
         return _Iterate(
-            theta, m, mu, dmu, self.params.step_weight_per_m2 * (scale / problem.f_hat) ** 2,
-            time_cost, dmu @ chain.half, dmu @ chain.centre_c, dmu @ chain.centre_w,
+            theta, m, mu, dmu, weights, time_cost,
+            dmu @ chain.half, dmu @ chain.centre_c, dmu @ chain.centre_w, td, before, f0,
         )  # fmt: skip
 
     @staticmethod
     def _steps(problem: _Problem, xy: np.ndarray) -> _Steps:
-        return _Steps(xy, ((xy - problem.xy_hat) ** 2).sum(axis=1))
+        d = xy - problem.xy_hat
+        return _Steps(xy, _add_reduce(d * d, axis=1))
 
     def _cost(self, problem: _Problem, point: _Iterate, steps: _Steps) -> float:
-        """(51) at (P_f, θ), rescaled, with the smallest slack that satisfies (44)."""
-        p = self.params
+        """(51) at (P_f, θ), rescaled, with the smallest slack that satisfies (44). (Its sums
+        are kept as they are: w_1 = 1e4 times the rounding of O_u, ~1e-16 m, is at the line
+        searches' 1e-12 threshold when the cost is small, and any other order of the same
+        sums flips some of their decisions.)"""
         cost = point.time_cost + float(point.weights @ steps.squares)
         centre = point.centre_c + point.centre_w @ steps.xy
-        offsets = _offsets(problem.chain.normals, point.half, centre)
-        slack = np.maximum(problem.target - offsets, 0.0)  # O_u of (44) above
+        # O_u = ½(dx, dy, dx, dy) + N̄ c (_offsets), then N̄ p_u − O_u, in floats: the same
+        # IEEE sums as numpy's on the 4 rows
+        u0, u1, u2, u3 = (centre @ problem.chain.normals_t).tolist()
+        h0, h1 = point.half.tolist()
+        n0, n1, n2, n3 = problem.target_list
+        v0, v1, v2, v3 = n0 - (h0 + u0), n1 - (h1 + u1), n2 - (h0 + u2), n3 - (h1 + u3)
+        if v0 <= 0.0 and v1 <= 0.0 and v2 <= 0.0 and v3 <= 0.0:  # NaN: not here
+            return cost  # no slack: both slack terms are + 0.0 (cost >= 0)
+        # max(v, 0) as np.maximum (v >= 0 or NaN: v); Σ s in order as numpy's (4 terms)
+        s0, s1, s2, s3 = (v if v >= 0.0 or v != v else 0.0 for v in (v0, v1, v2, v3))
+        slack = np.array((s0, s1, s2, s3))  # O_u of (44) above
         return (
-            cost
-            + p.slack_weight_per_m2 * float(slack @ slack)
-            + p.slack_linear_weight_per_m * float(slack.sum())
+            cost + self._w_slack * float(slack @ slack) + self._w_slack_linear * (s0 + s1 + s2 + s3)
         )
-
-    @staticmethod
-    def _step_scale(problem: _Problem, m: np.ndarray) -> np.ndarray:
-        """max(1 − μ^{i,0}/μ^{i−1,0}, f_min) for every free contact, for μ ``m`` of the free
-        phase ends: a step landing within T_min of the previous touchdown (or of t⁰) weighs
-        as one landing T_min after it. The step term of (51)-(52) is K_s^i this²,
-        K_s^i = K_s / (1 − μ̂^{i,0}/μ̂^{i−1,0})².
-
-        1 − μ^{i,0}/μ^{i−1,0} = 1 − e^{−ω T_i}, T_i the time from the previous touchdown (t⁰
-        for the first step): the paper's (μ^{i,0} − μ^{i−1,0})² is this times (μ^{i−1,0})²,
-        which also shrinks when a step only comes later; with it the BCD buys cheap step
-        moves with later and longer steps. This one only rewards shorter steps.
-        """
-        td = problem.td_r @ m  # over the previous touchdown's μ, 1 (t⁰) for the first step
-        return np.maximum(1.0 - td / _shifted(td, 1.0), problem.f_min)
 
     def _workspace(self, key, n_var: int, n_in: int, init=None) -> _Workspace:
         """Solver and matrices of one QP of the BCD (its stage 0-3 and size), constant blocks
@@ -721,19 +824,25 @@ class FeasibilitySolver:
         Hessian block of P_f is diagonal: only its diagonal is written.
         """
         chain, n = problem.chain, len(problem.chain.free)
-        ws = self._workspace((stage, n), 2 * n + 4, 8 + 2 * n)
-        rho = np.repeat(2.0 * point.weights, 2)
-        ws.h_diag[: 2 * n] = rho
-        ws.g[: 2 * n] = -rho * problem.xy_hat.ravel()
+        ws = self._workspaces.get(("positions", n))
+        if ws is None:
+            ws = self._workspace(("positions", n), 2 * n + 4, 8 + 2 * n)
+            rows = ws.c[:4, : 2 * n].reshape(4, n, 2)  # (44) rows per contact and axis
+            if not np.shares_memory(rows, ws.c):
+                raise AssertionError("the (44) rows are not a view of the workspace")
+            ws.views = (ws.h_diag[: 2 * n], ws.g[: 2 * n], rows, ws.lower[:4])
+        h_diag, g, rows, lower = ws.views
+        if ws.owner is not problem:  # (29)-(31): each step in the box of the previous one
+            kin = slice(4, 4 + 2 * n)
+            ws.c[kin, : 2 * n] = problem.kin_rows
+            ws.lower[kin], ws.upper[kin] = problem.kin_lower, problem.kin_upper
+            ws.owner = problem
+        np.multiply(2.0, point.weights.repeat(2), out=h_diag)  # ρ
+        np.multiply(h_diag, problem.neg_xy_hat, out=g)  # −ρ P̂_f
         # (44): the region's centre is C_0 + Σ_i w_i p_f^i, w_i = Σ_k g_{k,i} Δμ_k
-        rows = (chain.normals[:, None, :] * point.centre_w[None, :, None]).reshape(4, 2 * n)
-        fixed = _offsets(chain.normals, point.half, point.centre_c)
-        ws.c[:4, : 2 * n] = _ROW_SCALE * rows
-        ws.lower[:4] = _ROW_SCALE * (problem.target - fixed)
-        # (29)-(31): each step in the box of the previous one
-        kin = slice(4, 4 + 2 * n)
-        ws.c[kin, : 2 * n] = problem.kin_rows
-        ws.lower[kin], ws.upper[kin] = problem.kin_lower, problem.kin_upper
+        np.multiply(_ROW_SCALE, chain.normals3 * point.centre_w[:, None], out=rows)
+        fixed = point.half.take(_TWICE) + point.centre_c @ chain.normals_t  # _offsets
+        np.multiply(_ROW_SCALE, problem.target - fixed, out=lower)
         x = self._solve(ws, "feasibility positions QP")
         return x[: 2 * n].reshape(n, 2)
 
@@ -752,39 +861,57 @@ class FeasibilitySolver:
         linearization point is the current iterate μ⁰; the step term is linearized there
         too (Gauss-Newton).
         """
-        chain, v = problem.chain, problem.chain.n_vars
+        chain = problem.chain
+        v = len(chain.layout.var_keys)
         n_pairs = len(problem.pair_rows) // 2
-        key = (stage, chain.phase, v, n_pairs)  # the pair rows are rewritten every time
-        ws = self._workspace(key, v + 4, 8 + v + 2 * n_pairs, lambda ws: _timing_rows(ws, v))
+        key = ("timings", chain.phase, v, n_pairs)
+        ws = self._workspaces.get(key)
+        if ws is None:
+            ws = self._workspace(key, v + 4, 8 + v + 2 * n_pairs, lambda ws: _timing_rows(ws, v))
+            ws.views = (ws.c[:4, :v], ws.lower[:4], ws.h[:v, :v], ws.h_diag[:v], ws.g[:v])
+        c4, lower, h, h_diag, g = ws.views
+        if ws.owner is not problem:  # boxes on the free ends, then (49) for each pair a < b
+            ws.lower[4 : 4 + v], ws.upper[4 : 4 + v] = problem.nu_box
+            ws.c[4 + v : -4, :v] = problem.pair_rows
+            ws.owner = problem
         mu, m0, scale = point.mu, point.m, problem.m_hat
-        pieces = _offsets(chain.normals, chain.half, chain.centre_c + chain.centre_w @ steps.xy)
+        centres = steps.centres
+        if centres is None:  # kept for the region of the output plan
+            centres = steps.centres = chain.centre_c + chain.centre_w @ steps.xy
+        half4 = chain.half4
+        if half4 is None:  # the half sizes in rows of (45)
+            half4 = chain.half4 = chain.half.take(_TWICE, axis=-1)
+        pieces = half4 + centres @ chain.normals_t
         jumps = pieces.copy()
-        jumps[1:] -= pieces[:-1]  # O_k − O_{k−1}, O_{−1} = 0
+        np.subtract(pieces[1:], pieces[:-1], out=jumps[1:])  # O_k − O_{k−1}, O_{−1} = 0
         # (44): ∂μ_k/∂μ_v = a_kv μ_k / μ_v, exact for phase ends and the rigid tail, the tangent
         # of μ_a^{1−α} μ_b^α inside a double support
-        jacobian = jumps.T @ (chain.node_a * mu[:, None])  # times μ_v / μ⁰_v
-        ws.c[:4, :v] = _ROW_SCALE * jacobian * (scale / m0)
-        ws.lower[:4] = _ROW_SCALE * (problem.target - jumps.T @ mu + jacobian.sum(axis=1))
-        # boxes on the free ends, then (49) for each pair a < b: lo <= t_b − t_a <= hi
-        ws.lower[4 : 4 + v], ws.upper[4 : 4 + v] = problem.nu_box
-        ws.c[4 + v : -4, :v] = problem.pair_rows
+        jumps_t = jumps.T
+        jacobian = jumps_t @ (chain.node_a * mu[:, None])  # times μ_v / μ⁰_v
+        np.multiply(_ROW_SCALE * jacobian, scale / m0, out=c4)
+        sums = problem.target - jumps_t @ mu + _add_reduce(jacobian, axis=1)
+        np.multiply(_ROW_SCALE, sums, out=lower)
         # step term, Gauss-Newton: f_i = 1 − μ^{i,0}/μ^{i−1,0} ≈ f_i⁰ + ∇f_i (μ − μ⁰)
-        td = problem.td_r @ m0
-        before = _shifted(td, 1.0)
-        grad = -problem.td_r / before[:, None] + (td / before**2)[:, None] * problem.td_before
-        f0 = 1.0 - td / before
-        floored = f0 < problem.f_min  # max(f, f_min) is flat there
-        grad[floored] = 0.0
-        offset = np.where(floored, problem.f_min, f0 - grad @ m0)
+        td = point.td
+        before = point.before
+        grad = problem.neg_td_r / before[:, None]
+        grad += (td / (before * before))[:, None] * problem.td_before
+        f0 = point.f0  # 1 − td / before
+        if _min_reduce(f0) < problem.f_min:  # max(f, f_min) is flat where floored
+            floored = f0 < problem.f_min
+            grad[floored] = 0.0
+            offset = np.where(floored, problem.f_min, f0 - grad @ m0)
+        else:  # NaN: as unfloored
+            offset = f0 - grad @ m0
         k = problem.step_k * steps.squares
-        grad = grad * scale
+        grad *= scale
         weighted = 2.0 * (grad.T * k)
         # cost, quadratic in ν with the positions fixed: the μ terms (diagonal), the step term
-        ws.h[:v, :v] = weighted @ grad
-        ws.h_diag[:v] += problem.time_h
-        ws.g[:v] = problem.time_g + weighted @ offset
+        h[:] = weighted @ grad
+        h_diag += problem.time_h
+        np.add(problem.time_g, weighted @ offset, out=g)
         x = self._solve(ws, "feasibility timings QP")
-        m_new = np.minimum(np.maximum(x[:v] * scale, problem.m_box[:, 0]), problem.m_box[:, 1])
+        m_new = np.minimum(np.maximum(x[:v] * scale, problem.m_lo), problem.m_hi)
         return chain.t0 - np.log(m_new) / self.omega  # (47)
 
     # ------------------------------------------------------------------ plans
@@ -804,13 +931,15 @@ class FeasibilitySolver:
                 t_ds[i] if moving_ds[i] else step.t_ds_s,
                 t_s[i] if moving_s[i] else step.t_s_s,
             ))  # fmt: skip
-        for i in range(first):  # the current contact's phase ends may move
+        for i in layout.moving_fixed:  # the current contact's phase ends may move
             step = steps[i]
-            if moving_ds[i] or moving_s[i]:
-                ds = t_ds[i] if moving_ds[i] else step.t_ds_s
-                s = t_s[i] if moving_s[i] else step.t_s_s
-                steps[i] = Footstep(step.foot, step.pose, ds, s)
-        return replace(plan, steps=tuple(steps)), times
+            ds = t_ds[i] if moving_ds[i] else step.t_ds_s
+            s = t_s[i] if moving_s[i] else step.t_s_s
+            steps[i] = Footstep(step.foot, step.pose, ds, s)
+        new_plan = FootstepPlan(  # replace(plan, steps=...) without its field lookups
+            plan.stance, plan.start_s, tuple(steps), plan.ends_standing, plan.starts_from_stance
+        )
+        return new_plan, times
 
     def _repair(self, plan: FootstepPlan, t0: float, located=None, phase_times=None):
         """The plan with every future duration clamped into (48) by a forward pass (the
@@ -859,20 +988,49 @@ class FeasibilitySolver:
     def _durations_hold(self, plan: FootstepPlan, phase: str, c: int, phase_times=None) -> bool:
         """Whether every duration that :meth:`_repair` would clamp is inside (48), within half
         its tolerance (then the forward pass, which also bounds a double support by the step
-        bounds less the single support's, would change nothing)."""
+        bounds less the single support's, would change nothing): the durations of
+        :meth:`_duration_checks`, all at once."""
         t_ds, t_s = phase_times or plan.phase_times()
-        before = _shifted(t_s, plan.start_s if plan.starts_from_stance else np.nan)
-        first_ds = c if phase == "double" else c + 1
-        ds = (t_ds - before)[first_ds:]
-        ss, step = (t_s - t_ds)[c:-1], (t_s - before)[c:-1]
-        if c == 0 and not plan.starts_from_stance:
-            ds, step = ds[~np.isnan(ds)], step[1:]  # nothing before the first step
-        tol = 0.5 * _TOL_S
-        for d, phase_name in zip((ds, ss, step), _PHASES, strict=True):
-            lo, hi = self.bounds[phase_name]
-            if d.size and not (d.min() >= lo - tol and d.max() <= hi + tol):  # NaN: False
-                return False
-        return True
+        n = len(t_ds)
+        found = self._duration_memo.get((phase, c, n, plan.starts_from_stance))
+        end, start, lo, hi = found or self._duration_checks(phase, c, n, plan.starts_from_stance)
+        times = np.concatenate((t_ds, t_s, (plan.start_s,)))
+        d = times[end] - times[start]  # NaN-free: (48) fails on NaN below, as min/max did
+        return bool(np.logical_and.reduce((d >= lo) & (d <= hi)))
+
+    def _duration_checks(self, phase: str, c: int, n: int, starts_from_stance: bool):
+        """Indices (end, start) into (t_ds (n), t_s (n), start_s) of the durations checked by
+        :meth:`_durations_hold`, and their bounds (48) widened by half the tolerance: the
+        double supports from that of the current phase (from the next one in single
+        support), the single supports and steps from the current contact's on, none that
+        starts before the plan (a plan under way); by the shape, once."""
+        key = (phase, c, n, starts_from_stance)
+        found = self._duration_memo.get(key)
+        if found is None:
+            tol = 0.5 * _TOL_S
+            ends, starts, los, his = [], [], [], []
+
+            def add(end, start, phase_name):
+                lo, hi = self.bounds[phase_name]
+                ends.append(end), starts.append(start), los.append(lo - tol), his.append(hi + tol)
+
+            def before(i):  # index of t_s^{i−1}, or of the plan's start (None: no start)
+                if i > 0:
+                    return n + i - 1
+                return 2 * n if starts_from_stance else None
+
+            for i in range(c if phase == "double" else c + 1, n):
+                if before(i) is not None:
+                    add(i, before(i), "double_support")
+            for i in range(c, n - 1):
+                add(n + i, i, "single_support")
+            for i in range(c, n - 1):
+                if before(i) is not None:
+                    add(n + i, before(i), "step")
+            found = (np.array(ends, dtype=int), np.array(starts, dtype=int), np.array(los),
+                     np.array(his))  # fmt: skip
+            self._duration_memo[key] = found
+        return found
 
     def _step_offsets(self, plan: FootstepPlan) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """R(ψ^{i−1})ᵀ (p^i − p^{i−1}) for steps i = 1..S−1, and its bounds (29)-(31) [m]."""
@@ -900,15 +1058,27 @@ class FeasibilitySolver:
         xy, yaw = plan.points_xy(), plan.points_yaw()
         t_ds, t_s = plan.phase_times()
         start_s = plan.start_s if plan.starts_from_stance and plan.steps else 0.0
-        finite = np.isfinite(xy).all() and np.isfinite(yaw).all() and math.isfinite(start_s)
-        if not (finite and np.isfinite(t_ds).all() and np.isfinite(t_s).all()):
-            require_finite("footstep positions", xy)  # raises, naming what is not finite
-            require_finite("footstep yaws", yaw)
-            times = [t for s in plan.steps for t in (s.t_ds_s, s.t_s_s)]
-            require_finite("phase times", times + ([start_s] if plan.starts_from_stance else []))
-        pairs, following, following_left = self._contact_pairs(plan)
+        # a finite sum has finite terms (an overflowing one falls to the checks per entry)
+        total = _add_reduce(xy, axis=None) + _add_reduce(yaw) + _add_reduce(t_ds)
+        if not math.isfinite(total + _add_reduce(t_s) + start_s):
+            finite = np.isfinite(xy).all() and np.isfinite(yaw).all() and math.isfinite(start_s)
+            if not (finite and np.isfinite(t_ds).all() and np.isfinite(t_s).all()):
+                require_finite("footstep positions", xy)  # raises, naming what is not finite
+                require_finite("footstep yaws", yaw)
+                times = [t for s in plan.steps for t in (s.t_ds_s, s.t_s_s)]
+                times += [start_s] if plan.starts_from_stance else []
+                require_finite("phase times", times)
+        pairs, following, following_left, sign, (at, after) = self._contact_pairs(plan)
+        xy_a, yaw_a = xy[at], yaw[at]  # slices when the pairs are consecutive points
+        d = xy[after] - xy_a
+        width = self.sole_size[1] * (1.0 - 1e-9)
+        # the side of _crossed_or_overlapping (where(left, side, −side) = side × ±1): both
+        # checks pass when every pair is at least a sole width to its side
+        side = (np.cos(yaw_a) * d[:, 1] - np.sin(yaw_a) * d[:, 0]) * sign  # the same bits
+        if not side.size or _min_reduce(side) >= width:
+            return
         crossed, overlap = _crossed_or_overlapping(
-            xy[pairs], yaw[pairs], xy[following], yaw[following], following_left, self.sole_size[1]
+            xy_a, yaw_a, xy[following], yaw[following], following_left, self.sole_size[1]
         )
         if not (crossed.any() or overlap.any()):
             return
@@ -919,10 +1089,10 @@ class FeasibilitySolver:
                 raise FeasibilityError(f"self-intersecting plan: the {what} {name} the sole "
                                        "before it")  # fmt: skip
 
-    def _contact_pairs(self, plan: FootstepPlan) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    def _contact_pairs(self, plan: FootstepPlan) -> tuple[np.ndarray, ...]:
         """Plan points k with (k, k + 1) consecutive contacts of opposite feet, the points
-        k + 1, and whether they are left soles; by the plan's shape (its steps alternate
-        feet), once."""
+        k + 1, whether they are left soles (and that as ±1), and indices of both (slices when
+        the k are consecutive); by the plan's shape (its steps alternate feet), once."""
         key = (len(plan.steps), plan.steps[0].foot if plan.steps else None)
         key += (plan.starts_from_stance,)
         found = self._pairs.get(key)
@@ -931,7 +1101,13 @@ class FeasibilitySolver:
             pairs = np.flatnonzero(left[1:] != left[:-1])  # (k, k + 1): consecutive contacts
             if not plan.starts_from_stance:
                 pairs = pairs[pairs >= 2]  # a plan under way: its stance is not its past
-            found = self._pairs[key] = (pairs, pairs + 1, left[pairs + 1])
+            following_left = left[pairs + 1]
+            sign = np.where(following_left, 1.0, -1.0)
+            index = (pairs, pairs + 1)
+            if len(pairs) and np.array_equal(pairs, np.arange(pairs[0], pairs[-1] + 1)):
+                first, end = int(pairs[0]), int(pairs[-1]) + 1
+                index = (slice(first, end), slice(first + 1, end + 1))
+            found = self._pairs[key] = (pairs, pairs + 1, following_left, sign, index)
         return found
 
     def _result(self, plan, new_plan, t0, dcm, before, after, costs, fractions, failed):
@@ -939,7 +1115,7 @@ class FeasibilitySolver:
         return FeasibilityResult(
             plan=new_plan,
             changed=new_plan is not plan,
-            feasible=bool((slack <= _TOL_M).all()),
+            feasible=bool(_max_reduce(slack) <= _TOL_M),
             region_before=before,
             region_after=after,
             slack_m=slack,
@@ -1001,14 +1177,17 @@ class _Layout:
     ``ds_a``/``s_a``; the steps whose t_ds/t_s is a variable (``ds_free``/``s_free``, their
     constant is 0); the rigid tail (times from ``first_tail`` on minus the last variable's
     reference ``anchor``). (48)/(49): ``box_sources`` (variable, kind "ds"/"s"/"start" and
-    step of its past start, min [s], max [s]); ``pair_arrays`` (a, b, e^{−ω min}, e^{−ω max})
-    and ``pair_rows`` (their unit entries) of the pairs of variables. Pieces
+    step of its past start, min [s], max [s]; ``box_bounded``: those variables);
+    ``pair_arrays`` (a, b, e^{−ω min}, e^{−ω max}) and ``pair_rows`` (their unit entries) of
+    the pairs of variables, ``pair_flat_index`` the flat indices of their entries of μ_a
+    (rows ``pair_row_index`` and the next ones). Pieces
     (:func:`_pieces`): ``node_a``, ``centre_w``; the later pieces' starts mix
     ``s_c[piece_prev]`` and ``ds_c[piece_next]`` by ``1 − a`` and ``a``; their half sizes
     ``half_tail``; ``centre_beta``: the weights of contact c in the pieces of step c + 1 (the
     only fixed contact among the later pieces). (52) and (29): the ``touchdown`` contacts
-    (before each free one), ``td_coef`` = ``s_a[touchdown]``, ``odd`` (the feet alternate),
-    and the (row, column) of the kinematic rows' entries.
+    (before each free one; ``touchdown_point``: their plan points), ``td_coef`` =
+    ``s_a[touchdown]`` (one unit entry per row, in column ``td_col``), ``odd`` (the feet
+    alternate), and the (row, column) of the kinematic rows' entries.
     """
 
     phase: str
@@ -1022,9 +1201,11 @@ class _Layout:
     anchor: tuple[int, str] | None = None
     first_tail: int = 0
     box_sources: tuple = ()
+    box_bounded: tuple[int, ...] = ()
     pair_arrays: tuple = (np.zeros(0, dtype=int), np.zeros(0, dtype=int), np.zeros(0), np.zeros(0))
     pair_rows: np.ndarray = field(default_factory=lambda: np.zeros((0, 0)))
     pair_row_index: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=int))
+    pair_flat_index: tuple = (np.zeros(0, dtype=int), np.zeros(0, dtype=int))
     node_a: np.ndarray = field(default_factory=lambda: np.zeros((1, 0)))
     centre_w: np.ndarray = field(default_factory=lambda: np.zeros((1, 0)))
     piece_prev: np.ndarray = field(default_factory=lambda: np.zeros((0, 1), dtype=int))
@@ -1034,11 +1215,14 @@ class _Layout:
     half_tail: np.ndarray = field(default_factory=lambda: np.zeros((0, 2)))
     centre_beta: np.ndarray = field(default_factory=lambda: np.zeros((0, 1)))
     touchdown: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=int))
+    touchdown_point: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=int))
     td_coef: np.ndarray = field(default_factory=lambda: np.zeros((0, 0)))
+    td_col: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=int))
     odd: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=bool))
     kin_index: tuple = (np.zeros(0, dtype=int), np.zeros(0, dtype=int))
     moving_ds: tuple[bool, ...] = ()
     moving_s: tuple[bool, ...] = ()
+    moving_fixed: tuple[int, ...] = ()
 
     @property
     def n_vars(self) -> int:
@@ -1091,6 +1275,9 @@ def _time_expressions(phase: str, c: int, n_steps: int, timing_steps: int) -> di
         "first_tail": first_tail,
         "moving_ds": tuple(bool(x) for x in ds_a.any(axis=1)),
         "moving_s": tuple(bool(x) for x in s_a.any(axis=1)),
+        "moving_fixed": tuple(
+            i for i in range(c + 1) if ds_a[i].any() or s_a[i].any()
+        ),  # steps on the ground (up to c) with a free phase end
     }
 
 
@@ -1124,11 +1311,14 @@ def _time_bounds(times: dict, n_steps: int, starts_from_stance: bool, bounds, om
     rows = 2 * np.arange(len(a))
     pair_rows = np.zeros((2 * len(a), len(var_keys)))
     pair_rows[rows, b] = pair_rows[rows + 1, b] = 1.0
+    width = len(var_keys)
     return {
         "box_sources": tuple(sources),
+        "box_bounded": tuple(sorted({source[0] for source in sources})),
         "pair_arrays": (a, b, np.exp(-omega * pairs[:, 2]), np.exp(-omega * pairs[:, 3])),
         "pair_rows": pair_rows,
         "pair_row_index": rows,
+        "pair_flat_index": (rows * width + a, (rows + 1) * width + a),
     }
 
 
@@ -1179,15 +1369,21 @@ def _step_rows(c: int, n_steps: int, times: dict) -> dict:
     cols = [2 * k, 2 * k + 1, 2 * k, 2 * k + 1]
     rows += [r[1:] for r in rows]
     cols += [q[1:] - 2 for q in cols]
+    td_coef = times["s_a"][touchdown]
+    td_col = td_coef.argmax(axis=1) if td_coef.size else np.zeros(n, dtype=int)
+    if not np.array_equal(td_coef, np.eye(td_coef.shape[1])[td_col]):  # by construction
+        raise AssertionError("a touchdown time is not one free phase end")
     return {
         "touchdown": touchdown,
-        "td_coef": times["s_a"][touchdown],
+        "touchdown_point": touchdown + 2,
+        "td_coef": td_coef,
+        "td_col": td_col,
         "odd": k % 2 == 1,
         "kin_index": (np.concatenate(rows), np.concatenate(cols)),
     }
 
 
-@dataclass(eq=False)
+@dataclass(eq=False, slots=True)
 class _Chain:
     """The plan at t⁰ as functions of the decision variables: its :class:`_Layout` and the
     plan's values.
@@ -1212,6 +1408,9 @@ class _Chain:
     half: np.ndarray
     centre_c: np.ndarray
     box: list
+    half4: np.ndarray | None = None  # ½(dx, dy, dx, dy) of every piece (P, 4), once needed
+    normals_t: np.ndarray | None = None  # N̄ᵀ (a view)
+    normals3: np.ndarray | None = None  # N̄[:, None, :] (4, 1, 2) (a view)
 
     phase = property(lambda self: self.layout.phase)
     support = property(lambda self: self.layout.support)
@@ -1242,13 +1441,14 @@ def _build_chain(plan: FootstepPlan, t0: float, solver: FeasibilitySolver) -> _C
         phase = "final"  # the last double support, then standing on the same two soles
     layout = solver._layout((phase, c, len(steps), plan.ends_standing, plan.starts_from_stance))
     yaw, first_centre, first_half = float(first[1]), np.asarray(first[0], dtype=float), first[2]
-    normals = _SIGNS @ _axes(first[1])
+    normals, normals_t, normals3 = solver._normals(yaw)
     first_half = np.asarray(first_half)
     if phase in ("standing", "final"):
         empty = np.zeros(0)
         return _Chain(
             layout, located, t0, yaw, normals, first_centre, first_half, empty, empty,
             np.array([t0]), first_half[None], first_centre[None], [],
+            normals_t=normals_t, normals3=normals3,
         )  # fmt: skip
     ds_c, s_c, box = _chain_times(layout, plan, t0)
     k0 = layout.first_piece
@@ -1258,7 +1458,7 @@ def _build_chain(plan: FootstepPlan, t0: float, solver: FeasibilitySolver) -> _C
     half[0], half[k0:] = first_half, layout.half_tail
     centre_c = np.zeros((len(node_c), 2))
     centre_c[0] = first_centre
-    xy_c = steps[c].xy
+    xy_c = first_centre if phase == "single" else steps[c].xy  # single: the same sole
     if k0 == 2:  # single support on contact c, already on the ground, after the current DS
         node_c[1] = ds_c[c]
         half[1] = inscribed_half_size(zmp_half, steps[c].pose.yaw_rad - yaw)
@@ -1269,7 +1469,7 @@ def _build_chain(plan: FootstepPlan, t0: float, solver: FeasibilitySolver) -> _C
     centre_c[k0 : k0 + len(layout.centre_beta)] = layout.centre_beta * xy_c
     return _Chain(
         layout, located, t0, yaw, normals, first_centre, first_half, ds_c, s_c, node_c, half,
-        centre_c, box,
+        centre_c, box, normals_t=normals_t, normals3=normals3,
     )  # fmt: skip
 
 
@@ -1287,11 +1487,13 @@ def _chain_times(layout: _Layout, plan: FootstepPlan, t0: float):
         s_c[layout.first_tail : last] -= anchor_s
     held = 0.0 if plan.ends_standing else plan.steps[-1].t_s_s - plan.steps[-1].t_ds_s
     s_c[-1] = ds_c[-1] + held
-    box = [[t0 + _MIN_REMAINING_S, math.inf] for _ in range(layout.n_vars)]
+    earliest = t0 + _MIN_REMAINING_S
+    box = [[earliest, math.inf] for _ in range(layout.n_vars)]
     for b, kind, i, lo, hi in layout.box_sources:
         start = float(plan.start_s) if kind == "start" else reference[kind][i]
         box[b][0], box[b][1] = max(box[b][0], start + lo), min(box[b][1], start + hi)
-    for limits in box:
+    for b in layout.box_bounded:  # the others are [earliest, inf]
+        limits = box[b]
         limits[1] = max(limits[1], limits[0])  # an overdue current phase ends now
     return ds_c, s_c, box
 
