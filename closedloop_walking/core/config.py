@@ -394,6 +394,25 @@ class StabilizerConfig(_Section):
         )
 
 
+@dataclass(frozen=True)
+class GroundConfig(_Section):
+    """The walking controller's estimate of the ground under the soles, from its sensors only
+    (:class:`~closedloop_walking.core.walking_controller.WalkingController`): the height
+    under the control robot's support soles (the CoM height is held above it) and the ground
+    plane's normal from the estimated soles on the ground (the swing lands on that plane,
+    tilted to it)."""
+
+    SECTION: ClassVar[str] = "ground"
+
+    time_constant_s: float = 0.5
+    """Low-pass time constant of the ground height and normal [s]. 0.5 s spreads a touchdown
+    on a bump over several MPC updates and averages the ~1° wobble of a loaded sole's tilt
+    with its CoP; JVRC-1 walks the 5° slope with 0.25-1 s too (measured, 0.2 m/s)."""
+
+    def _validate(self) -> None:
+        self._positive("time_constant_s")
+
+
 def _names(key: str, value: object) -> tuple[str, ...]:
     """A list of non-empty names (a YAML list of strings, a ROS string array) as a tuple."""
     if isinstance(value, str) or not isinstance(value, (list, tuple)):
@@ -573,6 +592,7 @@ class RobotConfig(_Section):
     force_control: ForceControlConfig
     mpc: MpcConfig = field(default_factory=MpcConfig)
     stabilizer: StabilizerConfig = field(default_factory=StabilizerConfig)
+    ground: GroundConfig = field(default_factory=GroundConfig)
     model: ModelConfig
 
     @property

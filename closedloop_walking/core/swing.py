@@ -34,8 +34,15 @@ the reference stays twice differentiable.
 Late touchdown: after t_1 the foot keeps descending at ``descent_speed_mps`` (constant
 velocity, zero acceleration) until the controller detects contact.
 
-Positions [m] and yaw [rad] are in the world frame; the sole stays parallel to the ground
-plane (no roll, no pitch).
+Sole tilt. The sole's roll and pitch are a tilt t = (t_x, t_y) [rad], the horizontal
+components of the rotation vector that turns the world's vertical into the sole's normal
+(the sole's rotation is exp([t_x, t_y, 0]) R_z(yaw)). The tilt moves from the sole's at
+lift-off to ``target_tilt_rad`` with the horizontal quintic; both zero by default (a level
+sole over level ground). The whole-body controller gives a swing the tilt of the ground
+plane under the support sole (:class:`~closedloop_walking.core.wbc.WbcConfig`,
+``swing_follows_support_plane``), so that on a slope the sole lands flat, not on an edge.
+
+Positions [m], yaw and tilt [rad] are in the world frame.
 """
 
 from __future__ import annotations
@@ -82,10 +89,14 @@ class Quintic:
         return p, v / T, a / T**2
 
 
+_ZERO_TILT = (0.0, 0.0)
+
+
 @dataclass(frozen=True)
 class SwingSample:
     """The swing sole at one time: world position [m], velocity [m/s], acceleration [m/s²],
-    yaw [rad] and its rates [rad/s], [rad/s²]."""
+    yaw [rad] and its rates [rad/s], [rad/s²]; tilt (t_x, t_y) [rad] and its rates (module
+    docstring)."""
 
     position_m: np.ndarray
     velocity_mps: np.ndarray
@@ -93,6 +104,42 @@ class SwingSample:
     yaw_rad: float
     yaw_rate_radps: float
     yaw_acceleration_radps2: float
+    tilt_rad: np.ndarray = field(default_factory=lambda: np.zeros(2))
+    tilt_rate_radps: np.ndarray = field(default_factory=lambda: np.zeros(2))
+    tilt_acceleration_radps2: np.ndarray = field(default_factory=lambda: np.zeros(2))
+
+    @property
+    def rotation(self) -> np.ndarray:
+        """World ← sole rotation of the reference: exp([t_x, t_y, 0]) R_z(yaw)."""
+        return tilt_rotation(self.tilt_rad) @ _yaw_rotation(self.yaw_rad)
+
+
+def tilt_rotation(tilt_rad) -> np.ndarray:
+    """exp([t_x, t_y, 0]): the rotation of a tilt (module docstring) [-]."""
+    tx, ty = (float(v) for v in tilt_rad)
+    angle = math.hypot(tx, ty)
+    if angle < 1e-12:
+        return np.eye(3)
+    axis = np.array([tx / angle, ty / angle, 0.0])
+    k = np.array([[0.0, -axis[2], axis[1]], [axis[2], 0.0, -axis[0]], [-axis[1], axis[0], 0.0]])
+    return np.eye(3) + math.sin(angle) * k + (1.0 - math.cos(angle)) * (k @ k)
+
+
+def tilt_of(normal) -> np.ndarray:
+    """The tilt (t_x, t_y) [rad] that turns the world's vertical into ``normal`` (a unit
+    vector, z > 0): the rotation vector about ê_z × n by the angle between them."""
+    n = np.asarray(normal, dtype=float)
+    n = n / np.linalg.norm(n)
+    axis = np.array([-n[1], n[0]])  # ê_z × n, horizontal
+    sine = float(np.linalg.norm(axis))
+    if sine < 1e-12:
+        return np.zeros(2)
+    return axis / sine * math.atan2(sine, float(n[2]))
+
+
+def _yaw_rotation(yaw_rad: float) -> np.ndarray:
+    c, s = math.cos(yaw_rad), math.sin(yaw_rad)
+    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
 
 
 @dataclass(frozen=True)
@@ -120,6 +167,10 @@ class SwingTrajectory:
     descends_through: bool = False
     """The fall reaches the target height still descending at ``descent_speed_mps`` (and
     goes on at that speed, the velocity continuous); False: at rest, then the descent."""
+    start_tilt_rad: tuple[float, float] = _ZERO_TILT
+    """The sole's tilt (t_x, t_y) [rad] at ``start_s`` (module docstring)."""
+    target_tilt_rad: tuple[float, float] = _ZERO_TILT
+    """The sole's tilt at touchdown [rad]."""
     segments: tuple[Quintic, ...] = field(default=(), repr=False, compare=False)
     """Horizontal and yaw quintic, then the height's (built from rest at ``start_s``)."""
 
@@ -141,9 +192,12 @@ class SwingTrajectory:
                 f"swing take-off, landing (together) and plateau must be in [0, {duration:g})"
                 f" s, got {phases}"
             )
+        for name in ("start_tilt_rad", "target_tilt_rad"):
+            tilt = require_finite(f"swing {name}", getattr(self, name), (2,))
+            object.__setattr__(self, name, (float(tilt[0]), float(tilt[1])))
         if not self.segments:
-            start = np.r_[self.start_m, self.start_yaw_rad]
-            rest = (start, np.zeros(4), np.zeros(4))
+            start = np.r_[self.start_m, self.start_yaw_rad, self.start_tilt_rad]
+            rest = (start, np.zeros(6), np.zeros(6))
             object.__setattr__(self, "segments", self._segments_from(self.start_s, rest))
 
     @property
@@ -172,18 +226,20 @@ class SwingTrajectory:
         return self.end_s - self.rise_s
 
     def _segments_from(self, t_s: float, state) -> tuple[Quintic, ...]:
-        """Quintics from ``state`` = (p, ṗ, p̈) of (x, y, z, yaw) at ``t_s`` to the target at
-        rest at ``end_s``: horizontally from the end of the take-off (or ``t_s``) to the
-        start of the landing; vertically through the apex at rest, held until ``apex_s``,
-        if not yet past it."""
+        """Quintics from ``state`` = (p, ṗ, p̈) of (x, y, z, yaw, t_x, t_y) at ``t_s`` to the
+        target at rest at ``end_s``: horizontally (and yaw, tilt) from the end of the take-off
+        (or ``t_s``) to the start of the landing; vertically through the apex at rest, held
+        until ``apex_s``, if not yet past it."""
         p, v, a = state
         yaw_target = p[3] + math.remainder(self.target_yaw_rad - p[3], 2.0 * math.pi)
         end = max(self.end_s, t_s + _SHORTEST_SEGMENT_S)
         planar_start = max(t_s, self.start_s + self.takeoff_s)
         planar_end = max(self.end_s - self.landing_s, planar_start + _SHORTEST_SEGMENT_S)
+        axes = [0, 1, 3, 4, 5]
         planar = Quintic.between(
-            planar_start, planar_end, (p[[0, 1, 3]], v[[0, 1, 3]], a[[0, 1, 3]]),
-            (np.r_[self.target_m[:2], yaw_target], np.zeros(3), np.zeros(3)),
+            planar_start, planar_end, (p[axes], v[axes], a[axes]),
+            (np.r_[self.target_m[:2], yaw_target, self.target_tilt_rad], np.zeros(5),
+             np.zeros(5)),
         )  # fmt: skip
         landing = (self.target_m[2], -self.touchdown_speed_mps, 0.0)
         if t_s < self.apex_s - _SHORTEST_SEGMENT_S:
@@ -197,22 +253,29 @@ class SwingTrajectory:
         return planar, Quintic.between(t_s, end, (p[2], v[2], a[2]), landing)
 
     def retargeted(
-        self, t_s: float, target_m: np.ndarray, target_yaw_rad: float, end_s: float
+        self,
+        t_s: float,
+        target_m: np.ndarray,
+        target_yaw_rad: float,
+        end_s: float,
+        target_tilt_rad=None,
     ) -> SwingTrajectory:
-        """The same swing, from its reference at ``t_s`` to a new target and touchdown time
-        (position, velocity and acceleration continuous at ``t_s``)."""
+        """The same swing, from its reference at ``t_s`` to a new target, touchdown time and
+        (given) tilt (position, velocity and acceleration continuous at ``t_s``)."""
         sample = self.sample(t_s)
         state = (
-            np.r_[sample.position_m, sample.yaw_rad],
-            np.r_[sample.velocity_mps, sample.yaw_rate_radps],
-            np.r_[sample.acceleration_mps2, sample.yaw_acceleration_radps2],
-        )
+            np.r_[sample.position_m, sample.yaw_rad, sample.tilt_rad],
+            np.r_[sample.velocity_mps, sample.yaw_rate_radps, sample.tilt_rate_radps],
+            np.r_[sample.acceleration_mps2, sample.yaw_acceleration_radps2,
+                  sample.tilt_acceleration_radps2],
+        )  # fmt: skip
+        tilt = self.target_tilt_rad if target_tilt_rad is None else tuple(target_tilt_rad)
         end_s = max(end_s, t_s + _SHORTEST_SEGMENT_S)
         scale = (end_s - self.start_s) / self.duration_s  # the phases keep their share
         moved = replace(
             self, target_m=np.asarray(target_m, dtype=float), target_yaw_rad=target_yaw_rad,
             end_s=end_s, takeoff_s=scale * self.takeoff_s, landing_s=scale * self.landing_s,
-            plateau_s=scale * self.plateau_s, segments=(None,),
+            plateau_s=scale * self.plateau_s, target_tilt_rad=tilt, segments=(None,),
         )  # fmt: skip
         object.__setattr__(moved, "segments", moved._segments_from(t_s, state))
         return moved
@@ -233,4 +296,5 @@ class SwingTrajectory:
         return SwingSample(
             position, velocity, acceleration,
             float(planar[0][2]), float(planar[1][2]), float(planar[2][2]),
+            planar[0][3:5], planar[1][3:5], planar[2][3:5],
         )  # fmt: skip

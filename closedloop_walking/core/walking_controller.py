@@ -26,7 +26,7 @@ from __future__ import annotations
 import math
 import time
 from collections import deque
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 import pinocchio as pin
@@ -42,6 +42,7 @@ from closedloop_walking.core.lipm import delayed_zmp_lipm_transition
 from closedloop_walking.core.qp import InfeasibleQpError
 from closedloop_walking.core.robot_model import RobotModel, frame_yaw_rad, model_spec
 from closedloop_walking.core.schemes import PendulumMeasurement
+from closedloop_walking.core.swing import tilt_of
 from closedloop_walking.core.walking import LayerOutput, Mode, WalkingLayer
 from closedloop_walking.core.wbc import WholeBodyController
 from closedloop_walking.core.wbc_io import SwingStep, WbcInput, WbcOutput
@@ -148,6 +149,7 @@ class WalkingController:
         )
         self.joint_names = self.wbc.model.joint_names
         self.period_s = control.wbc_period_s
+        self._ground_blend = 1.0 - math.exp(-self.period_s / robot.ground.time_constant_s)
         self.layer: WalkingLayer | None = None
         self.last: ControllerOutput | None = None
 
@@ -173,6 +175,8 @@ class WalkingController:
         ground = float(np.mean([pose.translation[2] for pose in sole_poses.values()]))
         self.com_height_m = float(estimate.com_m[2]) - ground
         self._ground_m = ground
+        self._ground_xy_m = np.mean([pose.translation[:2] for pose in sole_poses.values()], 0)
+        self._ground_normal = np.array([0.0, 0.0, 1.0])  # level until the soles say otherwise
         model = self.layer.controller.mpc.model
         self._lambda, self._delay_s = model.lambda_per_s, model.delay_s
         self._transition = delayed_zmp_lipm_transition(
@@ -240,7 +244,8 @@ class WalkingController:
             self._reference = self._mpc_state(self.measurement(estimate), layer)
         com = self._com_reference(pendulum.zmp_command_xy_m)
         references = self._reference_wrenches(pendulum, estimate)
-        swing = _swing_step(pendulum.plan, estimate.t_s, self._ground_m)
+        self._update_ground_normal(estimate)
+        swing = self._swing_step(pendulum.plan, estimate.t_s)
 
         start = time.perf_counter()
         try:
@@ -302,14 +307,54 @@ class WalkingController:
         c = self._reference[0]
         return np.array([*c, self._ground_m + self.com_height_m])
 
+    # ------------------------------------------------------------------ ground
     def _update_ground(self, output: WbcOutput) -> None:
         """Ground height under the support soles of the control robot (the CoM height is held
-        above it; a low-pass of 0.5 s spreads a touchdown on a bump)."""
+        above it; a low-pass of ``ground.time_constant_s`` (0.5 s) spreads a touchdown on a
+        bump), and the horizontal point [m] that height belongs to (the same low-pass of the
+        soles' x, y), from which the swing targets climb the ground plane."""
         model = self.wbc.model
-        heights = [model.sole_placement(foot).translation[2] for foot in output.support]
-        if heights:
-            blend = 1.0 - math.exp(-self.period_s / 0.5)
-            self._ground_m += blend * (float(np.mean(heights)) - self._ground_m)
+        soles = [model.sole_placement(foot).translation for foot in output.support]
+        if soles:
+            blend = self._ground_blend
+            self._ground_m += blend * (float(np.mean([p[2] for p in soles])) - self._ground_m)
+            xy = np.mean([p[:2] for p in soles], axis=0)
+            self._ground_xy_m = self._ground_xy_m + blend * (xy - self._ground_xy_m)
+
+    def _update_ground_normal(self, estimate: Estimate) -> None:
+        """The ground plane's normal (world, unit): the normal-force-weighted mean of the
+        *estimated* soles on the ground (IMU and joint encoders, no simulator truth),
+        low-passed like the height. A loaded sole lies flat on the ground, as the admittance
+        (11)-(13) turns it until its CoP is the reference; its instantaneous tilt wobbles by
+        about 1° with the CoP (JVRC-1 walking sideways on flat ground), which the low-pass
+        averages out."""
+        loaded = [foot for foot in Foot if estimate.contacts[foot]]
+        weights = [max(estimate.normal_forces_n[foot], 0.0) for foot in loaded]
+        if not loaded or sum(weights) <= 0.0:
+            return
+        normal = sum(
+            w * estimate.sole_poses[foot].rotation[:, 2] for w, foot in zip(weights, loaded)
+        ) / sum(weights)  # fmt: skip
+        self._ground_normal = self._ground_normal + self._ground_blend * (
+            normal - self._ground_normal
+        )
+        self._ground_normal /= np.linalg.norm(self._ground_normal)
+
+    def _swing_step(self, plan: FootstepPlan, t_s: float) -> SwingStep | None:
+        """The plan's next touchdown (:func:`_swing_step`) landing on the estimated ground
+        plane: its height climbs from the ground height at the ground point along the plane,
+        z = z_g − (n_x (x − x_g) + n_y (y − y_g)) / n_z, and the sole is tilted to the plane
+        (n the ground normal), so that on a slope it lands flat and on time rather than on its
+        toe (uphill: early, short of its step; Sec. VII-E: early contacts are detected by
+        force, but the sole stops where it touched). On level ground: the ground height, a
+        level sole."""
+        step = _swing_step(plan, t_s, self._ground_m)
+        if step is None:
+            return None
+        n, ground_xy = self._ground_normal, self._ground_xy_m
+        dx, dy = step.target.x_m - ground_xy[0], step.target.y_m - ground_xy[1]
+        height_m = self._ground_m - (n[0] * dx + n[1] * dy) / n[2]
+        return replace(step, target_height_m=float(height_m), target_tilt_rad=tuple(tilt_of(n)))
 
     # ------------------------------------------------------------------ wrenches
     def _reference_wrenches(

@@ -64,7 +64,7 @@ from closedloop_walking.core.force_control import (
 )
 from closedloop_walking.core.qp import DenseQp, QpProblem
 from closedloop_walking.core.robot_model import RobotModel, frame_yaw_rad
-from closedloop_walking.core.swing import SwingTrajectory
+from closedloop_walking.core.swing import SwingTrajectory, tilt_of, tilt_rotation
 from closedloop_walking.core.wbc_io import (
     SwingStep,
     TaskErrors,
@@ -294,7 +294,8 @@ class WholeBodyController:
                 continue
             if step is not None and _same_step(step, state.step) and step != state.step:
                 moved = state.trajectory.retargeted(
-                    inputs.t_s, _target_m(step), step.target.yaw_rad, step.touchdown_s
+                    inputs.t_s, _target_m(step), step.target.yaw_rad, step.touchdown_s,
+                    step.target_tilt_rad,
                 )  # the step was re-planned mid-swing
                 feet[foot] = state = _Swing(step, moved)
             if self._touches_down(foot, state, inputs):
@@ -312,14 +313,15 @@ class WholeBodyController:
         return past_apex and force >= self._touchdown_force_n
 
     def _lifted(self, step: SwingStep) -> _Swing:
-        """The swing of ``step`` from the sole's current pose."""
+        """The swing of ``step`` from the sole's current pose (and tilt)."""
         sole = self.model.sole_placement(step.foot)
         trajectory = SwingTrajectory(
             sole.translation.copy(), frame_yaw_rad(sole), _target_m(step), step.target.yaw_rad,
             step.lift_off_s, step.touchdown_s, self.config.swing_apex_height_m,
             self.config.late_touchdown_descent_mps,
             *(f * (step.touchdown_s - step.lift_off_s) for f in self._swing_fractions),
-            self.config.swing_descends_through,
+            self.config.swing_descends_through, tuple(tilt_of(sole.rotation[:, 2])),
+            step.target_tilt_rad,
         )  # fmt: skip
         return _Swing(step, trajectory)
 
@@ -376,9 +378,14 @@ class WholeBodyController:
         acc = np.empty(6)
         acc[:3] = ref.acceleration_mps2 + g.stiffness_per_s2 * error
         acc[:3] += g.damping_per_s * (ref.velocity_mps - velocity[:3])
-        rotation_error = pin.log3(pin.rpy.rpyToMatrix(0.0, 0.0, ref.yaw_rad) @ sole.rotation.T)
+        rotation = pin.rpy.rpyToMatrix(0.0, 0.0, ref.yaw_rad)
+        if ref.tilt_rad.any():
+            rotation = tilt_rotation(ref.tilt_rad) @ rotation
+        rotation_error = pin.log3(rotation @ sole.rotation.T)
         acc[3:] = g.stiffness_per_s2 * rotation_error - g.damping_per_s * velocity[3:]
         acc[5] += ref.yaw_acceleration_radps2 + g.damping_per_s * ref.yaw_rate_radps
+        # small tilts: the tilt's rates are the angular velocity's horizontal part
+        acc[3:5] += ref.tilt_acceleration_radps2 + g.damping_per_s * ref.tilt_rate_radps
         return error, (m.jacobian(frame), acc - m.drift(frame), g.weight)
 
     def _contact_rows(self, inputs: WbcInput, feet: dict, rows: list):

@@ -23,13 +23,15 @@ from closedloop_walking.core.force_control import SoleWrench
 class SwingStep:
     """The plan's current step: ``foot`` lifts at ``lift_off_s`` (t_ds) and lands at
     ``target`` (world x, y [m], yaw [rad]) at height ``target_height_m`` at ``touchdown_s``
-    (t_s)."""
+    (t_s), tilted by ``target_tilt_rad`` (the ground's roll and pitch as a tilt (t_x, t_y)
+    [rad], :mod:`~closedloop_walking.core.swing`; zero: a level sole)."""
 
     foot: Foot
     target: SolePose
     lift_off_s: float
     touchdown_s: float
     target_height_m: float = 0.0
+    target_tilt_rad: tuple[float, float] = (0.0, 0.0)
 
 
 @dataclass(frozen=True)
@@ -132,6 +134,7 @@ def _as_arrays(inputs: WbcInput) -> tuple[WbcInput, list[np.ndarray], float]:
             raise ValueError("swing")
         scalars += swing.target.x_m + swing.target.y_m + swing.target.yaw_rad
         scalars += swing.target_height_m + swing.lift_off_s + swing.touchdown_s
+        scalars += float(np.sum(swing.target_tilt_rad))
     return WbcInput(inputs.t_s, *com, *wrenches, swing), arrays, scalars
 
 
@@ -152,6 +155,7 @@ def _name_bad_field(inputs: WbcInput) -> None:
             raise InvalidInputError(f"swing foot must be a Foot, got {swing.foot!r}")
         target = (swing.target.x_m, swing.target.y_m, swing.target.yaw_rad)
         require_finite("swing target", target + (swing.target_height_m,))
+        require_finite("swing target tilt", swing.target_tilt_rad, (2,))
         require_finite("swing times", (swing.lift_off_s, swing.touchdown_s))
         if not swing.touchdown_s > swing.lift_off_s:
             raise InvalidInputError("swing touchdown must come after its lift-off")
