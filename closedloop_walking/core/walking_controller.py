@@ -332,9 +332,9 @@ class WalkingController:
         weights = [max(estimate.normal_forces_n[foot], 0.0) for foot in loaded]
         if not loaded or sum(weights) <= 0.0:
             return
-        normal = sum(
-            w * estimate.sole_poses[foot].rotation[:, 2] for w, foot in zip(weights, loaded)
-        ) / sum(weights)  # fmt: skip
+        pairs = zip(weights, loaded, strict=True)
+        normal = sum(w * estimate.sole_poses[foot].rotation[:, 2] for w, foot in pairs)
+        normal = normal / sum(weights)
         self._ground_normal = self._ground_normal + self._ground_blend * (
             normal - self._ground_normal
         )

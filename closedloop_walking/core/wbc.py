@@ -294,7 +294,10 @@ class WholeBodyController:
                 continue
             if step is not None and _same_step(step, state.step) and step != state.step:
                 moved = state.trajectory.retargeted(
-                    inputs.t_s, _target_m(step), step.target.yaw_rad, step.touchdown_s,
+                    inputs.t_s,
+                    _target_m(step),
+                    step.target.yaw_rad,
+                    step.touchdown_s,
                     step.target_tilt_rad,
                 )  # the step was re-planned mid-swing
                 feet[foot] = state = _Swing(step, moved)
