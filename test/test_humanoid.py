@@ -15,6 +15,7 @@ import pytest
 
 from closedloop_walking.core.config import load_robot_config
 from closedloop_walking.humanoid.simulate import SimPush, SimulationSpec, run_simulation
+from sim_bridge.terrain import Terrain
 
 
 @pytest.fixture(scope="module")
@@ -80,6 +81,21 @@ def test_the_estimator_follows_ground_truth_while_walking(forward):
     zmp_error = np.linalg.norm(series["zmp_estimated_xy_m"] - series["zmp_xy_m"], axis=1)
     zmp_error = zmp_error[np.isfinite(zmp_error)]
     assert np.median(zmp_error) < 5e-3 and np.percentile(zmp_error, 90) < 1.5e-2
+
+
+def test_walks_up_a_5_degree_slope(jvrc1):
+    """0.2 m/s for 20 s (command until 17 s), flat until x = 0.5 m, then 5° uphill: the
+    swing lands on the ground plane the controller estimates from its soles (F/T, IMU,
+    joints; docs/terrain-diagnosis.md, fourth pass). Measured: 3.62 m, final error 0.23 m,
+    max tilt 2.1°, 20 steps; before, it fell at 6.7 s after 8 steps. The base ends about
+    0.27 m higher (the slope's rise over the 3.1 m walked on it)."""
+    terrain = Terrain(kind="slope", slope_deg=5.0)
+    spec = SimulationSpec(robot=jvrc1, vx_mps=0.2, duration_s=20.0, terrain=terrain)
+    result = run_simulation(spec)
+    assert_walk(result.summary)
+    base_z = result.series["base_xyz_m"][:, 2]
+    assert base_z[-1] - base_z[0] > 0.2
+    assert result.summary["steps_completed"] >= 17
 
 
 def test_walks_sideways(jvrc1):

@@ -203,3 +203,46 @@ def test_bad_trajectories_are_refused(kwargs):
             "apex_height_m": APEX_H_M} | kwargs  # fmt: skip
     with pytest.raises(InvalidInputError):
         SwingTrajectory(**args)
+
+
+def test_tilt_of_and_tilt_rotation_agree():
+    """tilt_rotation(tilt_of(n)) turns the vertical into n, with no yaw of its own."""
+    from closedloop_walking.core.swing import tilt_of, tilt_rotation
+
+    for normal in ([0.0, 0.0, 1.0], [-0.0872, 0.0, 0.9962], [0.03, -0.05, 1.0]):
+        n = np.array(normal) / np.linalg.norm(normal)
+        rotation = tilt_rotation(tilt_of(n))
+        np.testing.assert_allclose(rotation[:, 2], n, atol=1e-12)
+        np.testing.assert_allclose(rotation @ rotation.T, np.eye(3), atol=1e-12)
+        # no yaw: the rotation's axis is horizontal
+        axis = np.array([rotation[2, 1] - rotation[1, 2], rotation[0, 2] - rotation[2, 0],
+                         rotation[1, 0] - rotation[0, 1]])  # fmt: skip
+        assert abs(axis[2]) < 1e-12
+    slope_up_x = np.array([-math.sin(0.0873), 0.0, math.cos(0.0873)])  # 5° uphill along +x
+    assert tilt_of(slope_up_x) == pytest.approx([0.0, -0.0873], abs=1e-12)
+
+
+def test_the_sole_tilts_from_its_start_to_the_target_tilt():
+    """Tilt (t_x, t_y) moves with the horizontal quintic: exact at both ends, at rest there,
+    its rates the derivatives; the reference rotation puts the sole's normal on the plane."""
+    from closedloop_walking.core.swing import tilt_rotation
+
+    start, target = (0.01, 0.02), (0.0, -0.0873)
+    swing = SwingTrajectory(START_M, 0.1, TARGET_M, -0.2, T0_S, T1_S, APEX_H_M,
+                            start_tilt_rad=start, target_tilt_rad=target)  # fmt: skip
+    for t, tilt in ((T0_S, start), (T1_S, target)):
+        sample = swing.sample(t)
+        np.testing.assert_allclose(sample.tilt_rad, tilt, atol=1e-15)
+        np.testing.assert_allclose(sample.tilt_rate_radps, 0.0, atol=1e-14)
+    h = 1e-6
+    for t in np.linspace(T0_S + 0.01, T1_S - 0.01, 9):
+        plus, minus = swing.sample(t + h), swing.sample(t - h)
+        rate = (plus.tilt_rad - minus.tilt_rad) / (2 * h)
+        np.testing.assert_allclose(swing.sample(t).tilt_rate_radps, rate, atol=1e-6)
+    end = swing.sample(T1_S)
+    np.testing.assert_allclose(end.rotation[:, 2], tilt_rotation(target)[:, 2], atol=1e-15)
+    moved = swing.retargeted(1.3, TARGET_M, -0.2, T1_S, (0.0, -0.05))
+    np.testing.assert_allclose(moved.sample(T1_S).tilt_rad, (0.0, -0.05), atol=1e-15)
+    np.testing.assert_allclose(moved.sample(1.3).tilt_rad, swing.sample(1.3).tilt_rad)
+    level = SwingTrajectory(START_M, 0.1, TARGET_M, -0.2, T0_S, T1_S, APEX_H_M)
+    np.testing.assert_array_equal(level.sample(1.4).tilt_rad, 0.0)

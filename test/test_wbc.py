@@ -365,3 +365,24 @@ def test_com_shift_on_other_robots(robot, step):
         assert (
             np.linalg.norm(model.sole_placement(foot).translation - start[foot].translation) < 1e-5
         )
+
+
+def test_a_tilted_swing_lands_tilted(wbc):
+    """A step with a target tilt (the ground plane's, walking_controller) lands with the
+    sole's normal on that plane: 5° nose up, uphill along x, on a target 15 mm higher."""
+    model = _state(wbc)
+    com = model.com_m.copy()
+    weight = _weight_n(model)
+    tilt = (0.0, -math.radians(5.0))
+    step = SwingStep(Foot.LEFT, SolePose(0.15, 0.096, 0.0), 0.1, 0.8, 0.015, tilt)
+    for k in range(round(0.8 / DT_S)):
+        t = k * DT_S
+        left_force = weight if t < 0.1 else 0.0
+        measured = {Foot.LEFT: SoleWrench.from_cop(left_force, (0, 0)),
+                    Foot.RIGHT: SoleWrench.from_cop(weight - left_force, (0, 0))}  # fmt: skip
+        wbc.step(_inputs(t, com, measured, measured, step))
+    sole = _state(wbc).sole_placement(Foot.LEFT)
+    pitch = -math.asin(float(sole.rotation[2, 0]))
+    assert pitch == pytest.approx(-math.radians(5.0), abs=math.radians(0.3))
+    assert abs(math.asin(float(sole.rotation[2, 1]))) < math.radians(0.3)  # no roll
+    np.testing.assert_allclose(sole.translation, [0.15, 0.096, 0.015], atol=3e-3)
