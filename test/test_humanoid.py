@@ -86,8 +86,8 @@ def test_the_estimator_follows_ground_truth_while_walking(forward):
 def test_walks_up_a_5_degree_slope(jvrc1):
     """0.2 m/s for 20 s (command until 17 s), flat until x = 0.5 m, then 5° uphill: the
     swing lands on the ground plane the controller estimates from its soles (F/T, IMU,
-    joints; docs/terrain-diagnosis.md, fourth pass). Measured: 3.62 m, final error 0.23 m,
-    max tilt 2.1°, 20 steps; before, it fell at 6.7 s after 8 steps. The base ends about
+    joints; docs/terrain-diagnosis.md, fourth pass). Measured: 3.62 m, final error 0.24 m,
+    max tilt 1.9°, 20 steps; before, it fell at 6.7 s after 8 steps. The base ends about
     0.27 m higher (the slope's rise over the 3.1 m walked on it)."""
     terrain = Terrain(kind="slope", slope_deg=5.0)
     spec = SimulationSpec(robot=jvrc1, vx_mps=0.2, duration_s=20.0, terrain=terrain)

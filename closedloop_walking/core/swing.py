@@ -38,9 +38,9 @@ Sole tilt. The sole's roll and pitch are a tilt t = (t_x, t_y) [rad], the horizo
 components of the rotation vector that turns the world's vertical into the sole's normal
 (the sole's rotation is exp([t_x, t_y, 0]) R_z(yaw)). The tilt moves from the sole's at
 lift-off to ``target_tilt_rad`` with the horizontal quintic; both zero by default (a level
-sole over level ground). The whole-body controller gives a swing the tilt of the ground
-plane under the support sole (:class:`~closedloop_walking.core.wbc.WbcConfig`,
-``swing_follows_support_plane``), so that on a slope the sole lands flat, not on an edge.
+sole over level ground). The walking controller gives a step the tilt of the ground plane
+it estimates from the soles (:class:`~closedloop_walking.core.wbc_io.SwingStep`
+``target_tilt_rad``), so that on a slope the sole lands flat, not on its toe or heel.
 
 Positions [m], yaw and tilt [rad] are in the world frame.
 """

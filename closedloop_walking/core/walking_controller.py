@@ -14,8 +14,9 @@ One :meth:`WalkingController.step` per whole-body period δ:
 4. the reference wrenches of the support soles: the force distribution's per-foot vertical
    force and CoP in double support (Sec. V-A); in single support the whole weight at the ZMP
    command (clamped into the sole's ZMP rectangle);
-5. the swing step is the plan's next touchdown; the whole-body QP
-   (:mod:`~closedloop_walking.core.wbc`) turns all of it into joint position commands.
+5. the swing step is the plan's next touchdown, on the ground plane estimated from the soles
+   on the ground (height and tilt, :meth:`WalkingController._swing_step`); the whole-body
+   QP (:mod:`~closedloop_walking.core.wbc`) turns all of it into joint position commands.
 
 A bad sensor sample or a failed QP holds the last command and says why (``error``).
 The three schemes of Sec. VI-B drive the same robot: only the pendulum layer differs.
@@ -296,7 +297,7 @@ class WalkingController:
         the model advanced by δ under the command sent δ_d ago (19)-(20)."""
         omega_sq = self.robot.omega_per_s**2
         c, cd, z = self._reference
-        height = self._ground_m + self.com_height_m
+        height = self._ground_under_com_m(c) + self.com_height_m
         reference = np.array([[*c, height], [*cd, 0.0], [*(omega_sq * (c - z)), 0.0]])
         self._sent.append(np.asarray(zmp_command, dtype=float).copy())
         a, b = self._transition
@@ -305,7 +306,7 @@ class WalkingController:
 
     def _reference_com(self) -> np.ndarray:
         c = self._reference[0]
-        return np.array([*c, self._ground_m + self.com_height_m])
+        return np.array([*c, self._ground_under_com_m(c) + self.com_height_m])
 
     # ------------------------------------------------------------------ ground
     def _update_ground(self, output: WbcOutput) -> None:
@@ -320,6 +321,21 @@ class WalkingController:
             self._ground_m += blend * (float(np.mean([p[2] for p in soles])) - self._ground_m)
             xy = np.mean([p[:2] for p in soles], axis=0)
             self._ground_xy_m = self._ground_xy_m + blend * (xy - self._ground_xy_m)
+
+    def _ground_plane_rise_m(self, xy_m) -> float:
+        """How much higher the estimated ground plane is at ``xy_m`` (world, [m]) than at the
+        ground point: −(n_x (x − x_g) + n_y (y − y_g)) / n_z [m]."""
+        n, ground_xy = self._ground_normal, self._ground_xy_m
+        return -float(n[0] * (xy_m[0] - ground_xy[0]) + n[1] * (xy_m[1] - ground_xy[1])) / n[2]
+
+    def _ground_under_com_m(self, com_xy_m) -> float:
+        """The ground height the CoM is held above [m]: the lower of the ground height (the
+        support soles', lagging) and the ground plane under the CoM. Whichever leg stands
+        lower limits the reach: uphill the rear one (the plane under the CoM stretched it to
+        the knee limit, JVRC-1 fell on 5°), downhill the leg stepping down (the lagging
+        height straightened both knees and the pelvis rolled by 14° on −5°). On level
+        ground both are the ground height."""
+        return self._ground_m + min(self._ground_plane_rise_m(com_xy_m), 0.0)
 
     def _update_ground_normal(self, estimate: Estimate) -> None:
         """The ground plane's normal (world, unit): the normal-force-weighted mean of the
@@ -351,10 +367,9 @@ class WalkingController:
         step = _swing_step(plan, t_s, self._ground_m)
         if step is None:
             return None
-        n, ground_xy = self._ground_normal, self._ground_xy_m
-        dx, dy = step.target.x_m - ground_xy[0], step.target.y_m - ground_xy[1]
-        height_m = self._ground_m - (n[0] * dx + n[1] * dy) / n[2]
-        return replace(step, target_height_m=float(height_m), target_tilt_rad=tuple(tilt_of(n)))
+        height_m = self._ground_m + self._ground_plane_rise_m((step.target.x_m, step.target.y_m))
+        tilt = tuple(tilt_of(self._ground_normal))
+        return replace(step, target_height_m=float(height_m), target_tilt_rad=tilt)
 
     # ------------------------------------------------------------------ wrenches
     def _reference_wrenches(

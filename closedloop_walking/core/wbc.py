@@ -372,7 +372,8 @@ class WholeBodyController:
         return m.jacobian(frame)[3:], acc - m.drift(frame)[3:], gains.weight
 
     def _swing_row(self, foot: Foot, trajectory: SwingTrajectory, t_s: float):
-        """Swing-foot task (6 rows): position and yaw of the trajectory, sole level."""
+        """Swing-foot task (6 rows): position, yaw and tilt of the trajectory (level unless the
+        step has a target tilt)."""
         m, g = self.model, self.config.swing_foot
         frame = m.sole_frames[foot]
         sole, velocity = m.placement(frame), m.velocity(frame)
