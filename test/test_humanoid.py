@@ -98,6 +98,19 @@ def test_walks_up_a_5_degree_slope(jvrc1):
     assert result.summary["steps_completed"] >= 17
 
 
+def test_walks_down_a_5_degree_slope(jvrc1):
+    """The same, 5° downhill: the CoM is held above the ground plane under it (below the
+    lagging ground height), so the knees stay bent. Measured: 3.66 m, final error 0.26 m,
+    max tilt 1.0°; before, it fell at 5.0 s (and with the swing fix alone it walked with
+    both knees straight and the pelvis rolling by 14.5°)."""
+    terrain = Terrain(kind="slope", slope_deg=-5.0)
+    spec = SimulationSpec(robot=jvrc1, vx_mps=0.2, duration_s=20.0, terrain=terrain)
+    result = run_simulation(spec)
+    assert_walk(result.summary)
+    base_z = result.series["base_xyz_m"][:, 2]
+    assert base_z[0] - base_z[-1] > 0.2
+
+
 def test_walks_sideways(jvrc1):
     """0.1 m/s to the left (a few IS-MPC updates may need (36) relaxed: at most 3)."""
     result = run_simulation(SimulationSpec(robot=jvrc1, vy_mps=0.1, duration_s=12.0))
