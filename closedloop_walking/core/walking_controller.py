@@ -14,8 +14,9 @@ One :meth:`WalkingController.step` per whole-body period δ:
 4. the reference wrenches of the support soles: the force distribution's per-foot vertical
    force and CoP in double support (Sec. V-A); in single support the whole weight at the ZMP
    command (clamped into the sole's ZMP rectangle);
-5. the swing step is the plan's next touchdown; the whole-body QP
-   (:mod:`~closedloop_walking.core.wbc`) turns all of it into joint position commands.
+5. the swing step is the plan's next touchdown, on the ground plane estimated from the soles
+   on the ground (height and tilt, :meth:`WalkingController._swing_step`); the whole-body
+   QP (:mod:`~closedloop_walking.core.wbc`) turns all of it into joint position commands.
 
 A bad sensor sample or a failed QP holds the last command and says why (``error``).
 The three schemes of Sec. VI-B drive the same robot: only the pendulum layer differs.
@@ -26,7 +27,7 @@ from __future__ import annotations
 import math
 import time
 from collections import deque
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 import pinocchio as pin
@@ -42,6 +43,7 @@ from closedloop_walking.core.lipm import delayed_zmp_lipm_transition
 from closedloop_walking.core.qp import InfeasibleQpError
 from closedloop_walking.core.robot_model import RobotModel, frame_yaw_rad, model_spec
 from closedloop_walking.core.schemes import PendulumMeasurement
+from closedloop_walking.core.swing import tilt_of
 from closedloop_walking.core.walking import LayerOutput, Mode, WalkingLayer
 from closedloop_walking.core.wbc import WholeBodyController
 from closedloop_walking.core.wbc_io import SwingStep, WbcInput, WbcOutput
@@ -148,6 +150,7 @@ class WalkingController:
         )
         self.joint_names = self.wbc.model.joint_names
         self.period_s = control.wbc_period_s
+        self._ground_blend = 1.0 - math.exp(-self.period_s / robot.ground.time_constant_s)
         self.layer: WalkingLayer | None = None
         self.last: ControllerOutput | None = None
 
@@ -173,6 +176,8 @@ class WalkingController:
         ground = float(np.mean([pose.translation[2] for pose in sole_poses.values()]))
         self.com_height_m = float(estimate.com_m[2]) - ground
         self._ground_m = ground
+        self._ground_xy_m = np.mean([pose.translation[:2] for pose in sole_poses.values()], 0)
+        self._ground_normal = np.array([0.0, 0.0, 1.0])  # level until the soles say otherwise
         model = self.layer.controller.mpc.model
         self._lambda, self._delay_s = model.lambda_per_s, model.delay_s
         self._transition = delayed_zmp_lipm_transition(
@@ -240,7 +245,8 @@ class WalkingController:
             self._reference = self._mpc_state(self.measurement(estimate), layer)
         com = self._com_reference(pendulum.zmp_command_xy_m)
         references = self._reference_wrenches(pendulum, estimate)
-        swing = _swing_step(pendulum.plan, estimate.t_s, self._ground_m)
+        self._update_ground_normal(estimate)
+        swing = self._swing_step(pendulum.plan, estimate.t_s)
 
         start = time.perf_counter()
         try:
@@ -291,7 +297,7 @@ class WalkingController:
         the model advanced by δ under the command sent δ_d ago (19)-(20)."""
         omega_sq = self.robot.omega_per_s**2
         c, cd, z = self._reference
-        height = self._ground_m + self.com_height_m
+        height = self._ground_under_com_m(c) + self.com_height_m
         reference = np.array([[*c, height], [*cd, 0.0], [*(omega_sq * (c - z)), 0.0]])
         self._sent.append(np.asarray(zmp_command, dtype=float).copy())
         a, b = self._transition
@@ -300,16 +306,70 @@ class WalkingController:
 
     def _reference_com(self) -> np.ndarray:
         c = self._reference[0]
-        return np.array([*c, self._ground_m + self.com_height_m])
+        return np.array([*c, self._ground_under_com_m(c) + self.com_height_m])
 
+    # ------------------------------------------------------------------ ground
     def _update_ground(self, output: WbcOutput) -> None:
         """Ground height under the support soles of the control robot (the CoM height is held
-        above it; a low-pass of 0.5 s spreads a touchdown on a bump)."""
+        above it; a low-pass of ``ground.time_constant_s`` (0.5 s) spreads a touchdown on a
+        bump), and the horizontal point [m] that height belongs to (the same low-pass of the
+        soles' x, y), from which the swing targets climb the ground plane."""
         model = self.wbc.model
-        heights = [model.sole_placement(foot).translation[2] for foot in output.support]
-        if heights:
-            blend = 1.0 - math.exp(-self.period_s / 0.5)
-            self._ground_m += blend * (float(np.mean(heights)) - self._ground_m)
+        soles = [model.sole_placement(foot).translation for foot in output.support]
+        if soles:
+            blend = self._ground_blend
+            self._ground_m += blend * (float(np.mean([p[2] for p in soles])) - self._ground_m)
+            xy = np.mean([p[:2] for p in soles], axis=0)
+            self._ground_xy_m = self._ground_xy_m + blend * (xy - self._ground_xy_m)
+
+    def _ground_plane_rise_m(self, xy_m) -> float:
+        """How much higher the estimated ground plane is at ``xy_m`` (world, [m]) than at the
+        ground point: −(n_x (x − x_g) + n_y (y − y_g)) / n_z [m]."""
+        n, ground_xy = self._ground_normal, self._ground_xy_m
+        return -float(n[0] * (xy_m[0] - ground_xy[0]) + n[1] * (xy_m[1] - ground_xy[1])) / n[2]
+
+    def _ground_under_com_m(self, com_xy_m) -> float:
+        """The ground height the CoM is held above [m]: the lower of the ground height (the
+        support soles', lagging) and the ground plane under the CoM. Whichever leg stands
+        lower limits the reach: uphill the rear one (the plane under the CoM stretched it to
+        the knee limit, JVRC-1 fell on 5°), downhill the leg stepping down (the lagging
+        height straightened both knees and the pelvis rolled by 14° on −5°). On level
+        ground both are the ground height."""
+        return self._ground_m + min(self._ground_plane_rise_m(com_xy_m), 0.0)
+
+    def _update_ground_normal(self, estimate: Estimate) -> None:
+        """The ground plane's normal (world, unit): the normal-force-weighted mean of the
+        *estimated* soles on the ground (IMU and joint encoders, no simulator truth),
+        low-passed like the height. A loaded sole lies flat on the ground, as the admittance
+        (11)-(13) turns it until its CoP is the reference; its instantaneous tilt wobbles by
+        about 1° with the CoP (JVRC-1 walking sideways on flat ground), which the low-pass
+        averages out."""
+        loaded = [foot for foot in Foot if estimate.contacts[foot]]
+        weights = [max(estimate.normal_forces_n[foot], 0.0) for foot in loaded]
+        if not loaded or sum(weights) <= 0.0:
+            return
+        pairs = zip(weights, loaded, strict=True)
+        normal = sum(w * estimate.sole_poses[foot].rotation[:, 2] for w, foot in pairs)
+        normal = normal / sum(weights)
+        self._ground_normal = self._ground_normal + self._ground_blend * (
+            normal - self._ground_normal
+        )
+        self._ground_normal /= np.linalg.norm(self._ground_normal)
+
+    def _swing_step(self, plan: FootstepPlan, t_s: float) -> SwingStep | None:
+        """The plan's next touchdown (:func:`_swing_step`) landing on the estimated ground
+        plane: its height climbs from the ground height at the ground point along the plane,
+        z = z_g − (n_x (x − x_g) + n_y (y − y_g)) / n_z, and the sole is tilted to the plane
+        (n the ground normal), so that on a slope it lands flat and on time rather than on its
+        toe (uphill: early, short of its step; Sec. VII-E: early contacts are detected by
+        force, but the sole stops where it touched). On level ground: the ground height, a
+        level sole."""
+        step = _swing_step(plan, t_s, self._ground_m)
+        if step is None:
+            return None
+        height_m = self._ground_m + self._ground_plane_rise_m((step.target.x_m, step.target.y_m))
+        tilt = tuple(tilt_of(self._ground_normal))
+        return replace(step, target_height_m=float(height_m), target_tilt_rad=tilt)
 
     # ------------------------------------------------------------------ wrenches
     def _reference_wrenches(
