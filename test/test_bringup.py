@@ -50,6 +50,7 @@ from closedloop_walking.nodes.walking_controller_node import (
     settings_from_parameters,
     sole_poses_at,
 )
+from closedloop_walking.nodes.wbc_node import FIRST_UPDATE_LINE
 from sim_bridge.simulator import Simulator
 
 REPO_ROOT = Path(__file__).resolve().parents[1]
@@ -249,7 +250,7 @@ def test_the_mpc_node_killed_mid_walk_and_respawned_the_walk_goes_on(dds_env, tm
     )  # fmt: skip
     try:
         lines: list[str] = []
-        _wait_for_line(process, "first tick", lines)
+        _wait_for_line(process, FIRST_UPDATE_LINE, lines)  # the stages are warm
         time.sleep(3.0)  # walking by now (about 1 s of sim time)
         os.kill(_pids(lines)["mpc_node"], signal.SIGKILL)
         _, stderr = process.communicate(timeout=TIMEOUT_S)
@@ -282,7 +283,7 @@ def test_sensor_messages_that_stop_make_the_wbc_hold_its_command_and_say_so(dds_
     )  # fmt: skip
     try:
         lines: list[str] = []
-        _wait_for_line(process, "first tick", lines)
+        _wait_for_line(process, FIRST_UPDATE_LINE, lines)  # not while waiting for the stages
         time.sleep(2.0)
         bridge = _pids(lines)["sim_bridge_node"]
         os.kill(bridge, signal.SIGSTOP)

@@ -70,6 +70,8 @@ NODE_PARAMETERS = {
     **CONTROLLER_PARAMETERS,
     "pendulum_resend_s": (10.0, "wall time before a state not answered is sent again [s]"),
 }
+FIRST_UPDATE_LINE = "the pendulum pipeline answered its first update"
+"""Logged once (with the wall time it took: the stages' solvers warm up), then the walk runs."""
 RESEND_POLL_S = 0.1
 """Period of the check for a restarted stage [s] (steady clock)."""
 RESEND_MARGIN_S = 0.5
@@ -194,6 +196,10 @@ class WbcNode(WalkingControllerNode):
         plan = found[m.OPTIMIZED_FOOTSTEPS_TOPIC]
         solved = prediction is not None and not prediction.failed
         self.counters["updates"] += 1
+        if self.counters["updates"] == 1:
+            self.get_logger().info(
+                f"{FIRST_UPDATE_LINE} in {self.wall_ms['pipeline'][-1]:.0f} ms (wall)"
+            )
         if solved and prediction.references_xy_m is not None:
             self.command_xy_m = prediction.references_xy_m[0].copy()
         else:
