@@ -178,6 +178,18 @@ def test_the_single_node_graph_is_the_in_process_loop_bit_for_bit(dds_env, tmp_p
     assert np.linalg.norm(difference) < 1e-6
 
 
+def _end(process: subprocess.Popen) -> None:
+    """A bringup still running (a test that failed or timed out) gets Ctrl-C, so that it
+    stops its children (a SIGKILLed bringup leaves them running); SIGKILL only if it hangs."""
+    if process.poll() is None:
+        process.send_signal(signal.SIGINT)
+        try:
+            process.wait(timeout=30.0)
+        except subprocess.TimeoutExpired:
+            os.kill(process.pid, signal.SIGKILL)
+            process.wait()
+
+
 def _wait_for_line(process: subprocess.Popen, text: str, lines: list[str]) -> None:
     deadline = time.monotonic() + TIMEOUT_S
     for line in process.stderr:
@@ -222,9 +234,7 @@ def running(dds_env, tmp_path):
 
     yield start
     for process in started:
-        if process.poll() is None:
-            os.kill(process.pid, signal.SIGKILL)
-        process.wait(timeout=TIMEOUT_S)
+        _end(process)
 
 
 def test_a_child_killed_mid_run_makes_bringup_exit_nonzero_and_name_it(running):
@@ -255,9 +265,7 @@ def test_the_mpc_node_killed_mid_walk_and_respawned_the_walk_goes_on(dds_env, tm
         os.kill(_pids(lines)["mpc_node"], signal.SIGKILL)
         _, stderr = process.communicate(timeout=TIMEOUT_S)
     finally:
-        if process.poll() is None:
-            os.kill(process.pid, signal.SIGKILL)
-            process.wait()
+        _end(process)
     assert process.returncode == 0, stderr[-3000:]
     assert "mpc_node died (exit code -9): respawning it" in stderr
     # the state waited for went out again once the new MPC subscribed, not after a timeout
@@ -291,9 +299,7 @@ def test_sensor_messages_that_stop_make_the_wbc_hold_its_command_and_say_so(dds_
         os.kill(bridge, signal.SIGCONT)
         _, stderr = process.communicate(timeout=TIMEOUT_S)
     finally:
-        if process.poll() is None:
-            os.kill(process.pid, signal.SIGKILL)
-            process.wait()
+        _end(process)
     assert process.returncode == 0, stderr[-3000:]
     warnings = [line for line in stderr.splitlines() if "no sensor tick for 1 s" in line]
     assert len(warnings) == 1 and warnings[0].startswith("[wbc_node]"), warnings
