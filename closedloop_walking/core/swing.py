@@ -51,6 +51,7 @@ import math
 from dataclasses import dataclass, field, replace
 
 import numpy as np
+import pinocchio as pin
 
 from closedloop_walking.core.errors import InvalidInputError, require_finite
 
@@ -111,18 +112,13 @@ class SwingSample:
     @property
     def rotation(self) -> np.ndarray:
         """World ← sole rotation of the reference: exp([t_x, t_y, 0]) R_z(yaw)."""
-        return tilt_rotation(self.tilt_rad) @ _yaw_rotation(self.yaw_rad)
+        return tilt_rotation(self.tilt_rad) @ pin.rpy.rpyToMatrix(0.0, 0.0, self.yaw_rad)
 
 
 def tilt_rotation(tilt_rad) -> np.ndarray:
     """exp([t_x, t_y, 0]): the rotation of a tilt (module docstring) [-]."""
     tx, ty = (float(v) for v in tilt_rad)
-    angle = math.hypot(tx, ty)
-    if angle < 1e-12:
-        return np.eye(3)
-    axis = np.array([tx / angle, ty / angle, 0.0])
-    k = np.array([[0.0, -axis[2], axis[1]], [axis[2], 0.0, -axis[0]], [-axis[1], axis[0], 0.0]])
-    return np.eye(3) + math.sin(angle) * k + (1.0 - math.cos(angle)) * (k @ k)
+    return pin.exp3(np.array([tx, ty, 0.0]))
 
 
 def tilt_of(normal) -> np.ndarray:
@@ -135,11 +131,6 @@ def tilt_of(normal) -> np.ndarray:
     if sine < 1e-12:
         return np.zeros(2)
     return axis / sine * math.atan2(sine, float(n[2]))
-
-
-def _yaw_rotation(yaw_rad: float) -> np.ndarray:
-    c, s = math.cos(yaw_rad), math.sin(yaw_rad)
-    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
 
 
 @dataclass(frozen=True)

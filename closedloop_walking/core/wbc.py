@@ -64,7 +64,7 @@ from closedloop_walking.core.force_control import (
 )
 from closedloop_walking.core.qp import DenseQp, QpProblem
 from closedloop_walking.core.robot_model import RobotModel, frame_yaw_rad
-from closedloop_walking.core.swing import SwingTrajectory, tilt_of, tilt_rotation
+from closedloop_walking.core.swing import SwingTrajectory, tilt_of
 from closedloop_walking.core.wbc_io import (
     SwingStep,
     TaskErrors,
@@ -382,10 +382,7 @@ class WholeBodyController:
         acc = np.empty(6)
         acc[:3] = ref.acceleration_mps2 + g.stiffness_per_s2 * error
         acc[:3] += g.damping_per_s * (ref.velocity_mps - velocity[:3])
-        rotation = pin.rpy.rpyToMatrix(0.0, 0.0, ref.yaw_rad)
-        if ref.tilt_rad.any():
-            rotation = tilt_rotation(ref.tilt_rad) @ rotation
-        rotation_error = pin.log3(rotation @ sole.rotation.T)
+        rotation_error = pin.log3(ref.rotation @ sole.rotation.T)
         acc[3:] = g.stiffness_per_s2 * rotation_error - g.damping_per_s * velocity[3:]
         acc[5] += ref.yaw_acceleration_radps2 + g.damping_per_s * ref.yaw_rate_radps
         # small tilts: the tilt's rates are the angular velocity's horizontal part
