@@ -282,19 +282,29 @@ def cmd_simulate(args) -> int:
 # ----------------------------------------------------------------------------- identify
 def cmd_identify(args) -> int:
     """Sec. VII-A on step-in-place runs: identification.json and the identification plots."""
-    from closedloop_walking.humanoid.identify import identify, yaml_snippet
+    from closedloop_walking.humanoid.identify import (
+        guideline_start,
+        identify,
+        with_parameters,
+        yaml_snippet,
+    )
     from closedloop_walking.humanoid.identify_plot import plot_identification
+    from sim_bridge.terrain import Terrain
 
     robot = _robot(args)
+    start = robot if args.start == "robot" else guideline_start(robot)
+    if args.ffdc_gain is not None:
+        start = with_parameters(start, ffdc_gain=args.ffdc_gain)
     result, runs = identify(robot, duration_s=args.duration, robot_file=args.robot_file,
-                            progress=True)  # fmt: skip
+                            progress=True, terrain=Terrain.parse(args.terrain), start=start,
+                            max_attempts=args.max_attempts)  # fmt: skip
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     _write_json(out / "identification.json", result)
     plots = []
     for i, attempt in enumerate(result["attempts"]):
         name = "identification.png" if i == len(result["attempts"]) - 1 else f"attempt{i}.png"
-        title = f"{robot.name}: step in place, K_a={attempt['admittance_gain']:g}"
+        title = f"{robot.name}: step in place on {args.terrain}, K_a={attempt['admittance_gain']:g}"
         fits = attempt["identification_run"]["fits"]
         plots.append(plot_identification(runs[2 * i], fits, title, out / name))
     print(yaml_snippet(result))
@@ -641,6 +651,30 @@ def build_parser() -> argparse.ArgumentParser:
     _add_robot(p)
     _add_robot_file(p)
     p.add_argument("--duration", type=float, default=20.0, help="length of each run [s]")
+    p.add_argument(
+        "--terrain",
+        default="flat",
+        help="ground to identify on: flat, uneven[:H_m], slope[:DEG] or soft[:K[,B]]",
+    )
+    p.add_argument(
+        "--start",
+        choices=("guideline", "robot"),
+        default="guideline",
+        help="Table I values of the first run: the guideline's step 1 (K_a 0.01, "
+        "K_z 1e-4, lambdas 40 1/s) or the robot file's",
+    )
+    p.add_argument(
+        "--ffdc-gain",
+        type=float,
+        help="K_z of the runs (guideline step 6: "
+        "raise it where the ZMP does not complete its transfer in double support)",
+    )
+    p.add_argument(
+        "--max-attempts",
+        type=int,
+        default=3,
+        help="step 4: attempts, K_a doubling after each rejected one",
+    )
     p.add_argument("--out", required=True)
     p.set_defaults(func=cmd_identify)
 

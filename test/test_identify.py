@@ -23,6 +23,7 @@ from closedloop_walking.humanoid.identify import (
     record_step_in_place,
     with_parameters,
 )
+from sim_bridge.terrain import Terrain
 
 PERIOD_S = 0.005  # δ of JVRC-1
 HOLD_S = 0.05  # references held over Δt, as the IS-MPC sends them
@@ -119,3 +120,22 @@ def test_short_step_in_place_run_gives_plausible_parameters():
         assert 5.0 <= fits[name]["lambda_per_s"] <= 200.0, name
     assert fits["lambda"]["r_squared"] > 0.9
     assert fits["force_lambda"]["r_squared"] > 0.9
+
+
+def test_on_soft_ground_the_force_response_is_the_ffdc_loop_on_the_ground_springs():
+    """8 s of stepping in place on the ``soft`` terrain (1e5 N/m under both soles, so
+    k_s = 5e4 N/m under each) with jvrc1_soft.yaml (K_z = 2e-4). FFDC (14)-(16) moves the soles
+    by ∓½ K_z (Δf_r − Δf_m), which changes Δf_m = f_L − f_R at k_s K_z (Δf_r − Δf_m): on
+    springs the vertical force is a first-order response with λ_f = K_z k_s = 10 1/s, what
+    (55) must model there (jvrc1.yaml's rigid-ground 32.3 1/s is 3x too fast). Measured:
+    λ_f 10.8 1/s in these 8 s (10.3 in 20 s), R² 0.986; on flat ground the same robot gives
+    93 1/s. Stated: within 20 %, R² > 0.95."""
+    robot = load_robot_config("jvrc1_soft")
+    terrain = Terrain(kind="soft", stiffness_n_per_m=1.0e5)
+    record = record_step_in_place(robot, duration_s=8.0, terrain=terrain)
+    assert not record.fell
+    assert record.settings["terrain"]["kind"] == "soft"
+    fits = fit_record(record)
+    expected = robot.force_control.ffdc_gain * 0.5 * terrain.stiffness_n_per_m
+    assert fits["force_lambda"]["lambda_per_s"] == pytest.approx(expected, rel=0.2)
+    assert fits["force_lambda"]["r_squared"] > 0.95

@@ -63,6 +63,7 @@ from closedloop_walking.humanoid.simulate import (
     _tilt_deg,
 )
 from sim_bridge.simulator import Simulator
+from sim_bridge.terrain import Terrain
 
 GUIDELINE_LAMBDA_PER_S = 40.0  # step 1
 GUIDELINE_ADMITTANCE_GAIN = 0.01  # K_a, step 1
@@ -118,11 +119,15 @@ class StepInPlaceRecord:
         return self.cop_in_sole_xy_m[np.arange(len(index)), index]
 
 
-def settings_of(robot, duration_s: float, scheme: str, seed: int) -> dict:
-    """The Table I values a run uses, and the run's length."""
+def settings_of(
+    robot, duration_s: float, scheme: str, seed: int, terrain: Terrain | None = None
+) -> dict:
+    """The Table I values a run uses, the run's length and its ground."""
     control = robot.force_control
+    ground = (terrain or Terrain()).__dict__
     return {
         "robot": robot.name, "scheme": scheme, "duration_s": duration_s, "seed": seed,
+        "terrain": dict(ground),
         "step_in_place": True, "mass_kg": robot.body.mass_kg,
         "lambda_per_s": robot.zmp_model.lambda_per_s, "delay_s": robot.zmp_model.delay_s,
         "force_lambda_per_s": robot.force_distribution.force_lambda_per_s,
@@ -166,11 +171,15 @@ def record_step_in_place(
     seed: int = 0,
     robot_file=None,
     progress: bool = False,
+    terrain: Terrain | None = None,
 ) -> StepInPlaceRecord:
-    """Step in place for ``duration_s`` (the command holds until 3 s before the end) and
-    record what the fits need; stops early if the robot falls (run_simulation's criterion)."""
+    """Step in place for ``duration_s`` (the command holds until 3 s before the end) on
+    ``terrain`` (default flat) and record what the fits need; stops early if the robot falls
+    (run_simulation's criterion)."""
+    terrain = terrain or Terrain()
     spec = SimulationSpec(robot=robot, scheme=scheme, duration_s=duration_s, seed=seed,
-                          robot_file=robot_file, step_in_place=True)  # fmt: skip
+                          robot_file=robot_file, step_in_place=True,
+                          terrain=terrain)  # fmt: skip
     sim = Simulator(robot, terrain=spec.terrain, seed=seed, robot_file=robot_file)
     controller = WalkingController(robot, scheme, spec.options, robot_file)
     mapping = SensorMap(sim.joint_names, controller.joint_names)
@@ -193,7 +202,8 @@ def record_step_in_place(
             next_report += 5.0
     sim.close()
     arrays = {key: np.array(value) for key, value in rows.items()}
-    return StepInPlaceRecord(settings_of(robot, duration_s, scheme, seed), controller.period_s,
+    return StepInPlaceRecord(settings_of(robot, duration_s, scheme, seed, terrain),
+                             controller.period_s,
                              fell=fell, **arrays)  # fmt: skip
 
 
@@ -290,15 +300,19 @@ def evaluate_record(record: StepInPlaceRecord, values: dict) -> dict:
     }
 
 
-def identified_values(fits: dict) -> dict:
-    """The Table I values of a fit_record result (K_a, K_z: the guideline's start)."""
+def identified_values(fits: dict, start=None) -> dict:
+    """The Table I values of a fit_record result; K_a and K_z are those of the ``start``
+    robot's run (default: the guideline's step 1)."""
+    control = start.force_control if start is not None else None
     return {
         "lambda_per_s": fits["lambda"]["lambda_per_s"],
         "delay_s": fits["lambda"]["delay_s"],
         "force_lambda_per_s": fits["force_lambda"]["lambda_per_s"],
         "cop_lambda_per_s": fits["cop_lambda"]["lambda_per_s"],
-        "admittance_gain": GUIDELINE_ADMITTANCE_GAIN,
-        "ffdc_gain": GUIDELINE_FFDC_GAIN,
+        "admittance_gain": GUIDELINE_ADMITTANCE_GAIN
+        if control is None
+        else control.admittance_gain,
+        "ffdc_gain": GUIDELINE_FFDC_GAIN if control is None else control.ffdc_gain,
     }
 
 
@@ -309,24 +323,32 @@ def identify(
     robot_file=None,
     progress: bool = False,
     max_attempts: int = 3,
+    terrain: Terrain | None = None,
+    start=None,
 ) -> tuple[dict, list[StepInPlaceRecord]]:
-    """Steps 1-8 (module docstring): the identification result (JSON-ready) and the runs.
+    """Steps 1-8 (module docstring) on ``terrain`` (default flat; the paper re-identified λ
+    and K_z for its compliant mattress, Sec. VII-D): the identification result (JSON-ready)
+    and the runs.
 
-    Each attempt: a run from step 1's values (K_a of the attempt), the fits of steps 2-7,
+    Each attempt: a run from the ``start`` robot's Table I values (default: step 1's,
+    :func:`guideline_start`; K_a of the attempt, K_z of ``start``), the fits of steps 2-7,
     then the verification run with the identified values (step 8). Step 4: if either run
     falls or the support sole vibrates (CoP jitter above VIBRATION_LIMIT_M), K_a doubles
     and the attempt repeats, up to ``max_attempts``."""
-    gain = GUIDELINE_ADMITTANCE_GAIN
-    result: dict = {"robot": robot.name, "attempts": []}
+    start = guideline_start(robot) if start is None else start
+    gain = start.force_control.admittance_gain
+    result: dict = {"robot": robot.name, "terrain": dict((terrain or Terrain()).__dict__),
+                    "attempts": []}  # fmt: skip
     runs: list[StepInPlaceRecord] = []
     for _ in range(max_attempts):
-        start = with_parameters(guideline_start(robot), admittance_gain=gain)
-        first = record_step_in_place(start, duration_s, robot_file=robot_file,
-                                     progress=progress)  # fmt: skip
+        first_robot = with_parameters(start, admittance_gain=gain)
+        first = record_step_in_place(first_robot, duration_s, robot_file=robot_file,
+                                     progress=progress, terrain=terrain)  # fmt: skip
         fits = fit_record(first)
-        values = identified_values(fits) | {"admittance_gain": gain}
+        values = identified_values(fits, first_robot)
         second = record_step_in_place(with_parameters(robot, **values), duration_s,
-                                      robot_file=robot_file, progress=progress)  # fmt: skip
+                                      robot_file=robot_file, progress=progress,
+                                      terrain=terrain)  # fmt: skip
         check = fit_record(second, delay_ticks=round(values["delay_s"] / second.period_s))
         vibration = max(fits["vibration"]["single_support_cop_jitter_m"],
                         check["vibration"]["single_support_cop_jitter_m"])  # fmt: skip
@@ -376,9 +398,9 @@ def yaml_snippet(result: dict) -> str:
         f"      cop_lambda_per_s: {v['cop_lambda_per_s']:.1f}  # (53) vs the measured CoPs "
         f"in double support ({quality('cop_lambda', 1e3, 'mm')})",
         "    force_control:",
-        f"      ffdc_gain: {v['ffdc_gain']:g}  # guideline step 1, kept (f_L - f_R jitter "
+        f"      ffdc_gain: {v['ffdc_gain']:g}  # K_z of the runs, kept (f_L - f_R jitter "
         f"{vibration['double_support_force_difference_jitter_n']:.0f} N in double support)",
-        f"      admittance_gain: {v['admittance_gain']:g}  # step 4: 0.01 doubled until the "
+        f"      admittance_gain: {v['admittance_gain']:g}  # step 4: doubled until the "
         f"support sole's CoP jitter < 1 mm ({1e3 * vibration['single_support_cop_jitter_m']:.2f}"
         f" mm)",
     ])  # fmt: skip
