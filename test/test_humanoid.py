@@ -111,6 +111,21 @@ def test_walks_down_a_5_degree_slope(jvrc1):
     assert base_z[0] - base_z[-1] > 0.2
 
 
+def test_walks_on_soft_ground_with_the_soft_ground_identification():
+    """0.2 m/s for 20 s (command until 17 s) on the ``soft`` terrain (1e5 N/m, 4e3 N s/m
+    under both soles) with jvrc1_soft.yaml: jvrc1.yaml with K_z doubled and λ, δ_d, λ_f, λ_c
+    identified by stepping in place on that ground (Sec. VII-A, VII-D; docs/terrain-diagnosis.md,
+    soft ground). Measured: 3.56 m, final error 0.16 m, max tilt 1.6°, 20 steps, no relaxed
+    IS-MPC update; with jvrc1.yaml's rigid-ground values it falls at 2.98 s."""
+    robot = load_robot_config("jvrc1_soft")
+    terrain = Terrain(kind="soft", stiffness_n_per_m=1.0e5, damping_n_s_per_m=4.0e3)
+    result = run_simulation(SimulationSpec(robot=robot, vx_mps=0.2, duration_s=20.0,
+                                           terrain=terrain))  # fmt: skip
+    assert_walk(result.summary)
+    assert result.summary["steps_completed"] >= 17
+    assert runs(result.series["mode"]) == ["standing", "walking", "stopping", "standing"]
+
+
 def test_walks_sideways(jvrc1):
     """0.1 m/s to the left (a few IS-MPC updates may need (36) relaxed: at most 3)."""
     result = run_simulation(SimulationSpec(robot=jvrc1, vy_mps=0.1, duration_s=12.0))
