@@ -128,6 +128,23 @@ def test_jvrc1_is_identified_and_bound_to_its_own_model():
     assert jvrc1.body.mass_kg == pytest.approx(62.4)
 
 
+def test_jvrc1_soft_differs_from_jvrc1_only_in_its_ground_identification():
+    """jvrc1_soft.yaml is jvrc1.yaml with the Table I values identified on soft ground (the
+    zmp_model, force_distribution and force_control sections, and its name): any other key
+    that drifts between the two files is a copy left behind."""
+    ground_sections = {"zmp_model", "force_distribution", "force_control"}
+
+    def parameters(name):
+        document = yaml.safe_load(robot_config_path(name).read_text())
+        params = document["/**"]["ros__parameters"]
+        return {k: v for k, v in params.items() if k not in ground_sections | {"name"}}
+
+    assert parameters("jvrc1_soft") == parameters("jvrc1")
+    soft, rigid = load_robot_config("jvrc1_soft"), load_robot_config("jvrc1")
+    assert soft.force_control.ffdc_gain == 2.0 * rigid.force_control.ffdc_gain
+    assert soft.zmp_model.lambda_per_s < rigid.zmp_model.lambda_per_s / 4
+
+
 @pytest.mark.parametrize("robot", SHIPPED_ROBOTS)
 def test_shipped_robot_binds_to_a_packaged_model(robot):
     model = load_robot_config(robot).model
