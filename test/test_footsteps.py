@@ -11,6 +11,7 @@ from closedloop_walking.core.footsteps import (
     Footstep,
     FootstepPlan,
     PlanError,
+    SoleContact,
     SolePose,
     Stance,
 )
@@ -173,6 +174,33 @@ def test_next_step_index():
     expected = {0.0: 1, 1.5: 1, 1.8: 2, 1.9: 2, 2.6: 3, 3.3: 3, 3.4: None, 5.0: None}
     for t_s, index in expected.items():
         assert plan.next_step_index(t_s) == index, t_s
+
+
+def test_a_step_landed_early_takes_its_measured_pose_and_keeps_its_times():
+    """Step 1 (left, lifting at 1.2 s, planned down at 1.8 s) measured on the ground since
+    1.7 s: the plan moves it there, nothing else changes."""
+    plan = four_step_plan()
+    landed = SolePose(0.17, 0.12, 0.05)
+    contacts = (SoleContact(Foot.RIGHT, -math.inf, RIGHT0), SoleContact(Foot.LEFT, 1.7, landed))
+    pinned = plan.with_landed_step(1.75, contacts)
+    assert pinned.steps[1] == Footstep(Foot.LEFT, landed, 2.0, 2.6)
+    assert pinned.steps[:1] + pinned.steps[2:] == plan.steps[:1] + plan.steps[2:]
+    assert (pinned.stance, pinned.start_s) == (plan.stance, plan.start_s)
+
+
+@pytest.mark.parametrize(
+    ("t_s", "since_s"),
+    [
+        (1.75, -math.inf),  # the left sole has not lifted (on the ground since the start)
+        (1.75, 1.1),  # down since before its lift-off at 1.2 s: the previous step
+        (1.75, 1.76),  # a touchdown after t_s is not measured yet
+        (1.9, 1.7),  # past 1.8 s the coming step is step 2 (right): not this foot
+    ],
+)
+def test_a_coming_step_is_not_moved_by_a_sole_that_has_not_landed_it(t_s, since_s):
+    plan = four_step_plan()
+    contacts = (SoleContact(Foot.LEFT, since_s, SolePose(0.17, 0.12, 0.05)),)
+    assert plan.with_landed_step(t_s, contacts) is plan
 
 
 def test_decreasing_times_raise():

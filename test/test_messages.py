@@ -5,6 +5,7 @@ against rclpy's own conversion, and robot parameters against the shipped files r
 import math
 import os
 import random
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -23,7 +24,14 @@ from closedloop_walking.core.config import (
     load_robot_config,
     robot_config_path,
 )
-from closedloop_walking.core.footsteps import Foot, Footstep, FootstepPlan, SolePose, Stance
+from closedloop_walking.core.footsteps import (
+    Foot,
+    Footstep,
+    FootstepPlan,
+    SoleContact,
+    SolePose,
+    Stance,
+)
 from closedloop_walking.core.ismpc import IsMpc, MpcState
 from closedloop_walking.core.zmp_dynamics import ZmpModel
 from closedloop_walking.nodes import messages as m
@@ -108,12 +116,19 @@ def random_states(n: int) -> list[MpcState]:
         values = rng.normal(scale=10.0 ** rng.integers(-8, 4), size=8)
         values[k % 8] = special[k % len(special)]
         t_ns = int(rng.integers(0, 2**52))
-        states.append(MpcState(t_ns / 1e9, values[0:2], values[2:4], values[4:6], values[6:8]))
+        contacts = tuple(
+            SoleContact(foot, since, SolePose(*rng.normal(size=3)))
+            for foot, since in zip(Foot, (-math.inf, float(rng.normal())), strict=True)
+        )[: k % 3]  # none, the left sole, both
+        states.append(
+            MpcState(t_ns / 1e9, values[0:2], values[2:4], values[4:6], values[6:8], contacts)
+        )
     return states
 
 
 def assert_states_equal(a: MpcState, b: MpcState) -> None:
     assert a.t_s == b.t_s
+    assert a.contacts == b.contacts
     for name in ("com_xy_m", "com_velocity_xy_mps", "zmp_xy_m", "zmp_command_xy_m"):
         x, y = getattr(a, name), getattr(b, name)
         assert np.array_equal(x, y, equal_nan=True), name
@@ -137,6 +152,24 @@ def test_state_message_layout():
     assert list(msg.position) == [1, 2, 5, 6, 7, 8]
     assert list(msg.velocity) == [3, 4, 0, 0, 0, 0]
     assert list(msg.effort) == []
+    landed = SoleContact(Foot.RIGHT, 12.3, SolePose(0.5, -0.1, 0.2))
+    msg = m.mpc_state_to_msg(replace(state, contacts=(landed,)))
+    assert list(msg.name)[6:] == [
+        "right_contact_x", "right_contact_y", "right_contact_yaw", "right_contact_since"
+    ]  # fmt: skip
+    assert list(msg.position)[6:] == [0.5, -0.1, 0.2, 12.3]
+    assert list(msg.velocity)[6:] == [0.0] * 4
+
+
+def test_a_sole_with_a_missing_contact_channel_is_not_on_the_ground():
+    """Only a sole with all four channels is decoded; an older publisher (no contact
+    channels) gives no contacts."""
+    landed = SoleContact(Foot.LEFT, -math.inf, SolePose(0.0, 0.1, 0.0))
+    state = MpcState(1.0, np.zeros(2), np.zeros(2), np.zeros(2), np.zeros(2), (landed,))
+    msg = m.mpc_state_to_msg(state)
+    assert m.mpc_state_from_msg(msg).contacts == (landed,)
+    del msg.name[-1], msg.position[-1], msg.velocity[-1]
+    assert m.mpc_state_from_msg(msg).contacts == ()
 
 
 def test_state_channels_are_found_by_name_and_nan_passes_through():

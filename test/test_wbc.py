@@ -367,6 +367,53 @@ def test_com_shift_on_other_robots(robot, step):
         )
 
 
+def _early_landing(model, config, contact_from_s, end_s=0.9, unloaded_n=None):
+    """The left foot lands at ``contact_from_s`` (planned touchdown 0.8 s) on its toe, with
+    300 N at x = 8 cm (``unloaded_n`` from 0.85 s); the references are the plan's single
+    support on the right foot."""
+    wbc = WholeBodyController(model, DT_S, K_A, K_Z, config)
+    com = _state(wbc).com_m.copy()
+    weight = _weight_n(model)
+    outputs = []
+    for k in range(round(end_s / DT_S)):
+        t = k * DT_S
+        step = SwingStep(Foot.LEFT, SolePose(0.15, 0.1), 0.1, 0.8)
+        left = 300.0 if t >= contact_from_s else (weight if t < 0.1 else 0.0)
+        if unloaded_n is not None and t >= 0.85:
+            left = unloaded_n
+        measured = {Foot.LEFT: SoleWrench.from_cop(left, (0.08, 0.0)),
+                    Foot.RIGHT: SoleWrench.from_cop(weight - left, (0.0, 0.0))}  # fmt: skip
+        references = measured if t < 0.1 else {Foot.RIGHT: measured[Foot.RIGHT]}
+        outputs.append(wbc.step(_inputs(t, com, measured, references, step)))
+    return outputs, weight
+
+
+def test_an_early_touchdown_complies_and_is_unloaded_when_much_too_early(model):
+    """``touchdown_compliance``: the sole landed before the plan's double support gets (13)
+    towards a centred CoP at the rate of a sole carrying the plan's weight W (the right
+    sole's reference here, W − 300 N): ω_y = K_a (W / f_z) τ_y = −K_a W x;
+    ``early_touchdown_unload_s``: landed more than that early, it also gets a zero normal
+    force reference, and FFDC (16) runs on the pair with the plan's weight on the right
+    foot."""
+    config = WbcConfig(touchdown_compliance=True, early_touchdown_unload_s=0.08)
+    for contact_from_s, unloaded in ((0.7, True), (0.75, False)):
+        outputs, weight = _early_landing(model, config, contact_from_s)
+        out = outputs[-1]
+        assert Foot.LEFT in out.support
+        pitch_rate = out.errors.admittance_velocity[Foot.LEFT][1]
+        assert pitch_rate == pytest.approx(-K_A * (weight - 300.0) * 0.08, rel=1e-9)
+        v_df = K_Z * ((0.0 - (weight - 300.0)) - (300.0 - (weight - 300.0)))
+        expected = v_df if unloaded else 0.0
+        assert out.errors.ffdc_velocity_difference_mps == pytest.approx(expected, abs=1e-12)
+    # 5 N, below 3 % of W: its CoP is not trusted, the sole is held
+    outputs, _ = _early_landing(model, config, 0.75, unloaded_n=5.0)
+    np.testing.assert_array_equal(outputs[-1].errors.admittance_velocity[Foot.LEFT], 0.0)
+    outputs, _ = _early_landing(model, WbcConfig(), 0.7)  # default: held, no force control
+    assert Foot.LEFT not in outputs[-1].errors.moment_error_nm
+    np.testing.assert_array_equal(outputs[-1].errors.admittance_velocity[Foot.LEFT], 0.0)
+    assert outputs[-1].errors.ffdc_velocity_difference_mps == 0.0
+
+
 def test_a_tilted_swing_lands_tilted(wbc):
     """A step with a target tilt (the ground plane's, walking_controller) lands with the
     sole's normal on that plane: 5° nose up, uphill along x, on a target 15 mm higher."""

@@ -363,9 +363,24 @@ class ForceControlConfig(_Section):
     """K_a [rad/(N·m·s)]: CoP admittance gain (13)."""
     wbc_period_s: float
     """δ [s]: period of the whole-body controller (Table I)."""
+    touchdown_compliance: bool = False
+    """A sole that touched down before the plan's double support complies in roll and pitch
+    to a CoP at its centre ((13) with a zero moment reference) instead of being held at its
+    touchdown orientation (``WbcConfig.touchdown_compliance``). Not in the paper."""
+    early_touchdown_unload_s: float = 0.0
+    """[s]: a sole that touches down more than this before its planned touchdown gets a zero
+    normal force reference until the plan's double support, FFDC (14)-(16) unloading it
+    (``WbcConfig.early_touchdown_unload_s``; 0: off). Not in the paper."""
+    late_touchdown_descent_mps: float = 0.05
+    """[m/s]: descent of a swing sole past its planned touchdown until contact."""
+    swing_apex_height_m: float = 0.05
+    """h [m]: swing apex above the higher of the lift-off and landing heights
+    (``WbcConfig.swing_apex_height_m``); with the touchdown keys above, what the whole-body
+    controller takes from the robot file about swings and landings."""
 
     def _validate(self) -> None:
-        self._non_negative("ffdc_gain", "admittance_gain")
+        self._non_negative("ffdc_gain", "admittance_gain", "early_touchdown_unload_s",
+                           "late_touchdown_descent_mps", "swing_apex_height_m")  # fmt: skip
         self._positive("wbc_period_s")
 
 

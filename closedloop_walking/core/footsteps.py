@@ -99,6 +99,17 @@ class PlanError(ValueError):
 
 
 @dataclass(frozen=True)
+class SoleContact:
+    """A sole the whole-body controller holds on the ground (measured, not planned): which
+    foot, since when [s] (its touchdown; −inf for a sole on the ground since the start) and
+    where (its estimated planar pose in the world)."""
+
+    foot: Foot
+    since_s: float
+    pose: SolePose
+
+
+@dataclass(frozen=True)
 class Contact:
     """A sole in contact at some time, and the index of its plan point."""
 
@@ -334,6 +345,27 @@ class FootstepPlan:
             if self.steps[i - 1].t_s_s > t_s:
                 return i
         return None
+
+    def with_landed_step(self, t_s: float, contacts) -> FootstepPlan:
+        """This plan with its coming step where it landed: if the foot of step j (touching
+        down at t_s^{j−1}, lifting at t_ds^{j−1}) is among ``contacts`` (SoleContact) since a
+        time after its lift-off, step j takes that sole's measured pose; phase times unchanged.
+        Otherwise this plan.
+
+        A sole lands before the plan's touchdown (40-60 ms on flat ground, up to 150 ms on
+        an obstacle, docs/terrain-diagnosis.md): until t_s^{j−1} the step is still a coming
+        one for the feasibility solver and the IS-MPC, which would otherwise plan the ZMP onto
+        where the sole was meant to be, not where it is."""
+        j = self.next_step_index(t_s)
+        if j is None:
+            return self
+        step, lift_off_s = self.steps[j], self.steps[j - 1].t_ds_s
+        for contact in contacts:
+            if contact.foot is step.foot and lift_off_s < contact.since_s <= t_s:
+                steps = list(self.steps)
+                steps[j] = replace(step, pose=contact.pose)
+                return replace(self, steps=tuple(steps))
+        return self
 
     @property
     def end_s(self) -> float:

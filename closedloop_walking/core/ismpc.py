@@ -28,7 +28,7 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 
 from closedloop_walking.core.errors import require_finite
-from closedloop_walking.core.footsteps import FootstepPlan
+from closedloop_walking.core.footsteps import FootstepPlan, SoleContact
 from closedloop_walking.core.lipm import delayed_zmp_lipm_transition
 from closedloop_walking.core.qp import ActiveSetQp, DenseQp, InfeasibleQpError, QpProblem
 from closedloop_walking.core.stability import (
@@ -51,13 +51,15 @@ STABILITY_SLACK_WEIGHT = 1e8
 @dataclass(frozen=True)
 class MpcState:
     """Pendulum state at t⁰ [s]: CoM [m], CoM velocity [m/s], ZMP [m] (measured in closed
-    loop) and the ZMP command already sent, x_z^* [m], which drives [t⁰, t⁰ + δ_d] (21)."""
+    loop) and the ZMP command already sent, x_z^* [m], which drives [t⁰, t⁰ + δ_d] (21);
+    ``contacts``: the soles measured on the ground (SoleContact; empty: not measured)."""
 
     t_s: float
     com_xy_m: np.ndarray
     com_velocity_xy_mps: np.ndarray
     zmp_xy_m: np.ndarray
     zmp_command_xy_m: np.ndarray
+    contacts: tuple[SoleContact, ...] = ()
 
 
 @dataclass(frozen=True)

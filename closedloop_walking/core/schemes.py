@@ -27,7 +27,7 @@ from closedloop_walking.core.feasibility import (
     FeasibilitySolver,
     steps_for_lagged_zmp,
 )
-from closedloop_walking.core.footsteps import Footstep, FootstepPlan
+from closedloop_walking.core.footsteps import Footstep, FootstepPlan, SoleContact
 from closedloop_walking.core.ismpc import ExternalForce, IsMpc, MpcSolution, MpcState
 from closedloop_walking.core.qp import InfeasibleQpError
 from closedloop_walking.core.stabilizer import DcmStabilizer
@@ -39,12 +39,15 @@ SCHEMES = ("closed-loop", "dcm-closed-loop-stabilizer", "open-loop-stabilizer")
 
 @dataclass(frozen=True)
 class PendulumMeasurement:
-    """Measured pendulum state at ``t_s`` [s]: CoM [m], CoM velocity [m/s], ZMP [m]."""
+    """Measured pendulum state at ``t_s`` [s]: CoM [m], CoM velocity [m/s], ZMP [m], and the
+    soles on the ground (SoleContact; the humanoid's whole-body controller, none for the
+    pendulum plant)."""
 
     t_s: float
     com_xy_m: np.ndarray
     com_velocity_xy_mps: np.ndarray
     zmp_xy_m: np.ndarray
+    contacts: tuple[SoleContact, ...] = ()
 
 
 @dataclass(frozen=True)
@@ -92,11 +95,13 @@ class PendulumController:
     def mpc_state(self, m: PendulumMeasurement) -> MpcState:
         """The state each scheme gives its MPC (with the command in force)."""
         if self.scheme == "closed-loop" or self.solution is None:
-            return MpcState(m.t_s, m.com_xy_m, m.com_velocity_xy_mps, m.zmp_xy_m, self.command)
-        model = self.solution.next_state  # modelled state at this update, rows c, ċ, z
-        if self.scheme == "dcm-closed-loop-stabilizer":
-            return MpcState(m.t_s, m.com_xy_m, m.com_velocity_xy_mps, model[2], self.command)
-        return MpcState(m.t_s, model[0], model[1], model[2], self.command)
+            com, velocity, zmp = m.com_xy_m, m.com_velocity_xy_mps, m.zmp_xy_m
+        else:
+            model = self.solution.next_state  # modelled state at this update, rows c, ċ, z
+            com, velocity, zmp = model
+            if self.scheme == "dcm-closed-loop-stabilizer":
+                com, velocity = m.com_xy_m, m.com_velocity_xy_mps
+        return MpcState(m.t_s, com, velocity, zmp, self.command, m.contacts)
 
     def step(
         self,
@@ -119,6 +124,7 @@ class PendulumController:
                 require_finite("measured CoM", measurement.com_xy_m),
                 require_finite("measured CoM velocity", measurement.com_velocity_xy_mps),
                 require_finite("measured ZMP", measurement.zmp_xy_m),
+                measurement.contacts,
             )
         except InvalidInputError as exc:
             m, error = None, str(exc)
@@ -150,7 +156,7 @@ class PendulumController:
         """Stage 1 (Sec. IV): the reference P̂_f rebased on the plan being executed
         (:attr:`executed`) and, with ``adapt``, its step positions and timings re-planned by
         the feasibility solver. Raises InfeasibleQpError / InvalidInputError."""
-        base = self._rebased(reference, state.t_s)
+        base = self._rebased(reference, state.t_s, contacts=state.contacts)
         if self.feasibility is not None:
             start = time.perf_counter()
             base = self._adapt(base, state)
@@ -185,13 +191,22 @@ class PendulumController:
         return self._rebased(reference, t_s)
 
     def _rebased(
-        self, reference: FootstepPlan, t_s: float, coming: FootstepPlan | None = None
+        self,
+        reference: FootstepPlan,
+        t_s: float,
+        coming: FootstepPlan | None = None,
+        contacts: tuple[SoleContact, ...] = (),
     ) -> FootstepPlan:
         """The plan to adapt and optimize: the contacts already on the ground as they were
         executed (poses and phase times), the coming steps at the planner's positions P̂_f
         with the planner's phase durations (or at those of ``coming``, a plan with the same
-        feet), chained after the current support."""
+        feet), chained after the current support. A coming step whose sole is measured on
+        the ground (``contacts``, an early touchdown) is where it landed
+        (:meth:`FootstepPlan.with_landed_step`)."""
         executed = self.executed
+        if contacts:
+            reference = reference.with_landed_step(t_s, contacts)
+            executed = None if executed is None else executed.with_landed_step(t_s, contacts)
         if executed is None or not reference.steps or not _same_feet(executed, reference):
             return reference
         old = executed.steps
@@ -223,7 +238,7 @@ class PendulumController:
             return plan
         omega = self.robot.omega_per_s
         dcm = state.com_xy_m + state.com_velocity_xy_mps / omega
-        executing = self._rebased(plan, state.t_s, self.executed)
+        executing = self._rebased(plan, state.t_s, self.executed, state.contacts)
         result = self.feasibility.solve(executing, state.t_s, dcm)
         self.last_feasibility = result
         return result.plan

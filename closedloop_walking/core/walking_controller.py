@@ -36,7 +36,7 @@ from closedloop_walking.core.config import GRAVITY_MPS2
 from closedloop_walking.core.errors import InvalidInputError
 from closedloop_walking.core.estimation import Estimate, EstimatorParams, Sensors, StateEstimator
 from closedloop_walking.core.footstep_planner import VelocityCommand
-from closedloop_walking.core.footsteps import Foot, FootstepPlan, SolePose, Stance
+from closedloop_walking.core.footsteps import Foot, FootstepPlan, SoleContact, SolePose, Stance
 from closedloop_walking.core.force_control import SoleWrench
 from closedloop_walking.core.force_distribution import ForceDistributionSolution
 from closedloop_walking.core.lipm import delayed_zmp_lipm_transition
@@ -45,7 +45,7 @@ from closedloop_walking.core.robot_model import RobotModel, frame_yaw_rad, model
 from closedloop_walking.core.schemes import PendulumMeasurement
 from closedloop_walking.core.swing import tilt_of
 from closedloop_walking.core.walking import LayerOutput, Mode, WalkingLayer
-from closedloop_walking.core.wbc import WholeBodyController
+from closedloop_walking.core.wbc import WbcConfig, WholeBodyController
 from closedloop_walking.core.wbc_io import SwingStep, WbcInput, WbcOutput
 
 
@@ -146,8 +146,14 @@ class WalkingController:
         )  # fmt: skip
         control = robot.force_control
         self.wbc = WholeBodyController(
-            RobotModel(spec), control.wbc_period_s, control.admittance_gain, control.ffdc_gain
-        )
+            RobotModel(spec), control.wbc_period_s, control.admittance_gain, control.ffdc_gain,
+            WbcConfig(
+                touchdown_compliance=control.touchdown_compliance,
+                early_touchdown_unload_s=control.early_touchdown_unload_s,
+                late_touchdown_descent_mps=control.late_touchdown_descent_mps,
+                swing_apex_height_m=control.swing_apex_height_m,
+            ),
+        )  # fmt: skip
         self.joint_names = self.wbc.model.joint_names
         self.period_s = control.wbc_period_s
         self._ground_blend = 1.0 - math.exp(-self.period_s / robot.ground.time_constant_s)
@@ -221,13 +227,19 @@ class WalkingController:
         timings["estimator"] = 1e3 * (time.perf_counter() - start)
         return estimate
 
-    @staticmethod
-    def measurement(estimate: Estimate) -> PendulumMeasurement:
+    def measurement(self, estimate: Estimate) -> PendulumMeasurement:
         """The pendulum layer's input: measured CoM, CoM velocity and ZMP (the CoM where no
-        ZMP is measured, i.e. no contact force)."""
+        ZMP is measured, i.e. no contact force), and the soles the whole-body controller holds
+        on the ground, since their touchdown, at their estimated poses (left first)."""
         zmp = estimate.zmp_xy_m if estimate.zmp_xy_m is not None else estimate.com_m[:2]
+        since = self.wbc.touchdown_times_s
+        contacts = tuple(
+            SoleContact(foot, since[foot], _planar(estimate.sole_poses[foot]))
+            for foot in Foot
+            if foot in since
+        )
         return PendulumMeasurement(
-            estimate.t_s, estimate.com_m[:2], estimate.com_velocity_mps[:2], zmp
+            estimate.t_s, estimate.com_m[:2], estimate.com_velocity_mps[:2], zmp, contacts
         )
 
     def act(

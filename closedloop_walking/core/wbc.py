@@ -57,6 +57,7 @@ from closedloop_walking.core.config import GRAVITY_MPS2
 from closedloop_walking.core.errors import require_finite
 from closedloop_walking.core.footsteps import Foot, mean_angle
 from closedloop_walking.core.force_control import (
+    SoleWrench,
     admittance_angular_velocity,
     ffdc_velocity_difference,
     ffdc_vertical_velocities,
@@ -82,6 +83,9 @@ _HARD_SINGLE = np.array([0, 1, 2, 5])  # x, y, normal, yaw
 _HARD_DOUBLE = np.array([0, 1, 5])
 _SOFT_SINGLE = np.array([_ROLL, _PITCH])
 _SOFT_DOUBLE = np.array([_NORMAL, _ROLL, _PITCH])
+_SETTLING_MIN_LOAD = 0.03
+"""Fraction of the weight below which an early-landed sole's CoP is not trusted (no
+compliance; see :meth:`WholeBodyController._contact_rows`)."""
 _SAME_TIME_S = 1e-6
 
 
@@ -145,6 +149,14 @@ class WbcConfig:
     """Touchdown when the swing sole's measured normal force exceeds this fraction of m g."""
     late_touchdown_descent_mps: float = 0.05
     """[m/s]: descent of a swing sole past its planned touchdown until contact."""
+    touchdown_compliance: bool = False
+    """A support sole without a reference wrench — one that touched down before the plan's
+    double support — complies in roll and pitch to a CoP at its centre ((13) with τ_r = 0)
+    instead of being held at its touchdown orientation. See :meth:`_contact_rows`."""
+    early_touchdown_unload_s: float = 0.0
+    """[s]: a sole that touches down more than this before its planned touchdown gets a
+    zero reference wrench until the plan's double support, so that FFDC (14)-(16) unloads
+    it (0: off). See :meth:`_contact_rows`."""
     joint_limit_approach: float = 0.2
     """ρ [-]: fraction of the distance to a joint limit the joint may cover per tick."""
     regularization: float = 1e-6
@@ -156,6 +168,8 @@ class WbcConfig:
             raise ValueError("contact stiffness, touchdown ratio > 0 and 0 < ρ <= 1 required")
         if self.swing_apex_height_m < 0.0 or self.late_touchdown_descent_mps < 0.0:
             raise ValueError("swing apex height and descent speed must be >= 0")
+        if not self.early_touchdown_unload_s >= 0.0:
+            raise ValueError("early touchdown unloading time must be >= 0")
         phases = (self.swing_takeoff_fraction, self.swing_landing_fraction)
         if min(phases) < 0.0 or sum(phases) >= 1.0 or not 0 <= self.swing_plateau_fraction < 1:
             raise ValueError("swing take-off + landing and plateau fractions must be in [0, 1)")
@@ -240,6 +254,8 @@ class WholeBodyController:
             foot: _Support(m.sole_placement(foot).copy()) for foot in Foot
         }
         self._landed: dict[Foot, float] = {}  # lift-off time of the step each foot landed
+        self._early_s: dict[Foot, float] = {}  # how long before its plan each foot landed
+        self._since_s: dict[Foot, float] = {foot: -math.inf for foot in Foot}  # touchdowns
         for qp in self._qps.values():
             qp.reset()
         self.last_output = WbcOutput(
@@ -251,6 +267,12 @@ class WholeBodyController:
     def support(self) -> frozenset[Foot]:
         return frozenset(f for f, s in self._feet.items() if isinstance(s, _Support))
 
+    @property
+    def touchdown_times_s(self) -> dict[Foot, float]:
+        """Each support sole's touchdown time [s] (−inf for a sole on the ground since
+        :meth:`reset`)."""
+        return {foot: self._since_s[foot] for foot in self.support}
+
     # ---------------------------------------------------------------------------- one tick
     def step(self, inputs: WbcInput) -> WbcOutput:
         """One whole-body update. Raises :class:`InvalidInputError` on bad input and
@@ -259,7 +281,7 @@ class WholeBodyController:
         inputs = validated(inputs)
         m = self.model
         m.update(self.q, self.v)
-        feet, landed, touchdown = self._contact_transitions(inputs)
+        feet, landed, touchdown, early_s = self._contact_transitions(inputs)
         rows, posture_acc, equalities, errors = self._tasks(inputs, feet)
         problem = self._problem(rows, posture_acc, equalities)
         n_eq = len(equalities[1])
@@ -268,6 +290,9 @@ class WholeBodyController:
         a = self._qps[n_eq].solve(problem, "whole-body QP")
         self.q, self.v = self._integrated(a)
         self._feet, self._landed = feet, landed
+        if touchdown is not None:
+            self._early_s[touchdown] = early_s
+            self._since_s[touchdown] = inputs.t_s
         self.last_output = WbcOutput(
             inputs.t_s, m.joint_names, m.joint_positions(self.q), self.support, touchdown, errors
         )
@@ -285,9 +310,10 @@ class WholeBodyController:
 
     # ---------------------------------------------------------------------------- contacts
     def _contact_transitions(self, inputs: WbcInput):
-        """The feet's states and landed steps after this tick's lift-off or touchdown, and
-        the foot that touched down (nothing is committed here)."""
-        feet, landed, touchdown = dict(self._feet), dict(self._landed), None
+        """The feet's states and landed steps after this tick's lift-off or touchdown, the
+        foot that touched down and how long before its planned touchdown [s] (nothing is
+        committed here)."""
+        feet, landed, touchdown, early_s = dict(self._feet), dict(self._landed), None, 0.0
         step = inputs.swing
         for foot, state in self._feet.items():
             if not isinstance(state, _Swing):
@@ -304,10 +330,10 @@ class WholeBodyController:
             if self._touches_down(foot, state, inputs):
                 feet[foot] = _Support(self.model.sole_placement(foot).copy())
                 landed[foot] = state.step.lift_off_s
-                touchdown = foot
+                touchdown, early_s = foot, state.step.touchdown_s - inputs.t_s
         if step is not None and touchdown is None and _may_lift(step, feet, landed, inputs.t_s):
             feet[step.foot] = self._lifted(step)
-        return feet, landed, touchdown
+        return feet, landed, touchdown, early_s
 
     def _touches_down(self, foot: Foot, state: _Swing, inputs: WbcInput) -> bool:
         """Measured normal force above the threshold, past the swing's apex."""
@@ -391,22 +417,61 @@ class WholeBodyController:
 
     def _contact_rows(self, inputs: WbcInput, feet: dict, rows: list):
         """Admittance (11)-(13) and FFDC (14)-(16) rows of each support sole (appended to
-        ``rows``), and the equality rows holding its other components."""
+        ``rows``), and the equality rows holding its other components.
+
+        A sole that touched down before the plan's double support has no reference wrench
+        (the plan is in single support on the other foot). With ``touchdown_compliance``
+        its (13) runs with τ_r = 0, a CoP at its centre: a sole landed on an obstacle's
+        edge rotates about that edge onto what it touched, as a compliant ankle would,
+        instead of being held at its touchdown orientation. With
+        ``early_touchdown_unload_s`` a sole that landed more than that before its planned
+        touchdown also gets a zero normal force reference: FFDC (16) then runs on the two
+        soles with the plan's whole weight on the support, and (14)-(15) lift the early
+        sole's share off it until the plan's double support (its reference wrench then
+        comes from the force distribution). Measured on JVRC-1 (docs/terrain-diagnosis.md,
+        fourth pass): a sole landed 135 ms early on a 15 mm platform took 330-360 N within
+        50 ms, the measured ZMP left the command by 15 cm towards it, the DCM started the
+        single support on that sole 8.5 cm inside its centre and the robot fell; unloaded,
+        it carried 18 N after 50 ms and the robot walked on. On flat ground touchdowns are
+        40-60 ms early: with a threshold of 80 ms flat walking is unchanged.
+
+        With ``touchdown_compliance`` such a sole also turns at the rate of a sole carrying
+        the whole weight: its K_a is scaled by m g / f_z (the CoP error, not the moment,
+        sets the rate; no compliance below 3 % of the weight, where the CoP is not
+        measured). An unloaded sole landed on an obstacle's edge otherwise hardly turned:
+        K_a f_z d = 0.02 × 18 N × 0.1 m gives 0.04 rad/s, and it was still on its edge when
+        the plan's double support loaded it (JVRC-1 on the 1 cm random floor,
+        docs/terrain-diagnosis.md, seventh pass)."""
         c = self.config
         support = [f for f in (Foot.LEFT, Foot.RIGHT) if isinstance(feet[f], _Support)]
         double = len(support) == 2
         reference_velocity = {f: np.zeros(6) for f in support}
         moment_errors, v_df = {}, 0.0
+        references = dict(inputs.reference_wrenches)
+        weight = sum(w.normal_force_n for w in references.values())
+        centred = SoleWrench(np.zeros(3), np.zeros(3))  # no force, CoP at the sole centre
+        early = [f for f in support if references and f not in references]
+        admittance = dict.fromkeys(support, self.admittance_gain)
+        compliant = set()  # touched down early: (13) to a centred CoP, no force control
+        for foot in early:
+            if 0.0 < c.early_touchdown_unload_s < self._early_s.get(foot, 0.0):
+                references[foot] = centred
+            elif c.touchdown_compliance:
+                compliant.add(foot)
+            if c.touchdown_compliance:
+                load = inputs.measured_wrenches[foot].normal_force_n
+                settles = load > _SETTLING_MIN_LOAD * weight
+                admittance[foot] = self.admittance_gain * weight / load if settles else 0.0
         for foot in support:
-            reference = inputs.reference_wrenches.get(foot)
+            reference = centred if foot in compliant else references.get(foot)
             if reference is not None:
                 measured = inputs.measured_wrenches[foot]
                 moment_errors[foot] = measured.torque_nm[:2] - reference.torque_nm[:2]
                 reference_velocity[foot][_ROLL : _PITCH + 1] = admittance_angular_velocity(
-                    self.admittance_gain, measured, reference
+                    admittance[foot], measured, reference
                 )
-        if double and all(f in inputs.reference_wrenches for f in Foot):
-            ref, meas = inputs.reference_wrenches, inputs.measured_wrenches
+        if double and all(f in references for f in Foot):
+            ref, meas = references, inputs.measured_wrenches
             v_df = ffdc_velocity_difference(
                 self.ffdc_gain, ref[Foot.LEFT].normal_force_n, ref[Foot.RIGHT].normal_force_n,
                 meas[Foot.LEFT].normal_force_n, meas[Foot.RIGHT].normal_force_n,

@@ -12,11 +12,16 @@ MPC period, δ_d the ZMP delay of (19), C the number of MPC samples (Sec. III-B)
 ``/pendulum/state`` — sensor_msgs/JointState ⇄ :class:`MpcState`, every Δt, STATE_QOS::
 
     header.stamp      t⁰, sim time [ns]            header.frame_id   world
-    name              com_x com_y zmp_x zmp_y zmp_command_x zmp_command_y
-    position          CoM [m], measured ZMP [m], ZMP command already sent x_z^* [m] (21)
+    name              com_x com_y zmp_x zmp_y zmp_command_x zmp_command_y, then per sole
+                      on the ground (left first): F_contact_x F_contact_y F_contact_yaw
+                      F_contact_since (F = left, right)
+    position          CoM [m], measured ZMP [m], ZMP command already sent x_z^* [m] (21);
+                      the sole's estimated pose x, y [m], yaw [rad] and its touchdown time
+                      [s] (−inf: on the ground since the start)
     velocity          CoM velocity [m/s] on com_x, com_y; 0 (unused) on the others
     effort            [] (unused)
-    decoding          by name: any order, extra channels ignored; NaN passes (the MPC refuses it)
+    decoding          by name: any order, extra channels ignored; NaN passes (the MPC refuses it);
+                      a sole is on the ground when its four contact channels are all there
 
 ``/footsteps``, ``/footsteps/optimized`` — trajectory_msgs/JointTrajectory ⇄
 :class:`FootstepPlan`, on change, PLAN_QOS::
@@ -141,6 +146,7 @@ from closedloop_walking.core.footsteps import (
     Footstep,
     FootstepPlan,
     PlanError,
+    SoleContact,
     SolePose,
     Stance,
 )
@@ -286,20 +292,33 @@ def _floats(values: Sequence[float] | np.ndarray) -> list[float]:
 STATE_CHANNELS = ("com_x", "com_y", "zmp_x", "zmp_y", "zmp_command_x", "zmp_command_y")
 
 
+CONTACT_CHANNELS = ("contact_x", "contact_y", "contact_yaw", "contact_since")
+"""Per sole on the ground, prefixed ``left_`` / ``right_``: its SoleContact."""
+
+
 def mpc_state_to_msg(state: MpcState) -> JointState:
     """``/pendulum/state`` of an :class:`MpcState`; ``t_s`` is rounded to the nanosecond."""
     msg = JointState(header=_header(nanoseconds_from_seconds(state.t_s)))
-    msg.name = list(STATE_CHANNELS)
+    names = list(STATE_CHANNELS)
+    contacts = []
+    for contact in state.contacts:
+        names += [f"{contact.foot.value}_{channel}" for channel in CONTACT_CHANNELS]
+        pose = contact.pose
+        contacts += [pose.x_m, pose.y_m, pose.yaw_rad, contact.since_s]
+    msg.name = names
     msg.position = _floats(
         np.concatenate(
             [
                 np.reshape(state.com_xy_m, 2),
                 np.reshape(state.zmp_xy_m, 2),
                 np.reshape(state.zmp_command_xy_m, 2),
+                np.asarray(contacts, dtype=float),
             ]
         )
     )
-    msg.velocity = _floats(np.concatenate([np.reshape(state.com_velocity_xy_mps, 2), np.zeros(4)]))
+    msg.velocity = _floats(
+        np.concatenate([np.reshape(state.com_velocity_xy_mps, 2), np.zeros(len(names) - 2)])
+    )
     return msg
 
 
@@ -326,12 +345,19 @@ def mpc_state_from_msg(msg: JointState) -> MpcState:
     def pair(values: np.ndarray, prefix: str) -> np.ndarray:
         return values[[index[f"{prefix}_x"], index[f"{prefix}_y"]]]
 
+    contacts = []
+    for foot in Foot:
+        channels = [f"{foot.value}_{channel}" for channel in CONTACT_CHANNELS]
+        if all(name in index for name in channels):
+            x, y, yaw, since = (float(position[index[name]]) for name in channels)
+            contacts.append(SoleContact(foot, since, SolePose(x, y, yaw)))
     return MpcState(
         t_s=seconds_from_nanoseconds(time_from_msg(msg.header.stamp)),
         com_xy_m=pair(position, "com"),
         com_velocity_xy_mps=pair(velocity, "com"),
         zmp_xy_m=pair(position, "zmp"),
         zmp_command_xy_m=pair(position, "zmp_command"),
+        contacts=tuple(contacts),
     )
 
 

@@ -156,7 +156,7 @@ class WbcNode(WalkingControllerNode):
             self.next_update_s = base + self.robot.mpc.dt_s
             state = MpcState(
                 t, measured.com_xy_m, measured.com_velocity_xy_mps, measured.zmp_xy_m,
-                self.command_xy_m,
+                self.command_xy_m, measured.contacts,
             )  # fmt: skip
             message = m.mpc_state_to_msg(state)
             self.waiting = (sample, obs, sensors, estimate, message, time.monotonic(), timings)
