@@ -74,6 +74,22 @@ def test_peak_speeds_match_the_quintic(swing):
     assert min(s.velocity_mps[2] for s in samples) == pytest.approx(-3.75 * APEX_H_M / duration)
 
 
+@pytest.mark.parametrize("duration_s", [0.3, 0.7])
+def test_a_short_swing_rises_at_most_at_the_rise_speed(duration_s):
+    """Level swing, apex 8 cm, rise speed at most 0.6 m/s: a 0.3 s swing rises
+    0.6 × 0.15 / 1.875 = 4.8 cm and peaks at 0.6 m/s; a 0.7 s one reaches its 8 cm."""
+    start, target = np.array([0.0, 0.1, 0.0]), np.array([0.2, 0.1, 0.0])
+    swing = SwingTrajectory(start, 0.0, target, 0.0, 0.0, duration_s, 0.08, max_rise_speed_mps=0.6)
+    samples = [swing.sample(t) for t in np.linspace(0.0, duration_s, 6001)]
+    height = max(s.position_m[2] for s in samples)
+    expected = min(0.08, 0.6 * 0.5 * duration_s / 1.875)
+    assert height == pytest.approx(expected, abs=1e-12)
+    assert expected == pytest.approx(0.048 if duration_s == 0.3 else 0.08)
+    peak = max(s.velocity_mps[2] for s in samples)
+    assert peak == pytest.approx(3.75 * expected / duration_s, rel=1e-6)
+    assert peak <= 0.6 + 1e-9
+
+
 def test_yaw_turns_along_the_shortest_arc():
     swing = SwingTrajectory(START_M, 3.0, TARGET_M, -3.0, T0_S, T1_S, APEX_H_M)
     change = 2 * math.pi - 6.0

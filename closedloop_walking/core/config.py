@@ -377,10 +377,14 @@ class ForceControlConfig(_Section):
     """h [m]: swing apex above the higher of the lift-off and landing heights
     (``WbcConfig.swing_apex_height_m``); with the touchdown keys above, what the whole-body
     controller takes from the robot file about swings and landings."""
+    swing_max_rise_speed_mps: float = 0.0
+    """[m/s]: a short swing (a recovery step) rises less than ``swing_apex_height_m``: at
+    most this peak vertical speed (``WbcConfig.swing_max_rise_speed_mps``; 0: no limit)."""
 
     def _validate(self) -> None:
         self._non_negative("ffdc_gain", "admittance_gain", "early_touchdown_unload_s",
-                           "late_touchdown_descent_mps", "swing_apex_height_m")  # fmt: skip
+                           "late_touchdown_descent_mps", "swing_apex_height_m",
+                           "swing_max_rise_speed_mps")  # fmt: skip
         self._positive("wbc_period_s")
 
 

@@ -162,6 +162,9 @@ class SwingTrajectory:
     """The sole's tilt (t_x, t_y) [rad] at ``start_s`` (module docstring)."""
     target_tilt_rad: tuple[float, float] = _ZERO_TILT
     """The sole's tilt at touchdown [rad]."""
+    max_rise_speed_mps: float = math.inf
+    """[m/s]: a short swing rises less than ``apex_height_m``, h ≤ v T_r / 1.875 (the
+    quintic's peak vertical speed is 1.875 h / T_r on level ground)."""
     segments: tuple[Quintic, ...] = field(default=(), repr=False, compare=False)
     """Horizontal and yaw quintic, then the height's (built from rest at ``start_s``)."""
 
@@ -174,8 +177,8 @@ class SwingTrajectory:
             raise InvalidInputError(
                 f"swing must end after it starts ({self.start_s:g} s >= {self.end_s:g} s)"
             )
-        if self.apex_height_m < 0.0 or self.descent_speed_mps < 0.0:
-            raise InvalidInputError("swing apex height and descent speed must be >= 0")
+        if min(self.apex_height_m, self.descent_speed_mps, self.max_rise_speed_mps) < 0.0:
+            raise InvalidInputError("swing apex height, descent and rise speeds must be >= 0")
         phases = (self.takeoff_s, self.landing_s, self.plateau_s)
         duration = self.end_s - self.start_s
         if min(phases) < 0.0 or phases[0] + phases[1] >= duration or phases[2] >= duration:
@@ -198,7 +201,8 @@ class SwingTrajectory:
     @property
     def apex_m(self) -> float:
         """z_a [m]: the highest sole height of the swing."""
-        return max(self.start_m[2], self.target_m[2]) + self.apex_height_m
+        height = min(self.apex_height_m, self.max_rise_speed_mps * self.rise_s / 1.875)
+        return max(self.start_m[2], self.target_m[2]) + height
 
     @property
     def touchdown_speed_mps(self) -> float:

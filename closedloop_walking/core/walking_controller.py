@@ -152,6 +152,7 @@ class WalkingController:
                 early_touchdown_unload_s=control.early_touchdown_unload_s,
                 late_touchdown_descent_mps=control.late_touchdown_descent_mps,
                 swing_apex_height_m=control.swing_apex_height_m,
+                swing_max_rise_speed_mps=control.swing_max_rise_speed_mps or math.inf,
             ),
         )  # fmt: skip
         self.joint_names = self.wbc.model.joint_names

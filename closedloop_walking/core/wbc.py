@@ -130,6 +130,8 @@ class WbcConfig:
     """K_p [1/s²] holding a support sole's x, y, yaw (and normal in single support)."""
     swing_apex_height_m: float = 0.05
     """h [m]: swing apex above the higher of lift-off and landing heights."""
+    swing_max_rise_speed_mps: float = math.inf
+    """[m/s]: short swings rise less (``SwingTrajectory.max_rise_speed_mps``)."""
     swing_takeoff_fraction: float = 0.0
     swing_landing_fraction: float = 0.0
     swing_plateau_fraction: float = 0.0
@@ -350,7 +352,7 @@ class WholeBodyController:
             self.config.late_touchdown_descent_mps,
             *(f * (step.touchdown_s - step.lift_off_s) for f in self._swing_fractions),
             self.config.swing_descends_through, tuple(tilt_of(sole.rotation[:, 2])),
-            step.target_tilt_rad,
+            step.target_tilt_rad, self.config.swing_max_rise_speed_mps,
         )  # fmt: skip
         return _Swing(step, trajectory)
 

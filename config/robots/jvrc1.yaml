@@ -69,12 +69,15 @@
       # is unloaded by FFDC until the double support (it took 300-360 N and pushed the DCM
       # off the next support); a sole stepping down off a box descends at 0.15 m/s past its
       # planned touchdown (0.05: 160-300 ms late from 15-25 mm); the swing apex is 8 cm
-      # (5 cm: on 3 cm boxes the sole met them 5 cm short of its step). Random 1 cm floor,
-      # seeds 0-13: 12 of 14 walk 20 s (3 of 14 with none of these and a 0.5 s ground).
+      # (5 cm: on 3 cm boxes the sole met them 5 cm short of its step), lower in swings
+      # shorter than 0.5 s (peak rise speed 0.6 m/s: a recovery step's 0.3 s swing rises
+      # 4.8 cm; at 8 cm the 25.5 N s standing push fell). Random 1 cm floor, seeds 0-13:
+      # 12 of 14 walk 20 s (3 of 14 with none of these and a 0.5 s ground).
       touchdown_compliance: true
       early_touchdown_unload_s: 0.08
       late_touchdown_descent_mps: 0.15
       swing_apex_height_m: 0.08
+      swing_max_rise_speed_mps: 0.6
     # Ground under the soles (height and plane normal, low-passed): the swing lands on that
     # plane, tilted to it (walking_controller; the 5 deg slope of docs/terrain-diagnosis.md).
     # 2 s: on the random floor a 0.5 s plane followed every box top the soles stood on
