@@ -224,11 +224,12 @@ class WbcNode(WalkingControllerNode):
 
     def _resend(self) -> None:
         """Send the state waited for again: after a stage restarted (a new reader of
-        ``/pendulum/state``), :data:`RESEND_MARGIN_S` after it appeared, the graph whole, and
+        ``/pendulum/state`` from one of :data:`PIPELINE_STAGES`), :data:`RESEND_MARGIN_S` after
+        it appeared, the graph whole, and
         every :data:`RESTART_RESEND_S` until an answer comes; otherwise only after
         ``pendulum_resend_s`` without an answer (a lost message)."""
         now = time.monotonic()
-        readers = self.state_pub.get_subscription_count()
+        readers = self._stage_readers()
         if readers > self._readers_seen and self.waiting is not None:
             self._new_reader_s = now
         self._readers_seen = readers
@@ -253,6 +254,12 @@ class WbcNode(WalkingControllerNode):
         )
         self._sent_s = now
         self.state_pub.publish(message)
+
+    def _stage_readers(self) -> int:
+        """Subscriptions to ``/pendulum/state`` of the pipeline's stages (a recorder or a
+        ``ros2 topic echo`` discovered late is not a restarted stage)."""
+        infos = self.get_subscriptions_info_by_topic(m.PENDULUM_STATE_TOPIC)
+        return sum(info.node_name in PIPELINE_STAGES for info in infos)
 
     def _pipeline_connected(self) -> bool:
         """The state reaches the four stages and their outputs reach this node (else the
