@@ -86,8 +86,9 @@ def test_the_estimator_follows_ground_truth_while_walking(forward):
 def test_walks_up_a_5_degree_slope(jvrc1):
     """0.2 m/s for 20 s (command until 17 s), flat until x = 0.5 m, then 5° uphill: the
     swing lands on the ground plane the controller estimates from its soles (F/T, IMU,
-    joints; docs/terrain-diagnosis.md, fourth pass). Measured: 3.62 m, final error 0.24 m,
-    max tilt 1.9°, 20 steps; before, it fell at 6.7 s after 8 steps. The base ends about
+    joints; docs/terrain-diagnosis.md, fourth pass). Measured: 3.41 m, final error 0.01 m,
+    max tilt 1.3° (3.62 m, 0.24 m, 1.9° before the seventh pass's touchdown keys); before
+    the fourth pass, it fell at 6.7 s after 8 steps. The base ends about
     0.27 m higher (the slope's rise over the 3.1 m walked on it)."""
     terrain = Terrain(kind="slope", slope_deg=5.0)
     spec = SimulationSpec(robot=jvrc1, vx_mps=0.2, duration_s=20.0, terrain=terrain)
@@ -100,8 +101,8 @@ def test_walks_up_a_5_degree_slope(jvrc1):
 
 def test_walks_down_a_5_degree_slope(jvrc1):
     """The same, 5° downhill: the CoM is held above the ground plane under it (below the
-    lagging ground height), so the knees stay bent. Measured: 3.66 m, final error 0.26 m,
-    max tilt 1.0°; before, it fell at 5.0 s (and with the swing fix alone it walked with
+    lagging ground height), so the knees stay bent. Measured: 3.64 m, final error 0.24 m,
+    max tilt 1.1°; before, it fell at 5.0 s (and with the swing fix alone it walked with
     both knees straight and the pelvis rolling by 14.5°)."""
     terrain = Terrain(kind="slope", slope_deg=-5.0)
     spec = SimulationSpec(robot=jvrc1, vx_mps=0.2, duration_s=20.0, terrain=terrain)
@@ -115,8 +116,8 @@ def test_walks_on_soft_ground_with_the_soft_ground_identification():
     """0.2 m/s for 20 s (command until 17 s) on the ``soft`` terrain (1e5 N/m, 4e3 N s/m
     under both soles) with jvrc1_soft.yaml: jvrc1.yaml with K_z doubled and λ, δ_d, λ_f, λ_c
     identified by stepping in place on that ground (Sec. VII-A, VII-D; docs/terrain-diagnosis.md,
-    soft ground). Measured: 3.56 m, final error 0.16 m, max tilt 1.6°, 20 steps, no relaxed
-    IS-MPC update; with jvrc1.yaml's rigid-ground values it falls at 2.98 s."""
+    soft ground). Measured: 3.45 m, final error 0.05 m, max tilt 1.0°; with jvrc1.yaml's
+    rigid-ground values it falls at 3.7 s."""
     robot = load_robot_config("jvrc1_soft")
     terrain = Terrain(kind="soft", stiffness_n_per_m=1.0e5, damping_n_s_per_m=4.0e3)
     result = run_simulation(SimulationSpec(robot=robot, vx_mps=0.2, duration_s=20.0,
@@ -124,6 +125,20 @@ def test_walks_on_soft_ground_with_the_soft_ground_identification():
     assert_walk(result.summary)
     assert result.summary["steps_completed"] >= 17
     assert runs(result.series["mode"]) == ["standing", "walking", "stopping", "standing"]
+
+
+def test_walks_over_a_random_1_cm_floor(jvrc1):
+    """0.2 m/s for 20 s over ``uneven:0.01`` (seed 0: boxes 2-10 mm high, 6-30 cm wide,
+    random yaw, from x = 0.5 m), blind: early touchdowns are unloaded and comply, the
+    landed step is pinned in the plan, the swing rises 8 cm (docs/terrain-diagnosis.md,
+    seventh pass). Measured: 3.57 m, final error 0.18 m, max tilt 1.4°; seeds 0-13: 12 of 14
+    do not fall. Before that pass it fell at 8.5 s (3 of 14 seeds did not fall)."""
+    terrain = Terrain(kind="uneven", max_height_m=0.01)
+    result = run_simulation(
+        SimulationSpec(robot=jvrc1, vx_mps=0.2, duration_s=20.0, terrain=terrain, seed=0)
+    )
+    assert_walk(result.summary)
+    assert result.summary["distance_m"] > 3.0
 
 
 def test_walks_sideways(jvrc1):
