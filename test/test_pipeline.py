@@ -7,16 +7,23 @@ key; each runs its own parameters read-only. The pipeline end to end is in
 test_acceptance_dds.py and test_bringup.py.
 """
 
+import math
 import os
 import signal
 import subprocess
 import sys
+from dataclasses import replace
 from pathlib import Path
 
+import numpy as np
 import pytest
+import rclpy
 from dds_isolation import dds_settings
 
 from closedloop_walking.core.config import robot_config_path
+from closedloop_walking.core.footsteps import Foot, FootstepPlan, SoleContact, SolePose, Stance
+from closedloop_walking.core.ismpc import MpcState
+from closedloop_walking.nodes import messages as m
 from closedloop_walking.nodes.pipeline import ANSWER_CACHE, Input, StampJoin, repeat, run_pending
 
 REPO_ROOT = Path(__file__).resolve().parents[1]
@@ -144,3 +151,39 @@ def test_a_bad_node_parameter_ends_a_stage_with_one_line_naming_it(name, paramet
     assert code == 1
     assert len(lines) == 1, lines
     assert key in lines[0]
+
+
+@pytest.fixture
+def feasibility_here(dds_env):
+    """feasibility_node in this process (its own context); its answers are called directly."""
+    from rclpy.context import Context
+
+    from closedloop_walking.nodes.feasibility_node import FeasibilityNode
+
+    context = Context()
+    rclpy.init(args=["--ros-args", "--params-file", str(ROBOT_FILE)], context=context)
+    node = FeasibilityNode(context=context, start_parameter_services=False)
+    yield node
+    node.destroy_node()
+    rclpy.shutdown(context=context)
+
+
+def test_a_malformed_first_reference_is_answered_standing_on_the_measured_soles(
+    feasibility_here,
+):
+    """Before any plan was executed, a /footsteps the stage cannot decode used to get no
+    answer (the MPC, force distribution and whole-body nodes then waited for it); now the
+    stage answers standing on the two soles /pendulum/state measures on the ground, and
+    without them it still cannot answer (counted as a failure)."""
+    left, right = SolePose(0.02, 0.1, 0.05), SolePose(-0.01, -0.09, -0.02)
+    contacts = (SoleContact(Foot.LEFT, -math.inf, left), SoleContact(Foot.RIGHT, 1.2, right))
+    state = MpcState(1.5, np.zeros(2), np.zeros(2), np.zeros(2), np.zeros(2), contacts)
+    inputs = {
+        m.PENDULUM_STATE_TOPIC: state, m.FOOTSTEPS_TOPIC: None, m.OPTIMIZED_FOOTSTEPS_TOPIC: None
+    }  # fmt: skip
+    [(publisher, message)] = feasibility_here.answer(1_500_000_000, inputs)
+    assert publisher is feasibility_here.feasible_pub
+    assert m.plan_from_msg(message) == FootstepPlan.standing(Stance(left=left, right=right))
+    one_sole = {**inputs, m.PENDULUM_STATE_TOPIC: replace(state, contacts=contacts[:1])}
+    assert feasibility_here.answer(1_550_000_000, one_sole) == []
+    assert feasibility_here.counters["failures"] == 1

@@ -13,10 +13,11 @@ the feasibility region (Sec. IV-C). One stage of the lockstep pipeline
     out  /footsteps/feasible    trajectory_msgs/JointTrajectory  t_k
 
 A state or plan it cannot use: the reference goes on unchanged (the MPC then refuses a bad
-state and holds its command), counted and logged. Parameters: the robot's file
-(``--ros-args --params-file config/robots/jvrc1.yaml``) and ``adapt`` (false: the reference
-is only rebased), read-only; a bad value ends the process with one line naming the key and
-exit code 1; Ctrl-C or SIGTERM: exit code 0.
+state and holds its command), counted and logged; a malformed reference, the plan executed
+(before the first one: standing on the soles the state measures on the ground).
+Parameters: the robot's file (``--ros-args --params-file config/robots/jvrc1.yaml``) and
+``adapt`` (false: the reference is only rebased), read-only; a bad value ends the process
+with one line naming the key and exit code 1; Ctrl-C or SIGTERM: exit code 0.
 """
 
 from __future__ import annotations
@@ -29,6 +30,8 @@ from trajectory_msgs.msg import JointTrajectory
 
 from closedloop_walking.core.config import ConfigError
 from closedloop_walking.core.errors import InvalidInputError
+from closedloop_walking.core.footsteps import Foot, FootstepPlan, Stance
+from closedloop_walking.core.ismpc import MpcState
 from closedloop_walking.core.qp import InfeasibleQpError
 from closedloop_walking.core.schemes import PendulumController
 from closedloop_walking.nodes import messages as m
@@ -65,8 +68,8 @@ class FeasibilityNode(StageNode):
         executed = inputs[m.OPTIMIZED_FOOTSTEPS_TOPIC]
         if executed is not None:
             self.controller.executed = executed
-        if reference is None:  # malformed: nothing to send on but the plan executed
-            reference = self.controller.executed
+        if reference is None:  # malformed: send on the plan executed, or stand where it is
+            reference = self.controller.executed or standing_on(state)
             if reference is None:
                 self.counters["failures"] += 1
                 return []
@@ -84,6 +87,16 @@ class FeasibilityNode(StageNode):
         if result is not None and result.changed:
             self.counters["adapted"] += 1
         return [(self.feasible_pub, m.plan_to_msg(plan, stamp_ns))]
+
+
+def standing_on(state: MpcState | None) -> FootstepPlan | None:
+    """Standing on the two soles the state measures on the ground (``MpcState.contacts``):
+    what a malformed first reference falls back on, with no plan executed yet. None without
+    both soles."""
+    poses = {contact.foot: contact.pose for contact in (state.contacts if state else ())}
+    if set(poses) != set(Foot):
+        return None
+    return FootstepPlan.standing(Stance(left=poses[Foot.LEFT], right=poses[Foot.RIGHT]))
 
 
 def main(args: list[str] | None = None) -> int:
