@@ -112,6 +112,9 @@ def test_jvrc1_walks_forward_over_dds_in_lockstep(walk):
     # (the last diagnostics before the end) no IS-MPC update held or waited for a re-send
     assert int(wbc["updates"]) > 0 and wbc["held_updates"] == "0"
     assert wbc["resent_states"] == "0"
+    # the first state may be lost to discovery: then it is sent again after 3 s (before the
+    # bridge's 10 s lockstep timeout), and the walk and the bag are as they would have been
+    assert wbc["resent_first_state"] in ("0", "1")
     for stage in ("feasibility_node", "force_distribution_node"):
         (values,) = [v for k, v in summary["diagnostics"].items() if k.startswith(stage)]
         assert values["failures"] == "0" and values["malformed"] == "0"

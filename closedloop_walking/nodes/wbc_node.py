@@ -22,8 +22,9 @@ planner.
 
 **A stage that stops answering** (killed, restarting): sim time stands still with the
 bridge. Once a new reader of ``/pendulum/state`` appears (the restarted stage) and the graph
-is whole again, and otherwise every ``pendulum_resend_s`` of wall time (a lost message), the
-state is sent again; the stages that answered it already send their answers again, so that
+is whole again, and otherwise every ``pendulum_resend_s`` of wall time (a lost message; the
+very first state after :data:`FIRST_RESEND_S`, ``resent_first_state``), the state is sent
+again; the stages that answered it already send their answers again, so that
 a restarted stage picks up the update it missed. A stage that is only slow (the first
 update on a loaded machine once took over 2 s) gets no copy: a copy would repeat every
 stage's answer in the bag. Waiting is logged (WARN on ``/diagnostics`` with the time waited). The
@@ -72,6 +73,12 @@ NODE_PARAMETERS = {
 }
 FIRST_UPDATE_LINE = "the pendulum pipeline answered its first update"
 """Logged once (with the wall time it took: the stages' solvers warm up), then the walk runs."""
+FIRST_RESEND_S = 3.0
+"""Wall time before the first state, not answered, is sent again [s]: a state published as
+soon as the graph looks whole can still be lost to discovery (the full suite saw the first
+state unanswered for 10 s in one run of two, then answered 40 ms after its re-send); above a
+healthy first update (30-50 ms here, 1-2 s on a loaded machine), below the bridge's 10 s
+lockstep timeout."""
 RESEND_POLL_S = 0.1
 """Period of the check for a restarted stage [s] (steady clock)."""
 RESEND_MARGIN_S = 0.5
@@ -115,7 +122,8 @@ class WbcNode(WalkingControllerNode):
         self.plan: FootstepPlan | None = None
         self.feet = None
         self.waiting = None  # (sample, obs, sensors, estimate, state message, since, timings)
-        self.counters |= {"updates": 0, "held_updates": 0, "resent_states": 0}
+        self.counters |= {"updates": 0, "held_updates": 0, "resent_states": 0,
+                          "resent_first_state": 0}  # fmt: skip
         self.wall_ms["pipeline"] = deque(maxlen=WALL_SAMPLES)  # state sent -> answers in [ms]
         steady = Clock(clock_type=ClockType.STEADY_TIME)
         self._readers_seen = 0  # of /pendulum/state, at the last check
@@ -223,9 +231,9 @@ class WbcNode(WalkingControllerNode):
         self._tick_wall_s = time.monotonic()  # the sensors' timeout runs from the answer
 
     def _resend(self) -> None:
-        """Send the state waited for again: after a stage restarted (a new reader of
-        ``/pendulum/state`` from one of :data:`PIPELINE_STAGES`), :data:`RESEND_MARGIN_S` after
-        it appeared, the graph whole, and
+        """Send the state waited for again: the first state after :data:`FIRST_RESEND_S`;
+        after a stage restarted (a new reader of ``/pendulum/state`` from one of
+        :data:`PIPELINE_STAGES`), :data:`RESEND_MARGIN_S` after it appeared, the graph whole, and
         every :data:`RESTART_RESEND_S` until an answer comes; otherwise only after
         ``pendulum_resend_s`` without an answer (a lost message)."""
         now = time.monotonic()
@@ -237,18 +245,23 @@ class WbcNode(WalkingControllerNode):
             return
         sample, _, _, _, message, since, _ = self.waiting
         restarted = self._new_reader_s is not None
+        first = self.counters["updates"] == 0 and not restarted
         if restarted:
             due = (
                 now - self._new_reader_s >= RESEND_MARGIN_S
                 and now - self._sent_s >= RESTART_RESEND_S
                 and self._pipeline_connected()
             )
+        elif first:
+            due = now - self._sent_s >= FIRST_RESEND_S and self._pipeline_connected()
         else:
             due = now - self._sent_s >= self.values_resend_s
         if not due:
             return
-        self.counters["resent_states"] += 1
+        self.counters["resent_first_state" if first else "resent_states"] += 1
         why = "a restarted stage is back" if restarted else f"no answer for {now - since:.1f} s"
+        if first:
+            why += " to the first state (lost to discovery?)"
         self._note(
             f"t = {sample.stamp_ns / 1e9:.3f} s: {why}; sending the state again (sim time waits)"
         )
