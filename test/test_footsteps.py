@@ -259,3 +259,21 @@ def test_plan_under_way_slides_from_the_previous_support():
     assert weights_at(plan, 0.2)[:2].tolist() == [0.0, 0.0]  # stance soles are unused
     assert feet_and_points(plan.contacts_at(0.2)) == [(Foot.LEFT, 2)]
     assert feet_and_points(plan.contacts_at(0.6)) == [(Foot.LEFT, 2), (Foot.RIGHT, 3)]
+
+
+def test_the_controller_rebases_every_plan_on_the_landed_pose():
+    """PendulumController._rebased builds the feasibility solver's plan from the reference,
+    the plan executed and (in _adapt) the executed plan's coming steps: the landed pose must
+    reach it from each (the executed plan's coming step once slipped through, unpinned)."""
+    from closedloop_walking.core.config import load_robot_config
+    from closedloop_walking.core.schemes import PendulumController
+
+    controller = PendulumController("closed-loop", load_robot_config("jvrc1"), adapt=True)
+    plan = four_step_plan()
+    controller.executed = plan
+    landed = SolePose(0.17, 0.12, 0.05)
+    contacts = (SoleContact(Foot.RIGHT, -math.inf, RIGHT0), SoleContact(Foot.LEFT, 1.7, landed))
+    for coming in (None, plan):
+        rebased = controller._rebased(plan, 1.75, coming, contacts)
+        assert rebased.steps[1].pose == landed
+        assert [s.pose for s in rebased.steps[2:]] == [s.pose for s in plan.steps[2:]]

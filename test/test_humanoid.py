@@ -131,7 +131,7 @@ def test_walks_over_a_random_1_cm_floor(jvrc1):
     """0.2 m/s for 20 s over ``uneven:0.01`` (seed 0: boxes 2-10 mm high, 6-30 cm wide,
     random yaw, from x = 0.5 m), blind: early touchdowns are unloaded and comply, the
     landed step is pinned in the plan, the swing rises 8 cm (docs/terrain-diagnosis.md,
-    seventh pass). Measured: 3.57 m, final error 0.18 m, max tilt 1.4°; seeds 0-13: 12 of 14
+    seventh pass). Measured: 3.54 m, final error 0.17 m, max tilt 1.4°; seeds 0-13: 11 of 14
     do not fall. Before that pass it fell at 8.5 s (3 of 14 seeds did not fall)."""
     terrain = Terrain(kind="uneven", max_height_m=0.01)
     result = run_simulation(

@@ -204,9 +204,11 @@ class PendulumController:
         the ground (``contacts``, an early touchdown) is where it landed
         (:meth:`FootstepPlan.with_landed_step`)."""
         executed = self.executed
-        if contacts:
-            reference = reference.with_landed_step(t_s, contacts)
-            executed = None if executed is None else executed.with_landed_step(t_s, contacts)
+        if contacts:  # in every plan the result is built from
+            reference, executed, coming = (
+                None if plan is None else plan.with_landed_step(t_s, contacts)
+                for plan in (reference, executed, coming)
+            )
         if executed is None or not reference.steps or not _same_feet(executed, reference):
             return reference
         old = executed.steps

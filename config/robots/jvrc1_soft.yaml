@@ -69,7 +69,7 @@
       # (5 cm: on 3 cm boxes the sole met them 5 cm short of its step), lower in swings
       # shorter than 0.5 s (peak rise speed 0.6 m/s: a recovery step's 0.3 s swing rises
       # 4.8 cm; at 8 cm the 25.5 N s standing push fell). Random 1 cm floor, seeds 0-13:
-      # 12 of 14 do not fall in 20 s (3 of 14 with none of these and a 0.5 s ground).
+      # 11 of 14 do not fall in 20 s (3 of 14 with none of these and a 0.5 s ground).
       touchdown_compliance: true
       early_touchdown_unload_s: 0.08
       late_touchdown_descent_mps: 0.15
