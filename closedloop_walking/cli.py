@@ -4,7 +4,8 @@ Subcommands: ``toy`` (Sec. III-A), ``lipm`` (one pendulum walk), ``lipm-sweep`` 
 survived push per scheme), ``feasibility-plot`` (Fig. 6), ``bench`` (component timings),
 ``sim-check`` (a MuJoCo humanoid standing under PD), ``simulate`` (the humanoid closed loop),
 ``identify`` (Sec. VII-A in simulation), ``push-sweep`` (the humanoid's largest survived
-push per scheme), ``bringup`` (the node graph as processes over DDS), ``plot`` and
+push per scheme), ``terrain-sweep`` (how many seeded uneven floors it walks, per obstacle
+height), ``bringup`` (the node graph as processes over DDS), ``plot`` and
 ``summary`` (the plots and the summary of ``simulate`` from a recorded bag), ``demo`` (what
 ``make run`` runs).
 """
@@ -338,6 +339,46 @@ def cmd_push_sweep(args) -> int:
         failed = "-" if r.bisection.failed_ns is None else f"{r.bisection.failed_ns:.2f}"
         print(f"{r.scheme:28s} {r.bisection.survived_ns:6.2f} N s ({failed})")
     print(f"wrote {out / 'sweep.json'}, {out / 'sweep_details.json'} and {out / 'sweep.png'}")
+    return 0
+
+
+# ------------------------------------------------------------------------ terrain-sweep
+def cmd_terrain_sweep(args) -> int:
+    """Seeded uneven floors walked per obstacle height; terrain_sweep.json and a plot."""
+    from closedloop_walking.core.errors import InvalidInputError
+    from closedloop_walking.humanoid.terrain_sweep import (
+        TerrainSweepSetup,
+        sweep_table,
+        sweep_terrain,
+    )
+    from closedloop_walking.plots import plot_terrain_sweep
+
+    robot = _robot(args)
+    try:
+        heights = tuple(float(h) for h in args.heights.split(","))
+        setup = TerrainSweepSetup(
+            robot=robot, heights_m=heights,
+            seeds=tuple(range(args.seed_start, args.seed_start + args.seeds)),
+            scheme=args.scheme, vx_mps=args.vx, duration_s=args.duration,
+            robot_file=args.robot_file,
+        )  # fmt: skip
+        runs = sweep_terrain(setup, jobs=args.jobs, progress=True)
+    except ValueError as error:  # InvalidInputError is one; so is a malformed --heights
+        what = error if isinstance(error, InvalidInputError) else f"--heights: {error}"
+        print(f"closedloop-walking terrain-sweep: {what}", file=sys.stderr)
+        return 2
+    table = sweep_table(runs)
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    _write_json(out / "terrain_sweep.json", table)
+    title = f"{robot.name} in MuJoCo, {args.scheme}: {args.vx} m/s for {args.duration:g} s"
+    plot_terrain_sweep(table, title, out / "terrain_sweep.png")
+    print(f"\n{title}\n{'tallest obstacle':18s} walked  not fallen  mean fall time")
+    for height, row in table.items():
+        fall = "-" if row["mean_fall_time_s"] is None else f"{row['mean_fall_time_s']:.1f} s"
+        print(f"{100 * float(height):6.1f} cm {row['walked']:7d}/{row['seeds']:<3d}"
+              f"{row['not_fallen']:7d}/{row['seeds']:<3d}  {fall:>12s}")  # fmt: skip
+    print(f"wrote {out / 'terrain_sweep.json'} and {out / 'terrain_sweep.png'}")
     return 0
 
 
@@ -688,6 +729,20 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--max-impulse", type=float, default=60.0, help="upper bound [N s]")
     p.add_argument("--out", required=True)
     p.set_defaults(func=cmd_push_sweep)
+
+    p = sub.add_parser("terrain-sweep", help="humanoid: seeded uneven floors walked per height")
+    _add_robot(p)
+    _add_robot_file(p)
+    p.add_argument("--scheme", choices=SCHEMES, default="closed-loop")
+    p.add_argument("--heights", default="0.005,0.01,0.015,0.02,0.03",
+                   help="tallest obstacle of each floor [m], comma separated")  # fmt: skip
+    p.add_argument("--seeds", type=int, default=7, help="floors per height")
+    p.add_argument("--seed-start", type=int, default=0, help="first seed")
+    p.add_argument("--vx", type=float, default=0.2, help="forward velocity [m/s]")
+    p.add_argument("--duration", type=float, default=20.0, help="walk length [s]")
+    p.add_argument("--jobs", type=int, default=2, help="processes")
+    p.add_argument("--out", required=True)
+    p.set_defaults(func=cmd_terrain_sweep)
 
     p = sub.add_parser("bringup", help="the node graph as separate processes over DDS")
     _add_humanoid_walk(p, "run length, sim time [s]")

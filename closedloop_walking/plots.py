@@ -92,6 +92,32 @@ def plot_soles(
     return path
 
 
+def plot_terrain_sweep(table: dict, title: str, path: Path) -> Path:
+    """Per obstacle height: the fraction of seeded floors walked (green) and not fallen
+    (grey), from ``terrain_sweep.sweep_table``."""
+    fig = Figure(figsize=(7, 4), layout="constrained")
+    ax = fig.subplots()
+    heights = list(table)
+    x = np.arange(len(heights))
+    seeds = np.array([table[h]["seeds"] for h in heights], dtype=float)
+    standing = np.array([table[h]["not_fallen"] for h in heights]) / seeds
+    walked = np.array([table[h]["walked"] for h in heights]) / seeds
+    ax.bar(x, standing, 0.6, color="0.8", label="did not fall")
+    bars = ax.bar(x, walked, 0.6, color="tab:green", label="walked (criteria met)")
+    for bar, h in zip(bars, heights, strict=True):
+        label = f"{table[h]['walked']}/{table[h]['seeds']}"
+        ax.annotate(label, (bar.get_x() + bar.get_width() / 2, 1.0), ha="center", va="bottom")
+    ax.set_xticks(x, [f"{100 * float(h):g}" for h in heights])
+    ax.set_xlabel("tallest obstacle [cm]")
+    ax.set_ylabel("fraction of seeded floors")
+    ax.set_ylim(0.0, 1.25)
+    ax.set_title(title)
+    ax.legend(loc="upper center", ncol=2, fontsize=8)
+    ax.grid(axis="y", alpha=0.3)
+    fig.savefig(path, dpi=110)
+    return path
+
+
 def plot_sweep(results: dict[str, float], title: str, path: Path) -> Path:
     """Bar chart of the largest survived impulse per scheme [N s]."""
     fig = Figure(figsize=(7, 4), layout="constrained")
