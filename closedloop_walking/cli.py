@@ -25,6 +25,8 @@ from closedloop_walking.core.config import ConfigError, available_robots, load_r
 from closedloop_walking.core.schemes import SCHEMES
 from closedloop_walking.pendulum.plant import Push, SensorNoise
 
+TERRAIN_HELP = "flat, uneven[:H_m], bumpy[:H_m[,L_m]], slope[:DEG] or soft[:K[,B]]"
+
 
 def _push(text: str) -> Push:
     """``T:FX,FY:DUR`` → a push of (FX, FY) [N] from T [s] for DUR [s]."""
@@ -357,7 +359,7 @@ def cmd_terrain_sweep(args) -> int:
     try:
         heights = tuple(float(h) for h in args.heights.split(","))
         setup = TerrainSweepSetup(
-            robot=robot, heights_m=heights,
+            robot=robot, heights_m=heights, kind=args.kind,
             seeds=tuple(range(args.seed_start, args.seed_start + args.seeds)),
             scheme=args.scheme, vx_mps=args.vx, duration_s=args.duration,
             robot_file=args.robot_file,
@@ -371,7 +373,8 @@ def cmd_terrain_sweep(args) -> int:
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     _write_json(out / "terrain_sweep.json", table)
-    title = f"{robot.name} in MuJoCo, {args.scheme}: {args.vx} m/s for {args.duration:g} s"
+    title = (f"{robot.name} in MuJoCo, {args.scheme}, {args.kind} ground: {args.vx} m/s for "
+             f"{args.duration:g} s")  # fmt: skip
     plot_terrain_sweep(table, title, out / "terrain_sweep.png")
     print(f"\n{title}\n{'tallest obstacle':18s} walked  not fallen  mean fall time")
     for height, row in table.items():
@@ -569,7 +572,7 @@ def _add_humanoid_walk(p: argparse.ArgumentParser, duration_help: str) -> None:
     p.add_argument("--stop", type=float, help="command zero from this time [s] (default: 3 s "
                    "before the end)")  # fmt: skip
     p.add_argument("--terrain", default="flat",
-                   help="flat, uneven[:H_m], slope[:DEG] or soft[:K[,B]]")  # fmt: skip
+                   help=TERRAIN_HELP)  # fmt: skip
     p.add_argument("--seed", type=int, default=0, help="terrain seed")
     p.add_argument("--step-in-place", action="store_true",
                    help="keep stepping while the command holds, even at zero velocity")  # fmt: skip
@@ -668,9 +671,7 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("sim-check", help="MuJoCo: 5 s standing in half-sitting under PD")
     _add_robot(p)
     _add_robot_file(p)
-    p.add_argument(
-        "--terrain", default="flat", help="flat, uneven[:H_m], slope[:DEG] or soft[:K[,B]]"
-    )
+    p.add_argument("--terrain", default="flat", help=TERRAIN_HELP)
     p.add_argument("--duration", type=float, default=5.0, help="standing time [s]")
     p.add_argument("--seed", type=int, default=0, help="terrain seed (uneven ground)")
     p.add_argument("--push", action="append", help="BODY:T:FX,FY,FZ[,TX,TY,TZ]:DUR [N, N m, s]")
@@ -695,7 +696,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument(
         "--terrain",
         default="flat",
-        help="ground to identify on: flat, uneven[:H_m], slope[:DEG] or soft[:K[,B]]",
+        help=f"ground to identify on: {TERRAIN_HELP}",
     )
     p.add_argument(
         "--start",
@@ -734,6 +735,8 @@ def build_parser() -> argparse.ArgumentParser:
     _add_robot(p)
     _add_robot_file(p)
     p.add_argument("--scheme", choices=SCHEMES, default="closed-loop")
+    p.add_argument("--kind", choices=("uneven", "bumpy"), default="uneven",
+                   help="sharp-edged boxes or a smooth height field")  # fmt: skip
     p.add_argument("--heights", default="0.005,0.01,0.015,0.02,0.03",
                    help="tallest obstacle of each floor [m], comma separated")  # fmt: skip
     p.add_argument("--seeds", type=int, default=7, help="floors per height")

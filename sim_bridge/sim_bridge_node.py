@@ -63,7 +63,7 @@ can end the node.
 Parameters: the robot's file (``--ros-args --params-file config/robots/jvrc1.yaml``), built
 into a :class:`~closedloop_walking.core.config.RobotConfig` as ``mpc_node`` does, plus the
 node's own, all read-only, with the defaults of :data:`NODE_PARAMETERS`: ``terrain.*`` (the
-fields of :class:`~sim_bridge.terrain.Terrain`: ``terrain.kind`` flat/uneven/slope/soft,
+fields of :class:`~sim_bridge.terrain.Terrain`: ``terrain.kind`` flat/uneven/bumpy/slope/soft,
 ...), ``seed``, ``physics_dt_s``, ``control_period_s`` (0: the robot's
 ``force_control.wbc_period_s``), ``robot_file`` (a model file replacing the packaged one),
 ``lockstep``, ``command_timeout_s``, ``real_time_factor``, ``push_duration_s``,

@@ -243,7 +243,7 @@ class Simulator:
 
         A new ``seed`` rebuilds seeded terrain (uneven ground) before resetting.
         """
-        if seed is not None and seed != self.seed and self.terrain.kind == "uneven":
+        if seed is not None and seed != self.seed and self.terrain.kind in ("uneven", "bumpy"):
             self._build(seed)
         self.seed = self.seed if seed is None else seed
         mujoco.mj_resetData(self.model, self.data)

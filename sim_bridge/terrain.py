@@ -9,6 +9,11 @@ slope begin ``start_x_m`` ahead of it.
 - ``uneven``: the plane plus seeded random boxes (flat tops, random yaw) up to
   ``max_height_m`` high (default 3 cm, the paper's "small obstacles") in the strip
   ``start_x_m <= x <= start_x_m + 4 m``, ``|y| <= 0.6 m``. Same seed, same boxes.
+- ``bumpy``: the plane plus a seeded smooth height field (MuJoCo ``hfield``) from 0 to
+  ``max_height_m`` over the same strip: white noise low-passed by a Gaussian of
+  ``bump_length_m`` standard deviation, faded to 0 over the strip's first and last 0.3 m
+  and its sides (the paper's outdoor ground, "uneven surfaces with varying local slopes",
+  Sec. VII-D, where ``uneven`` has sharp-edged boxes). :func:`bumpy_heights` gives the grid.
 - ``slope``: flat up to ``start_x_m``, then a plane inclined by ``slope_deg`` (> 0 uphill
   along +x, < 0 downhill).
 - ``soft``: the plane z = 0 with a compliant contact: vertical stiffness
@@ -36,7 +41,7 @@ import numpy as np
 
 from closedloop_walking.core.errors import InvalidInputError
 
-TERRAIN_KINDS = ("flat", "uneven", "slope", "soft")
+TERRAIN_KINDS = ("flat", "uneven", "bumpy", "slope", "soft")
 SOFT_IMPEDANCE = 0.5
 """Constant impedance d of soft-ground contacts (``solimp = (d, d, 0.001, 0.5, 2)``)."""
 CORNERS_PER_SOLE = 4
@@ -44,6 +49,9 @@ CORNERS_PER_SOLE = 4
 UNEVEN_LENGTH_M = 4.0
 UNEVEN_HALF_WIDTH_M = 0.6
 UNEVEN_OBSTACLES = 40
+BUMPY_CELL_M = 0.02
+"""Grid spacing of the ``bumpy`` height field [m]."""
+BUMPY_FADE_M = 0.3
 _RAMP_HALF_LENGTH_M = 10.0
 _RAMP_HALF_THICKNESS_M = 0.5
 _RAMP_HALF_WIDTH_M = 2.0
@@ -56,7 +64,9 @@ class Terrain:
     kind: str = "flat"
     """One of :data:`TERRAIN_KINDS`."""
     max_height_m: float = 0.03
-    """``uneven``: tallest obstacle [m]."""
+    """``uneven``: tallest obstacle [m]; ``bumpy``: highest point [m]."""
+    bump_length_m: float = 0.15
+    """``bumpy``: standard deviation of the Gaussian that smooths the noise [m]."""
     slope_deg: float = 5.0
     """``slope``: inclination [deg], > 0 uphill along +x."""
     start_x_m: float = 0.5
@@ -73,6 +83,10 @@ class Terrain:
             raise InvalidInputError(
                 f"terrain max_height_m must be in (0, 0.2], got {self.max_height_m}"
             )
+        if not 0.02 <= self.bump_length_m <= 1.0:
+            raise InvalidInputError(
+                f"terrain bump_length_m must be in [0.02, 1], got {self.bump_length_m}"
+            )
         if not abs(self.slope_deg) < 45.0:
             raise InvalidInputError(f"terrain slope_deg must be in (-45, 45), got {self.slope_deg}")
         if self.stiffness_n_per_m <= 0.0 or self.damping_n_s_per_m < 0.0:
@@ -83,17 +97,20 @@ class Terrain:
 
     @classmethod
     def parse(cls, text: str) -> Terrain:
-        """``flat``, ``uneven[:H_m]``, ``slope[:DEG]``, ``soft[:K_N_per_m[,B_Ns_per_m]]``."""
+        """``flat``, ``uneven[:H_m]``, ``bumpy[:H_m[,L_m]]``, ``slope[:DEG]``,
+        ``soft[:K_N_per_m[,B_Ns_per_m]]``."""
         kind, _, args = text.partition(":")
         try:
             values = [float(v) for v in args.split(",")] if args else []
         except ValueError:
             raise InvalidInputError(f"terrain {text!r}: parameters must be numbers") from None
         names = {"flat": [], "uneven": ["max_height_m"], "slope": ["slope_deg"]}
+        names["bumpy"] = ["max_height_m", "bump_length_m"]
         names["soft"] = ["stiffness_n_per_m", "damping_n_s_per_m"]
         if kind not in names or len(values) > len(names[kind]):
             raise InvalidInputError(
-                f"terrain {text!r}: expected flat, uneven[:H], slope[:DEG] or soft[:K[,B]]"
+                f"terrain {text!r}: expected flat, uneven[:H], bumpy[:H[,L]], slope[:DEG] "
+                "or soft[:K[,B]]"
             )
         return cls(kind=kind, **dict(zip(names[kind], values, strict=False)))
 
@@ -125,6 +142,29 @@ def uneven_obstacles(terrain: Terrain, seed: int) -> tuple[Obstacle, ...]:
         )
         for i in range(n)
     )
+
+
+def bumpy_heights(terrain: Terrain, seed: int) -> np.ndarray:
+    """The ``bumpy`` height field [m], rows along y and columns along x, on a
+    :data:`BUMPY_CELL_M` grid over the strip (x from ``start_x_m``, y from −0.6 m); its
+    minimum is 0 (the faded border) and its maximum ``max_height_m``. Pure numpy."""
+    cols = int(round(UNEVEN_LENGTH_M / BUMPY_CELL_M)) + 1
+    rows = int(round(2.0 * UNEVEN_HALF_WIDTH_M / BUMPY_CELL_M)) + 1
+    noise = np.random.default_rng(seed).standard_normal((rows, cols))
+    sigma = terrain.bump_length_m / BUMPY_CELL_M  # [cells]
+    ky = np.fft.fftfreq(rows)[:, None]
+    kx = np.fft.rfftfreq(cols)[None, :]
+    gain = np.exp(-2.0 * (np.pi * sigma) ** 2 * (kx**2 + ky**2))  # a Gaussian's spectrum
+    smooth = np.fft.irfft2(np.fft.rfft2(noise) * gain, s=(rows, cols))
+    smooth -= smooth.min()
+
+    def fade(n: int) -> np.ndarray:
+        d = np.minimum(np.arange(n), np.arange(n)[::-1]) * BUMPY_CELL_M / BUMPY_FADE_M
+        d = np.clip(d, 0.0, 1.0)
+        return d * d * (3.0 - 2.0 * d)  # smoothstep: 0 on the border, 1 inside
+
+    field = smooth * fade(rows)[:, None] * fade(cols)[None, :]
+    return terrain.max_height_m * field / field.max()
 
 
 def _yaw_quat(yaw: float) -> list[float]:
@@ -177,6 +217,18 @@ def add_terrain(spec: mujoco.MjSpec, terrain: Terrain, seed: int) -> None:
         _add_plane(world)
     if terrain.kind == "slope":
         _add_ramp(world, terrain)
+    if terrain.kind == "bumpy":
+        heights = bumpy_heights(terrain, seed)
+        rows, cols = heights.shape
+        spec.add_hfield(
+            name="terrain_bumps",
+            size=[0.5 * UNEVEN_LENGTH_M, UNEVEN_HALF_WIDTH_M, terrain.max_height_m, 0.05],
+            nrow=rows, ncol=cols, userdata=(heights / terrain.max_height_m).ravel().tolist(),
+        )  # fmt: skip
+        _add_static(
+            world, "terrain_bumpy", type=mujoco.mjtGeom.mjGEOM_HFIELD, hfieldname="terrain_bumps",
+            pos=[terrain.start_x_m + 0.5 * UNEVEN_LENGTH_M, 0.0, 0.0],
+        )  # fmt: skip
     if terrain.kind == "uneven":
         for i, box in enumerate(uneven_obstacles(terrain, seed)):
             _add_static(

@@ -1,6 +1,9 @@
 """Footstep plan: ZMP track weights (27)-(28), contacts and phases of Fig. 5."""
 
 import math
+import os
+import subprocess
+import sys
 import warnings
 
 import numpy as np
@@ -277,3 +280,20 @@ def test_the_controller_rebases_every_plan_on_the_landed_pose():
         rebased = controller._rebased(plan, 1.75, coming, contacts)
         assert rebased.steps[1].pose == landed
         assert [s.pose for s in rebased.steps[2:]] == [s.pose for s in plan.steps[2:]]
+
+
+def test_a_set_of_feet_iterates_left_then_right_in_every_process():
+    """Sets of feet (the whole-body controller's support) iterate in one order whatever the
+    process's string-hash seed: left, then right. An Enum's default hash is its name's, which
+    PYTHONHASHSEED changes, and with it the order the QP rows are stacked in."""
+    code = (
+        "from closedloop_walking.core.footsteps import Foot;"
+        "print(*[f.value for f in {Foot.RIGHT, Foot.LEFT}], *[f.value for f in frozenset(Foot)])"
+    )
+    orders = set()
+    for seed in range(8):
+        env = {**os.environ, "PYTHONHASHSEED": str(seed)}
+        run = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True,
+                             text=True, check=True)  # fmt: skip
+        orders.add(run.stdout.strip())
+    assert orders == {"left right left right"}

@@ -9,7 +9,14 @@ import pytest
 from closedloop_walking.core.config import load_robot_config
 from sim_bridge.disturbances import Push
 from sim_bridge.simulator import Simulator
-from sim_bridge.terrain import Terrain, uneven_obstacles
+from sim_bridge.terrain import (
+    BUMPY_CELL_M,
+    UNEVEN_HALF_WIDTH_M,
+    UNEVEN_LENGTH_M,
+    Terrain,
+    bumpy_heights,
+    uneven_obstacles,
+)
 
 
 @pytest.fixture(scope="module")
@@ -100,10 +107,10 @@ def test_uneven_models_are_identical_for_a_seed_and_differ_for_another(jvrc1):
     assert not np.array_equal(first, terrain_geoms(a))
 
 
-def ground_height_m(sim: Simulator, x_m: float) -> float:
-    """Height of the terrain under (x, 0) by a downward ray from 5 m up."""
+def ground_height_m(sim: Simulator, x_m: float, y_m: float = 0.0) -> float:
+    """Height of the terrain under (x, y) by a downward ray from 5 m up."""
     geom = np.array([-1], dtype=np.int32)
-    start = np.array([x_m, 0.0, 5.0])
+    start = np.array([x_m, y_m, 5.0])
     distance = mujoco.mj_ray(
         sim.model, sim.data, start, np.array([0.0, 0.0, -1.0]), None, 1, -1, geom
     )
@@ -119,8 +126,43 @@ def test_slope_rises_by_its_angle_after_its_start(jvrc1, slope_deg):
         assert ground_height_m(sim, 0.5 + run_m) == pytest.approx(expected, abs=1e-9)
 
 
+def test_bumpy_heights_are_smooth_seeded_and_span_zero_to_the_height():
+    terrain = Terrain.parse("bumpy:0.03,0.15")
+    heights = bumpy_heights(terrain, 5)
+    assert np.array_equal(heights, bumpy_heights(terrain, 5))
+    assert not np.array_equal(heights, bumpy_heights(terrain, 6))
+    assert heights.min() == 0.0 and heights.max() == pytest.approx(0.03, rel=1e-12)
+    border = np.concatenate((heights[0], heights[-1], heights[:, 0], heights[:, -1]))
+    assert np.all(border == 0.0)  # meets the plane at the strip's edges
+    # smooth: a 15 cm Gaussian leaves no local slope above 15° (measured: 8°, at the fade)
+    gy, gx = np.gradient(heights, BUMPY_CELL_M)
+    assert math.degrees(math.atan(np.hypot(gx, gy).max())) < 15.0
+    wide = bumpy_heights(Terrain.parse("bumpy:0.03,0.4"), 5)
+    gy, gx = np.gradient(wide, BUMPY_CELL_M)
+    steep = np.hypot(*np.gradient(heights, BUMPY_CELL_M))
+    assert np.median(np.hypot(gx, gy)) < np.median(steep)  # longer bumps, gentler slopes
+
+
+def test_bumpy_ground_in_mujoco_is_the_height_grid(jvrc1):
+    """Rays at grid nodes hit the height field at the grid's heights: rows along y, columns
+    along x, from (start_x_m, −0.6 m)."""
+    terrain = Terrain("bumpy", max_height_m=0.03)
+    sim = Simulator(jvrc1, terrain, seed=2)
+    heights = bumpy_heights(terrain, 2)
+    rows, cols = heights.shape
+    assert (cols - 1) * BUMPY_CELL_M == pytest.approx(UNEVEN_LENGTH_M)
+    assert (rows - 1) * BUMPY_CELL_M == pytest.approx(2.0 * UNEVEN_HALF_WIDTH_M)
+    rng = np.random.default_rng(0)
+    cells = zip(rng.integers(5, rows - 5, 12), rng.integers(40, cols - 5, 12), strict=True)
+    for row, col in cells:
+        x = terrain.start_x_m + col * BUMPY_CELL_M
+        y = -UNEVEN_HALF_WIDTH_M + row * BUMPY_CELL_M
+        assert ground_height_m(sim, x, y) == pytest.approx(heights[row, col], abs=1e-5)
+    assert ground_height_m(sim, 0.3, 0.3) == pytest.approx(0.0, abs=1e-9)  # before the strip
+
+
 def test_robot_stands_at_the_origin_of_every_terrain(jvrc1):
-    for terrain in ("uneven", "slope:-5", "slope:5"):
+    for terrain in ("uneven", "bumpy", "slope:-5", "slope:5"):
         observation = Simulator(jvrc1, Terrain.parse(terrain)).observe()
         midpoint = 0.5 * (
             observation.left_foot.sole_position_m + observation.right_foot.sole_position_m

@@ -163,6 +163,7 @@ def test_terrain_parse():
         "soft", stiffness_n_per_m=2e5, damping_n_s_per_m=1000.0
     )
     assert Terrain.parse("slope:-4").slope_deg == -4.0
-    for bad in ("grass", "slope:a", "flat:1", "uneven:0.5"):
+    assert Terrain.parse("bumpy:0.02,0.3") == Terrain("bumpy", max_height_m=0.02, bump_length_m=0.3)
+    for bad in ("grass", "slope:a", "flat:1", "uneven:0.5", "bumpy:0.01,5", "bumpy:1,2,3"):
         with pytest.raises(InvalidInputError):
             Terrain.parse(bad)

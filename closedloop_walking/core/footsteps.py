@@ -34,6 +34,14 @@ class Foot(enum.Enum):
     def other(self) -> Foot:
         return Foot.RIGHT if self is Foot.LEFT else Foot.LEFT
 
+    def __hash__(self) -> int:
+        # An Enum hashes its name, and str hashes change with every process (PYTHONHASHSEED),
+        # so a set of feet (the whole-body controller's support) would iterate, and stack its
+        # QP rows, in an order of the process. A fixed hash: left before right, everywhere.
+        # (Runs still differ across processes in the last bits: the solvers' vectorized
+        # kernels depend on memory alignment; see docs/terrain-diagnosis.md, eighth pass.)
+        return 0 if self is Foot.LEFT else 1
+
 
 @dataclass(frozen=True)
 class SolePose:

@@ -2,9 +2,10 @@
 floors it walks across (Sec. VII: "flat floors with small obstacles (height ≈ 3 cm)").
 
 For each height H [m] and seed s, the robot walks forward at ``vx_mps`` for ``duration_s``
-(the command holds until 3 s before the end) over ``uneven:H`` with seed s: boxes 0.2 H to
-H high, 6-30 cm wide, random yaw, from 0.5 m ahead (``sim_bridge.terrain``), blind (the
-controller knows nothing of them). A run *walks* when it meets the walking criteria of the
+(the command holds until 3 s before the end) over ``uneven:H`` with seed s (boxes 0.2 H to
+H high, 6-30 cm wide, random yaw, from 0.5 m ahead) or, with ``kind="bumpy"``, a smooth
+height field from 0 to H (``sim_bridge.terrain``); blind: the controller knows nothing of
+the ground. A run *walks* when it meets the walking criteria of the
 humanoid tests: it did not fall, its base tilted less than ``max_tilt_deg`` and it ended
 within ``final_error_limit_m`` of where the command leads.
 
@@ -26,6 +27,7 @@ from closedloop_walking.humanoid.simulate import SimulationSpec, run_simulation
 from sim_bridge.terrain import Terrain
 
 DEFAULT_HEIGHTS_M = (0.005, 0.01, 0.015, 0.02, 0.03)
+SWEPT_KINDS = ("uneven", "bumpy")
 
 
 @dataclass(frozen=True)
@@ -35,6 +37,8 @@ class TerrainSweepSetup:
     robot: object  # RobotConfig
     heights_m: tuple[float, ...] = DEFAULT_HEIGHTS_M
     seeds: tuple[int, ...] = tuple(range(7))
+    kind: str = "uneven"
+    """``uneven`` or ``bumpy``."""
     scheme: str = "closed-loop"
     vx_mps: float = 0.2
     duration_s: float = 20.0
@@ -45,8 +49,10 @@ class TerrainSweepSetup:
     def __post_init__(self) -> None:
         if not self.heights_m or not self.seeds:
             raise InvalidInputError("terrain sweep: at least one height and one seed required")
+        if self.kind not in SWEPT_KINDS:
+            raise InvalidInputError(f"terrain sweep kind {self.kind!r}: expected {SWEPT_KINDS}")
         for height in self.heights_m:
-            Terrain(kind="uneven", max_height_m=height)  # InvalidInputError if out of range
+            Terrain(kind=self.kind, max_height_m=height)  # InvalidInputError if out of range
         if self.scheme not in SCHEMES:
             raise InvalidInputError(f"scheme {self.scheme!r}: expected one of {SCHEMES}")
         if not self.duration_s > 3.0:
@@ -57,7 +63,7 @@ class TerrainSweepSetup:
     def spec(self, height_m: float, seed: int) -> SimulationSpec:
         return SimulationSpec(
             robot=self.robot, scheme=self.scheme, vx_mps=self.vx_mps,
-            duration_s=self.duration_s, terrain=Terrain(kind="uneven", max_height_m=height_m),
+            duration_s=self.duration_s, terrain=Terrain(kind=self.kind, max_height_m=height_m),
             seed=seed, robot_file=self.robot_file,
         )  # fmt: skip
 
