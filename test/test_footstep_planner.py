@@ -11,6 +11,7 @@ from closedloop_walking.core.config import load_robot_config
 from closedloop_walking.core.errors import InvalidInputError
 from closedloop_walking.core.footstep_planner import (
     DEFAULT_START_DELAY_S,
+    STOP_SETTLED_M,
     FootstepPlanner,
     PlannerOutput,
     VelocityCommand,
@@ -377,6 +378,39 @@ def test_stop_ends_standing_side_by_side(command, phase_s):
     assert final.is_standing_plan and all(p is final for t, p in after if t >= standing_t + DT_S)
     x, y, yaw = pose_in_frame(final.stance.right, final.stance.left)
     assert abs(x) < 1e-9 and abs(y + L) < 1e-9 and abs(yaw) < 1e-9
+
+
+@pytest.mark.parametrize(("moved", "another"), [(0.6, False), (1.5, True)])
+def test_a_closing_step_the_solver_moved_is_followed_by_another(moved, another):
+    """The feasibility solver moves the first closing step to catch a pushed DCM: as it
+    leaves the ground, the second closing step is dropped if the first is still beside its
+    predecessor to STOP_SETTLED_M; if not, the stop goes on beside the moved sole and ends
+    once a closing step leaves the ground where it was planned. ``moved``: how far the solver
+    moved it, in STOP_SETTLED_M."""
+    moved_m = moved * STOP_SETTLED_M
+    planner = make_planner()
+    records = simulate(lambda t: FORWARD if t < 3.0 else ZERO, 3.0 + DT_S, planner)
+    plan = records[-1][1].plan
+    assert plan.ends_standing
+    first, second = plan.steps[-2:]  # the two closing steps
+    moved = replace(first, pose=replace(first.pose, x_m=first.pose.x_m + moved_m))
+    executed = replace(plan, steps=plan.steps[:-2] + (moved, second))
+    lift_off_s = plan.steps[-3].t_ds_s  # the first closing step starts its swing
+    out = planner.update(lift_off_s + DT_S, executed, ZERO).plan
+    assert_update_invariants(lift_off_s + DT_S, executed, out)
+    assert out.ends_standing and moved in out.steps
+    i = out.steps.index(moved)
+    if not another:
+        assert i == len(out.steps) - 1
+        return
+    after = out.steps[i + 1]  # beside the moved sole, then the rule again
+    x, y, yaw = pose_in_frame(after.pose, moved.pose)
+    assert after.foot is moved.foot.other
+    assert abs(x) < 1e-9 and abs(abs(y) - L) < 1e-9 and abs(yaw) < 1e-9
+    t_s = moved.t_ds_s + DT_S  # that one leaves the ground, where it was planned: settled
+    final = planner.update(t_s, out, ZERO).plan
+    assert_update_invariants(t_s, out, final)
+    assert final.steps[-1] == after and final.final_stance().sole(moved.foot) == moved.pose
 
 
 def test_command_during_a_committed_stop_starts_again_from_standing():

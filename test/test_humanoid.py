@@ -166,6 +166,21 @@ def test_a_lateral_push_while_walking(jvrc1):
     assert math.isclose(result.summary["pushes"][0]["impulse_n_s"], 10.0)
 
 
+def test_a_lateral_push_just_before_a_stop(jvrc1):
+    """6 N s to the right (60 N for 0.1 s on the pelvis at 4.6 s), the command zero from 5 s:
+    the solver moves the stop's closing step, and the stop steps on until a closing step
+    lands where planned (footstep_planner, STOP_SETTLED_M). With a single closing step this
+    fell at 6.0 s; the robot ends standing, soles side by side to STOP_SETTLED_M (5 cm)."""
+    push = SimPush(4.6, (0.0, -60.0, 0.0), 0.1)
+    result = run_simulation(SimulationSpec(robot=jvrc1, vx_mps=0.2, duration_s=9.0,
+                                           stop_s=5.0, pushes=(push,)))  # fmt: skip
+    assert_walk(result.summary)
+    assert result.series["mode"][-1] == "standing"
+    last = {foot: p for p, foot in result.soles}  # each foot's last touchdown
+    dx, dy = last["left"].x_m - last["right"].x_m, last["left"].y_m - last["right"].y_m
+    assert abs(dx) < 0.05 and abs(dy - jvrc1.steps.lateral_offset_m) < 0.05, (dx, dy)
+
+
 def test_same_seed_same_run(jvrc1):
     """Determinism: the same spec twice gives the same run. Not bit for bit: proxsuite's
     dense solver gives the same QP answers only to ~1e-12 from one workspace to the next

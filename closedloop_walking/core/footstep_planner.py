@@ -35,12 +35,21 @@ midpoint: with a double support starting at the update itself, the IS-MPC of ``i
 (ZMP delay δ_d and lag λ of (19)) is infeasible from rest.
 
 Stop: under the zero command (exactly zero; a deadband belongs to the node layer) the plan ends
-standing (``ends_standing``) with the other foot placed beside the last kept contact at the
-nominal offset l (kept contacts already side by side end the plan as they are), so at most two
-more steps touch down; the closing step's t_s is a placeholder inside (48). Once the final
-double support is over the plan is ``FootstepPlan.standing(final stance)``. Once the closing
-step has left the ground the stop is committed: a new command is deferred, with a reason, and
-starts walking again from standing. A zero command while standing leaves the standing plan
+standing (``ends_standing``) with two closing steps: the other foot beside the last kept
+contact at the nominal offset l, then the first foot beside it (kept contacts already side by
+side, to :data:`STOP_SETTLED_M`, end the plan as they are); the last step's t_s is a
+placeholder inside (48). Once the first closing step has left the ground, the second is
+dropped if that step is still beside its predecessor to :data:`STOP_SETTLED_M`; if the
+feasibility solver (Sec. IV) has moved it farther, to catch a DCM the stop alone cannot
+hold, the second stays (or, for a last step moved in its swing, is added), and the rule
+applies again to it. A last step already on the ground ends the plan as it is: the standing
+recovery's plans end where their steps landed. Undisturbed, two more steps touch
+down. With a single closing step the solver had to move the stance's midpoint, and with it
+the standing region (44), under the DCM with one step, twice as far as the DCM's error: a
+push before the stop that walking survives made the robot fall. Once the final double
+support is over the plan is ``FootstepPlan.standing(final stance)``. Once the last step has
+left the ground the stop is committed: a new command is deferred, with a reason, and starts
+walking again from standing. A zero command while standing leaves the standing plan
 unchanged; a zero command before the first swing (during the start delay or the first double
 support) cancels the start: the plan is standing again.
 """
@@ -63,13 +72,17 @@ _BOX_MARGIN_M = 1e-9
 """Steps are kept this far inside the box of (29)-(31), so that rounding cannot violate it."""
 _YAW_MARGIN_RAD = 1e-12
 """Yaw changes are kept this far inside ``max_yaw_rad``, for the same reason."""
-_SIDE_BY_SIDE_TOLERANCE = 1e-9
+STOP_SETTLED_M = 0.05
+"""A stop ends with a sole whose pose relative to the sole before it is (0, ±l, 0) to this
+[m] (and [rad] in yaw); a closing step the feasibility solver has moved farther is followed
+by another one. Undisturbed, the solver moves JVRC-1's closing step by less than 1 cm and
+Talos's by 2.2 cm (at 2 cm, Talos stepped on and fell); a push before the stop moved
+JVRC-1's by up to 0.3 m (docs/terrain-diagnosis.md, eighth pass)."""
 _TIME_TOLERANCE_S = 1e-9
 """Phase times within this of the update time (or of the horizon) count as reached [s]: the
 plan's times come from solvers whose last bits differ between processes (and machines), and
 a tie decided by rounding noise changed the number of planned steps (seen: two processes
 1e-15 s apart, one step more, 18 cm apart after 8 s)."""
-"""Two soles are side by side when their relative pose is (0, ±l, 0) to this [m], [rad]."""
 
 
 @dataclass(frozen=True)
@@ -258,6 +271,10 @@ class FootstepPlanner:
         first = 0 if from_stance else max(landed - 1, 0)
         kept = list(steps[first : kept_end + 1])
         if executed.ends_standing and kept_end == len(steps) - 1:
+            if command.is_zero and swinging and not self._settled(kept[-2], kept[-1]):
+                # the solver moved the closing step in its swing: one more (module docstring)
+                kept.append(self._closing_step(kept[-1]))
+                return self._plan(executed, from_stance, kept, ends_standing=True), ()
             note = () if command.is_zero else (_deferred(executed),)
             return self._plan(executed, from_stance, kept, ends_standing=True), note
         if not command.is_zero:
@@ -265,8 +282,9 @@ class FootstepPlanner:
             return self._plan(executed, from_stance, kept, ends_standing=False), ()
         if from_stance and kept_end == 0:  # nothing has left the ground: cancel the start
             return FootstepPlan.standing(executed.stance), ()
-        if kept_end == 0 or not self._side_by_side(steps[kept_end - 1], steps[kept_end]):
+        if kept_end == 0 or not self._settled(steps[kept_end - 1], steps[kept_end]):
             kept.append(self._closing_step(kept[-1]))
+            kept.append(self._closing_step(kept[-1]))  # dropped if the first one settles
         return self._plan(executed, from_stance, kept, ends_standing=True), ()
 
     def _plan(
@@ -324,11 +342,12 @@ class FootstepPlanner:
         y = min(max(y_m, lower[1] + _BOX_MARGIN_M), upper[1] - _BOX_MARGIN_M)
         return float(x), float(y)
 
-    def _side_by_side(self, a: Footstep, b: Footstep) -> bool:
-        """Whether ``b`` stands beside ``a`` at the nominal offset l with the same yaw."""
+    def _settled(self, a: Footstep, b: Footstep) -> bool:
+        """Whether ``b`` stands beside ``a`` at the nominal offset l with the same yaw, to
+        :data:`STOP_SETTLED_M`."""
         x, y, yaw = pose_in_frame(b.pose, a.pose)
         target_y = _side(b.foot) * self.cfg.lateral_offset_m
-        return max(abs(x), abs(y - target_y), abs(yaw)) <= _SIDE_BY_SIDE_TOLERANCE
+        return max(abs(x), abs(y - target_y), abs(yaw)) <= STOP_SETTLED_M
 
 
 def _last_landed(plan: FootstepPlan, t_s: float) -> int:
