@@ -25,6 +25,12 @@ from closedloop_walking.core.footsteps import Foot, FootstepPlan, SoleContact, S
 from closedloop_walking.core.ismpc import MpcState
 from closedloop_walking.nodes import messages as m
 from closedloop_walking.nodes.pipeline import ANSWER_CACHE, Input, StampJoin, repeat, run_pending
+from closedloop_walking.nodes.wbc_node import (
+    FIRST_RESEND_S,
+    RESEND_MARGIN_S,
+    RESTART_RESEND_S,
+    resend_due,
+)
 
 REPO_ROOT = Path(__file__).resolve().parents[1]
 ROBOT_FILE = robot_config_path("jvrc1")
@@ -97,6 +103,25 @@ def test_an_answered_stamp_is_repeated_from_the_cache_and_old_ones_are_forgotten
     join.add("state", 1, "late")  # an old stamp arriving late is not answered again
     run_pending(join, r.answer, r.publish)
     assert len(r.asked) == ANSWER_CACHE + 2
+
+
+def test_a_state_is_sent_again_when_lost_after_a_restart_or_to_discovery():
+    """The whole-body node's re-send rule [s of wall time]: the state sent at 0, a reader of
+    it that appeared at 0.2 s. Before the first answer that reader is discovery, not a
+    restart (the full suite saw one at t = 0 sent again as a restart): only the first-state
+    rule applies, once the graph is whole. After it, a restarted stage is served after the
+    margin; with no new reader, only a lost message's timeout sends it again."""
+    resend_s, reader_s = 10.0, 0.2
+    restart_s = max(reader_s + RESEND_MARGIN_S, RESTART_RESEND_S)
+    assert restart_s < FIRST_RESEND_S
+    for first in (True, False):
+        for connected in (True, False):
+            due = [resend_due(t, 0.0, reader_s, first, connected, resend_s)
+                   for t in (restart_s, FIRST_RESEND_S)]  # fmt: skip
+            assert due == ([False, connected] if first else [connected, connected])
+    lost = [resend_due(t, 0.0, None, False, True, resend_s) for t in (FIRST_RESEND_S, resend_s)]
+    assert lost == [False, True]
+    assert not resend_due(FIRST_RESEND_S - 1e-3, 0.0, None, True, True, resend_s)
 
 
 @pytest.fixture(scope="module")

@@ -94,6 +94,36 @@ PIPELINE_STAGES = ("footstep_planner_node", "feasibility_node", "mpc_node",
 PIPELINE_OUTPUTS = (m.PREDICTION_TOPIC, m.OPTIMIZED_FOOTSTEPS_TOPIC, m.FOOT_REFERENCES_TOPIC)
 
 
+def resend_due(
+    now_s: float,
+    sent_s: float,
+    new_reader_s: float | None,
+    first: bool,
+    connected: bool,
+    resend_s: float,
+) -> bool:
+    """Whether the state waited for is due to be sent again [s of wall time, steady clock].
+
+    ``first``: no update has been answered yet; then the state is sent again
+    :data:`FIRST_RESEND_S` after it went out, once the graph is whole (``connected``): it may
+    have been lost to discovery, or a stage died before its first answer. A reader of
+    ``/pendulum/state`` that appears before the first answer is discovery, not a restart (the
+    full suite saw one at t = 0, counted as a restart and sent again). After the first answer,
+    a new reader (at ``new_reader_s``) is a restarted stage: the state goes out again
+    :data:`RESEND_MARGIN_S` after it appeared, the graph whole, and every
+    :data:`RESTART_RESEND_S` until an answer comes; otherwise after ``resend_s`` without an
+    answer (a lost message)."""
+    if first:
+        return connected and now_s - sent_s >= FIRST_RESEND_S
+    if new_reader_s is not None:
+        return (
+            connected
+            and now_s - new_reader_s >= RESEND_MARGIN_S
+            and now_s - sent_s >= RESTART_RESEND_S
+        )
+    return now_s - sent_s >= resend_s
+
+
 class WbcNode(WalkingControllerNode):
     """``wbc_node``: estimator and whole-body QP; the pendulum layer over DDS."""
 
@@ -231,32 +261,20 @@ class WbcNode(WalkingControllerNode):
         self._tick_wall_s = time.monotonic()  # the sensors' timeout runs from the answer
 
     def _resend(self) -> None:
-        """Send the state waited for again: the first state after :data:`FIRST_RESEND_S`;
-        after a stage restarted (a new reader of ``/pendulum/state`` from one of
-        :data:`PIPELINE_STAGES`), :data:`RESEND_MARGIN_S` after it appeared, the graph whole, and
-        every :data:`RESTART_RESEND_S` until an answer comes; otherwise only after
-        ``pendulum_resend_s`` without an answer (a lost message)."""
+        """Send the state waited for again when :func:`resend_due` says so (a lost message,
+        a state lost to discovery, a restarted stage)."""
         now = time.monotonic()
         readers = self._stage_readers()
-        if readers > self._readers_seen and self.waiting is not None:
-            self._new_reader_s = now
+        if readers > self._readers_seen and self.waiting is not None and self.counters["updates"]:
+            self._new_reader_s = now  # discovery before the first answer is not a restart
         self._readers_seen = readers
         if self.waiting is None:
             return
         sample, _, _, _, message, since, _ = self.waiting
         restarted = self._new_reader_s is not None
-        first = self.counters["updates"] == 0 and not restarted
-        if restarted:
-            due = (
-                now - self._new_reader_s >= RESEND_MARGIN_S
-                and now - self._sent_s >= RESTART_RESEND_S
-                and self._pipeline_connected()
-            )
-        elif first:
-            due = now - self._sent_s >= FIRST_RESEND_S and self._pipeline_connected()
-        else:
-            due = now - self._sent_s >= self.values_resend_s
-        if not due:
+        first = self.counters["updates"] == 0
+        if not resend_due(now, self._sent_s, self._new_reader_s, first,
+                          self._pipeline_connected(), self.values_resend_s):  # fmt: skip
             return
         self.counters["resent_first_state" if first else "resent_states"] += 1
         why = "a restarted stage is back" if restarted else f"no answer for {now - since:.1f} s"
