@@ -31,7 +31,9 @@ nodes follow ``/cmd_vel`` instead, from any publisher.
 child exits by itself. Every child still running gets SIGINT (the recorder finalizes its
 bag), is waited for ``STOP_TIMEOUT_S``, then SIGKILLed; ``fastdds shm clean`` removes the
 shared-memory files of killed processes. Exit code 0; 1 if a child died before the end
-(named on stderr and in the summary) or failed to start; 130 after Ctrl-C.
+(named on stderr and in the summary) or failed to start; 130 after Ctrl-C. If this process
+is killed itself (SIGKILL), the kernel sends each child SIGINT (Linux), so no node is left
+running.
 
 **The summary** (``summary.json``, keys as in-process ``simulate`` where they exist): from
 the ground-truth odometry this process received — distance, final base position at the
@@ -43,6 +45,7 @@ and, when recording, the bag's per-topic message counts.
 
 from __future__ import annotations
 
+import ctypes
 import dataclasses
 import json
 import math
@@ -52,6 +55,7 @@ import subprocess
 import sys
 import threading
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -251,8 +255,36 @@ def node_commands(spec: BringupSpec) -> dict[str, list[str]]:
     return commands
 
 
+PR_SET_PDEATHSIG = 1
+"""Linux ``prctl`` option: the signal a process gets when its parent thread dies."""
+
+
+def _parent_death_signal() -> Callable[[], None] | None:
+    """A ``preexec_fn`` that makes the child get SIGINT when this process dies, SIGKILL
+    included (``prctl(PR_SET_PDEATHSIG)``; Linux only, else None): a SIGKILLed bringup
+    otherwise left its nodes running, the bridge waiting in lockstep for ever. libc and its
+    ``prctl`` are looked up here, before the fork; between fork and exec the child only
+    calls it. The signal comes when the *thread* that started the child ends: children are
+    started from the thread that runs the bringup, which lives as long as it."""
+    if not sys.platform.startswith("linux"):
+        return None
+    try:
+        prctl = ctypes.CDLL(None, use_errno=True).prctl
+    except (OSError, AttributeError):
+        return None
+    parent = os.getpid()
+
+    def preexec() -> None:
+        prctl(PR_SET_PDEATHSIG, signal.SIGINT)
+        if os.getppid() != parent:  # bringup died before the prctl: stop at once
+            os.kill(os.getpid(), signal.SIGINT)
+
+    return preexec
+
+
 class Child:
-    """A node process whose output is streamed with a ``[name]`` prefix."""
+    """A node process whose output is streamed with a ``[name]`` prefix; it gets SIGINT
+    if this process dies (:func:`_parent_death_signal`)."""
 
     def __init__(self, name: str, command: list[str], env: dict[str, str], out=None):
         self.name = name
@@ -263,6 +295,7 @@ class Child:
         self.process = subprocess.Popen(
             command, env=env, stdin=subprocess.DEVNULL, stdout=subprocess.PIPE,
             stderr=subprocess.STDOUT, start_new_session=True, text=True, errors="replace",
+            preexec_fn=_parent_death_signal(),
         )  # fmt: skip
         self._thread = threading.Thread(target=self._stream, daemon=True)
         self._thread.start()

@@ -183,7 +183,7 @@ def test_the_single_node_graph_is_the_in_process_loop_bit_for_bit(dds_env, tmp_p
 
 def _end(process: subprocess.Popen) -> None:
     """A bringup still running (a test that failed or timed out) gets Ctrl-C, so that it
-    stops its children (a SIGKILLed bringup leaves them running); SIGKILL only if it hangs."""
+    stops its children and its bag in order; SIGKILL only if it hangs."""
     if process.poll() is None:
         process.send_signal(signal.SIGINT)
         try:
@@ -213,11 +213,12 @@ def _pids(lines: list[str]) -> dict[str, int]:
 
 
 def _alive(pid: int) -> bool:
+    """Running (a zombie that no one has reaped yet is not)."""
     try:
-        os.kill(pid, 0)
-    except ProcessLookupError:
+        with open(f"/proc/{pid}/stat") as stat:
+            return stat.read().rsplit(")", 1)[1].split()[0] != "Z"
+    except FileNotFoundError:
         return False
-    return True
 
 
 @pytest.fixture
@@ -238,6 +239,26 @@ def running(dds_env, tmp_path):
     yield start
     for process in started:
         _end(process)
+
+
+def test_a_killed_bringup_takes_its_nodes_with_it_and_leaves_a_readable_bag(running, tmp_path):
+    """SIGKILL to bringup itself, walking: the kernel sends each node SIGINT
+    (PR_SET_PDEATHSIG), so every node stops, and the recorder finalizes its bag, which an
+    independent reader reads (before, they all ran on: the bridge waited in lockstep)."""
+    bag = tmp_path / "bag"
+    process, lines, pids = running("--record", str(bag))
+    assert set(pids) == {*PIPELINE_NODES, "sim_bridge_node", "recorder_node"}
+    os.kill(process.pid, signal.SIGKILL)
+    process.wait()
+    deadline = time.monotonic() + 30.0
+    while any(_alive(pid) for pid in pids.values()) and time.monotonic() < deadline:
+        time.sleep(0.2)
+    left = [name for name, pid in pids.items() if _alive(pid)]
+    for name in left:  # do not leave them running for the tests after this one
+        os.kill(pids[name], signal.SIGKILL)
+    assert not left
+    stamps = bag_stamps(bag)
+    assert len(stamps[m.CLOCK_TOPIC]) > 0 and stamps[m.CLOCK_TOPIC][0] == 0
 
 
 def test_a_child_killed_mid_run_makes_bringup_exit_nonzero_and_name_it(running):

@@ -6,6 +6,7 @@ Exit codes: 0 after Ctrl-C or SIGTERM (also when one arrives while the node is b
 
 from __future__ import annotations
 
+import signal
 import sys
 from collections.abc import Callable, Sequence
 from pathlib import Path
@@ -111,6 +112,9 @@ def run_node(
         if rclpy.ok():
             raise  # a signal during a take can surface as a RuntimeError once shut down
     finally:
+        # stopping: a second SIGINT must not cut the finalization short (a double Ctrl-C;
+        # bringup's parent-death signal comes once per exiting thread of bringup)
+        signal.signal(signal.SIGINT, signal.SIG_IGN)
         line = on_exit(node) if on_exit is not None else ""
         executor.shutdown()
         node.destroy_node()
