@@ -256,8 +256,8 @@ class WholeBodyController:
             foot: _Support(m.sole_placement(foot).copy()) for foot in Foot
         }
         self._landed: dict[Foot, float] = {}  # lift-off time of the step each foot landed
-        self._early_s: dict[Foot, float] = {}  # how long before its plan each foot landed
-        self._since_s: dict[Foot, float] = {foot: -math.inf for foot in Foot}  # touchdowns
+        # each foot's last touchdown: (time [s], how long before its plan it landed [s])
+        self._touchdowns: dict[Foot, tuple[float, float]] = dict.fromkeys(Foot, (-math.inf, 0.0))
         for qp in self._qps.values():
             qp.reset()
         self.last_output = WbcOutput(
@@ -273,7 +273,7 @@ class WholeBodyController:
     def touchdown_times_s(self) -> dict[Foot, float]:
         """Each support sole's touchdown time [s] (−inf for a sole on the ground since
         :meth:`reset`)."""
-        return {foot: self._since_s[foot] for foot in self.support}
+        return {foot: self._touchdowns[foot][0] for foot in self.support}
 
     # ---------------------------------------------------------------------------- one tick
     def step(self, inputs: WbcInput) -> WbcOutput:
@@ -293,8 +293,7 @@ class WholeBodyController:
         self.q, self.v = self._integrated(a)
         self._feet, self._landed = feet, landed
         if touchdown is not None:
-            self._early_s[touchdown] = early_s
-            self._since_s[touchdown] = inputs.t_s
+            self._touchdowns[touchdown] = (inputs.t_s, early_s)
         self.last_output = WbcOutput(
             inputs.t_s, m.joint_names, m.joint_positions(self.q), self.support, touchdown, errors
         )
@@ -456,7 +455,7 @@ class WholeBodyController:
         admittance = dict.fromkeys(support, self.admittance_gain)
         compliant = set()  # touched down early: (13) to a centred CoP, no force control
         for foot in early:
-            if 0.0 < c.early_touchdown_unload_s < self._early_s.get(foot, 0.0):
+            if 0.0 < c.early_touchdown_unload_s < self._touchdowns[foot][1]:
                 references[foot] = centred
             elif c.touchdown_compliance:
                 compliant.add(foot)
