@@ -37,7 +37,7 @@ from closedloop_walking.core.errors import InvalidInputError, require_finite
 from closedloop_walking.core.robot_description import resolve_model_file
 from sim_bridge.disturbances import Push, ScheduledPush, whole_steps
 from sim_bridge.robot_builder import FEET, BuiltRobot, build_robot
-from sim_bridge.terrain import Terrain
+from sim_bridge.terrain import SEEDED_KINDS, Terrain
 
 NS_PER_S = 1_000_000_000
 LIMIT_TOLERANCE_RAD = 1e-9
@@ -241,9 +241,9 @@ class Simulator:
     def reset(self, seed: int | None = None) -> Observation:
         """Half-sitting at rest, soles on the ground, t = 0, pushes cleared.
 
-        A new ``seed`` rebuilds seeded terrain (uneven ground) before resetting.
+        A new ``seed`` rebuilds seeded terrain (uneven, bumpy) before resetting.
         """
-        if seed is not None and seed != self.seed and self.terrain.kind in ("uneven", "bumpy"):
+        if seed is not None and seed != self.seed and self.terrain.kind in SEEDED_KINDS:
             self._build(seed)
         self.seed = self.seed if seed is None else seed
         mujoco.mj_resetData(self.model, self.data)

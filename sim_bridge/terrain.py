@@ -42,6 +42,8 @@ import numpy as np
 from closedloop_walking.core.errors import InvalidInputError
 
 TERRAIN_KINDS = ("flat", "uneven", "bumpy", "slope", "soft")
+SEEDED_KINDS = ("uneven", "bumpy")
+"""The kinds whose ground the seed shapes."""
 SOFT_IMPEDANCE = 0.5
 """Constant impedance d of soft-ground contacts (``solimp = (d, d, 0.001, 0.5, 2)``)."""
 CORNERS_PER_SOLE = 4

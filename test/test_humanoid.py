@@ -14,6 +14,7 @@ import numpy as np
 import pytest
 
 from closedloop_walking.core.config import load_robot_config
+from closedloop_walking.core.footstep_planner import STOP_SETTLED_M
 from closedloop_walking.humanoid.simulate import SimPush, SimulationSpec, run_simulation
 from sim_bridge.terrain import Terrain
 
@@ -178,7 +179,8 @@ def test_a_lateral_push_just_before_a_stop(jvrc1):
     assert result.series["mode"][-1] == "standing"
     last = {foot: p for p, foot in result.soles}  # each foot's last touchdown
     dx, dy = last["left"].x_m - last["right"].x_m, last["left"].y_m - last["right"].y_m
-    assert abs(dx) < 0.05 and abs(dy - jvrc1.steps.lateral_offset_m) < 0.05, (dx, dy)
+    settled = STOP_SETTLED_M
+    assert abs(dx) < settled and abs(dy - jvrc1.steps.lateral_offset_m) < settled, (dx, dy)
 
 
 def test_same_seed_same_run(jvrc1):

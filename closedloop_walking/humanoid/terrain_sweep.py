@@ -24,10 +24,9 @@ import numpy as np
 from closedloop_walking.core.errors import InvalidInputError
 from closedloop_walking.core.schemes import SCHEMES
 from closedloop_walking.humanoid.simulate import SimulationSpec, run_simulation
-from sim_bridge.terrain import Terrain
+from sim_bridge.terrain import SEEDED_KINDS, Terrain
 
 DEFAULT_HEIGHTS_M = (0.005, 0.01, 0.015, 0.02, 0.03)
-SWEPT_KINDS = ("uneven", "bumpy")
 
 
 @dataclass(frozen=True)
@@ -49,8 +48,8 @@ class TerrainSweepSetup:
     def __post_init__(self) -> None:
         if not self.heights_m or not self.seeds:
             raise InvalidInputError("terrain sweep: at least one height and one seed required")
-        if self.kind not in SWEPT_KINDS:
-            raise InvalidInputError(f"terrain sweep kind {self.kind!r}: expected {SWEPT_KINDS}")
+        if self.kind not in SEEDED_KINDS:
+            raise InvalidInputError(f"terrain sweep kind {self.kind!r}: expected {SEEDED_KINDS}")
         for height in self.heights_m:
             Terrain(kind=self.kind, max_height_m=height)  # InvalidInputError if out of range
         if self.scheme not in SCHEMES:
