@@ -102,9 +102,10 @@ def run_node(
         if rclpy.ok():
             raise
         return 0  # SIGTERM while starting up: the context was shut down under us
-    executor = SingleThreadedExecutor()
-    executor.add_node(node)
-    try:
+    executor = None
+    try:  # a signal right after the node is up (its ready line is out) lands here too
+        executor = SingleThreadedExecutor()
+        executor.add_node(node)
         executor.spin()
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
@@ -116,7 +117,8 @@ def run_node(
         # bringup's parent-death signal comes once per exiting thread of bringup)
         signal.signal(signal.SIGINT, signal.SIG_IGN)
         line = on_exit(node) if on_exit is not None else ""
-        executor.shutdown()
+        if executor is not None:
+            executor.shutdown()
         node.destroy_node()
         if line:
             logger.info(line)
