@@ -52,13 +52,18 @@ in ``frame_id``: force [N] and torque [N·m] in *world* axes at the body's CoM, 
 ``push_duration_s`` (a parameter, 0.1 s by default; the message has no duration field). It
 starts at ``header.stamp`` if that lies ahead, else at the current sim time, rounded up to the
 physics step; so a push stamped ahead of time is applied at the same instant in every run.
+A push whose force exceeds ``push_max_force_n`` (5000 N: 8 times JVRC-1's weight, 20 times
+the 25.6 N s over 0.1 s that the push sweeps reach; 1e6 N makes MuJoCo's accelerations
+blow up) or whose torque exceeds ``push_max_torque_nm`` (1000 N m), in norm, is refused.
+The conversions of ``/push`` live here (:func:`push_to_msg`, :func:`push_from_msg`): a
+push is the simulator's, not the controller's.
 
 **Bad input.** A command with NaN/inf, unknown or repeated names, a wrong count (names vs
 positions, or not every joint exactly once) or a value outside the joint's control range is
 refused: one log line (throttled to one per second), the last valid command held, its kind
 counted on ``/diagnostics`` (``wrong_count``, ``bad_names``, ``non_finite``,
-``out_of_range``). A push on an unknown body or with NaN is refused the same way. No message
-can end the node.
+``out_of_range``). A push on an unknown body, with NaN or inf, or beyond the bounds above is
+refused the same way (``rejected_pushes``). No message can end the node.
 
 Parameters: the robot's file (``--ros-args --params-file config/robots/jvrc1.yaml``), built
 into a :class:`~closedloop_walking.core.config.RobotConfig` as ``mpc_node`` does, plus the
@@ -67,6 +72,7 @@ fields of :class:`~sim_bridge.terrain.Terrain`: ``terrain.kind`` flat/uneven/bum
 ...), ``seed``, ``physics_dt_s``, ``control_period_s`` (0: the robot's
 ``force_control.wbc_period_s``), ``robot_file`` (a model file replacing the packaged one),
 ``lockstep``, ``command_timeout_s``, ``real_time_factor``, ``push_duration_s``,
+``push_max_force_n``, ``push_max_torque_nm``,
 ``diagnostics_period_s`` and the five publication periods (0: every tick; else a whole
 number of control periods). A bad value ends the process with one line and exit code 1;
 Ctrl-C or SIGTERM with exit code 0. All timers run on the steady clock, never on sim time.
@@ -92,8 +98,10 @@ from sensor_msgs.msg import Imu, JointState
 
 from closedloop_walking.core.config import ConfigError, RobotConfig
 from closedloop_walking.core.errors import InvalidInputError
+from closedloop_walking.core.footsteps import Foot
 from closedloop_walking.nodes import messages as m
 from closedloop_walking.nodes.process import node_main
+from sim_bridge.disturbances import Push
 from sim_bridge.robot_builder import ModelBuildError
 from sim_bridge.simulator import InvalidCommandError, Observation, Simulator
 from sim_bridge.terrain import Terrain
@@ -132,6 +140,8 @@ NODE_PARAMETERS: dict[str, tuple[object, str]] = {
     "min_readers": (0, "with wait_for_release: matched readers each sensor topic needs first"),
     "real_time_factor": (1.0, "free running: sim seconds per wall second (0: no limit)"),
     "push_duration_s": (0.1, "duration of a /push [s]"),
+    "push_max_force_n": (5000.0, "largest |force| of a /push accepted [N]"),
+    "push_max_torque_nm": (1000.0, "largest |torque| of a /push accepted [N m]"),
     "diagnostics_period_s": (1.0, "wall-time period of /diagnostics [s]"),
     **{
         f"{group}_period_s": (0.0, f"sim-time period of {group} [s]; 0: every tick")
@@ -166,6 +176,8 @@ class BridgeSettings:
     periods_s: dict[str, float]
     wait_for_release: bool = False
     min_readers: int = 0
+    push_max_force_n: float = 5000.0
+    push_max_torque_nm: float = 1000.0
 
 
 def _typed(name: str, default: object, value: object) -> object:
@@ -183,7 +195,9 @@ def settings_from_parameters(values: dict[str, object]) -> BridgeSettings:
     v = {
         name: _typed(name, default, values[name]) for name, (default, _) in NODE_PARAMETERS.items()
     }
-    for name in ("physics_dt_s", "command_timeout_s", "push_duration_s", "diagnostics_period_s"):
+    positive = ("physics_dt_s", "command_timeout_s", "push_duration_s", "diagnostics_period_s",
+                "push_max_force_n", "push_max_torque_nm")  # fmt: skip
+    for name in positive:
         if not v[name] > 0.0:
             raise ConfigError(name, f"must be > 0, got {v[name]}")
     for name in ("control_period_s", "real_time_factor", *(f"{g}_period_s" for g in PUBLISHED)):
@@ -207,6 +221,8 @@ def settings_from_parameters(values: dict[str, object]) -> BridgeSettings:
         min_readers=v["min_readers"],
         real_time_factor=v["real_time_factor"],
         push_duration_s=v["push_duration_s"],
+        push_max_force_n=v["push_max_force_n"],
+        push_max_torque_nm=v["push_max_torque_nm"],
         diagnostics_period_s=v["diagnostics_period_s"],
         periods_s={group: v[f"{group}_period_s"] for group in PUBLISHED},
     )
@@ -223,6 +239,45 @@ def every_ticks(name: str, period_s: float, control_period_ns: int) -> int:
             f"{period_s:g} s is not a whole number of control periods ({control_period_ns} ns)",
         )
     return ticks
+
+
+def push_to_msg(push: Push) -> WrenchStamped:
+    """``/push`` of a :class:`Push`: body in frame_id, start in the stamp (rounded to the
+    nanosecond); its duration is not in the message (the receiver's ``push_duration_s``)."""
+    start_ns = m.nanoseconds_from_seconds(push.start_s)
+    return m.wrench_to_msg(np.array(push.force_n), np.array(push.torque_nm), start_ns, push.body)
+
+
+def push_from_msg(msg: WrenchStamped, duration_s: float) -> Push:
+    """The :class:`Push` of a ``/push`` message lasting ``duration_s`` [s] from its stamp.
+
+    Raises :class:`~closedloop_walking.core.errors.InvalidInputError` (empty body name, NaN or
+    inf force or torque, a negative stamp, non-positive duration).
+    """
+    wrench = m.wrench_from_msg(msg)
+    return Push(
+        body=wrench.frame_id,
+        start_s=m.seconds_from_nanoseconds(wrench.stamp_ns),
+        duration_s=duration_s,
+        force_n=tuple(wrench.force_n),
+        torque_nm=tuple(wrench.torque_nm),
+    )
+
+
+def check_push_bounds(push: Push, settings: BridgeSettings) -> None:
+    """Raise :class:`~closedloop_walking.core.errors.InvalidInputError` if the push's force or
+    torque exceeds, in norm, ``push_max_force_n`` or ``push_max_torque_nm``."""
+    bounds = (
+        ("force", push.force_n, "push_max_force_n", settings.push_max_force_n, "N"),
+        ("torque", push.torque_nm, "push_max_torque_nm", settings.push_max_torque_nm, "N m"),
+    )
+    for what, vector, key, bound, unit in bounds:
+        size = float(np.linalg.norm(vector))
+        if size > bound:
+            raise InvalidInputError(
+                f"push on {push.body}: |{what}| = {size:.6g} {unit} is above "
+                f"{key} = {bound:g} {unit}"
+            )
 
 
 class SimBridgeNode(Node):
@@ -391,22 +446,22 @@ class SimBridgeNode(Node):
 
     def _publish(self, observation: Observation) -> None:
         """The topics due at this tick, ``/joint_states`` last (module docstring)."""
-        stamp_ns = observation.time_ns
+        readings = self.sim.readings(observation)  # what a robot driver publishes
+        stamp_ns = readings.stamp_ns
         tick = stamp_ns // self.sim.control_period_ns
         due = {group for group, every in self.every.items() if tick % every == 0}
         if "clock" in due:
             self.clock_pub.publish(m.clock_to_msg(stamp_ns))
         if "wrench" in due:
-            for pub, foot, frame in zip(
-                self.wrench_pubs, observation.feet, m.SOLE_FRAMES, strict=True
-            ):
-                pub.publish(m.wrench_to_msg(foot.force_n, foot.torque_nm, stamp_ns, frame))
+            for pub, foot, frame in zip(self.wrench_pubs, Foot, m.SOLE_FRAMES, strict=True):
+                wrench = readings.wrenches[foot]
+                pub.publish(m.wrench_to_msg(wrench.force_n, wrench.torque_nm, stamp_ns, frame))
         if "imu" in due:
-            self.imu_pub.publish(m.imu_to_msg(observation.imu, stamp_ns, self._imu_frame))
-        if "odom" in due:
+            self.imu_pub.publish(m.imu_to_msg(readings.imu, stamp_ns, self._imu_frame))
+        if "odom" in due:  # ground truth, for evaluation
             self.odom_pub.publish(m.odometry_to_msg(observation.base, stamp_ns))
         if "joint_states" in due:
-            self.joint_states_pub.publish(m.joint_state_to_msg(observation, self.sim.joint_names))
+            self.joint_states_pub.publish(m.joint_state_to_msg(stamp_ns, readings.joints))
 
     # ------------------------------------------------------------------ commands
     def command_from_msg(self, msg: JointState) -> np.ndarray:
@@ -483,7 +538,8 @@ class SimBridgeNode(Node):
     # ------------------------------------------------------------------ pushes
     def _on_push(self, msg: WrenchStamped) -> None:
         try:
-            push = m.push_from_msg(msg, self.settings.push_duration_s)
+            push = push_from_msg(msg, self.settings.push_duration_s)
+            check_push_bounds(push, self.settings)
             dt_ns = self.sim.physics_dt_ns
             start_ns = max(m.nanoseconds_from_seconds(push.start_s), self.sim.time_ns)
             start_ns = -(-start_ns // dt_ns) * dt_ns  # up to the physics step

@@ -34,7 +34,10 @@ import numpy as np
 
 from closedloop_walking.core.config import RobotConfig
 from closedloop_walking.core.errors import InvalidInputError, require_finite
+from closedloop_walking.core.footsteps import Foot
+from closedloop_walking.core.force_control import SoleWrench
 from closedloop_walking.core.robot_description import resolve_model_file
+from closedloop_walking.core.robot_io import BaseState, ImuReading, JointReadings, SensorReadings
 from sim_bridge.disturbances import Push, ScheduledPush, whole_steps
 from sim_bridge.robot_builder import FEET, BuiltRobot, build_robot
 from sim_bridge.terrain import SEEDED_KINDS, Terrain
@@ -78,32 +81,6 @@ class FootState:
 
 
 @dataclass(frozen=True, eq=False)
-class ImuReading:
-    """The IMU at ``model.imu_body`` (site ``sim_imu``)."""
-
-    orientation_wxyz: np.ndarray
-    """IMU frame orientation in the world frame (w, x, y, z)."""
-    angular_velocity_radps: np.ndarray
-    """Gyro [rad/s], IMU frame."""
-    linear_acceleration_mps2: np.ndarray
-    """Accelerometer (proper acceleration, gravity included) [m/s²], IMU frame."""
-
-
-@dataclass(frozen=True, eq=False)
-class BaseState:
-    """Ground-truth pose and twist of the base body (``model.base_body``) origin."""
-
-    position_m: np.ndarray
-    """Base origin in the world frame [m]."""
-    quat_wxyz: np.ndarray
-    """Base orientation in the world frame (w, x, y, z)."""
-    linear_velocity_mps: np.ndarray
-    """Velocity of the base origin [m/s], world frame."""
-    angular_velocity_radps: np.ndarray
-    """Angular velocity of the base [rad/s], world frame."""
-
-
-@dataclass(frozen=True, eq=False)
 class Observation:
     """Everything measured at ``time_ns``; arrays are read-only copies."""
 
@@ -120,7 +97,9 @@ class Observation:
     left_foot: FootState
     right_foot: FootState
     imu: ImuReading
+    """The IMU at ``model.imu_body`` (site ``sim_imu``)."""
     base: BaseState
+    """Ground truth of the base body (``model.base_body``)."""
 
     @property
     def time_s(self) -> float:
@@ -283,6 +262,20 @@ class Simulator:
     def observe(self) -> Observation:
         """The observation at :attr:`time_ns` (the one the last reset/step returned)."""
         return self._observation
+
+    def readings(self, observation: Observation | None = None) -> SensorReadings:
+        """What a robot driver would give the controller of ``observation`` (default: the
+        last one): the joints by name, each sole's F/T wrench, the IMU; no ground truth."""
+        obs = self._observation if observation is None else observation
+        joints = JointReadings(
+            self.joint_names, obs.joint_positions_rad, obs.joint_velocities_radps,
+            obs.joint_torques_nm,
+        )  # fmt: skip
+        wrenches = {
+            foot: SoleWrench(state.force_n, state.torque_nm)
+            for foot, state in zip(Foot, obs.feet, strict=True)
+        }
+        return SensorReadings(obs.time_ns, joints, wrenches, obs.imu)
 
     # ------------------------------------------------------------------ commands
     def validate_command(self, joint_position_command) -> np.ndarray:

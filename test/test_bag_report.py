@@ -28,6 +28,7 @@ from closedloop_walking import bag as rosbag
 from closedloop_walking.bringup import BringupSpec
 from closedloop_walking.cli import main
 from closedloop_walking.core.config import load_robot_config, robot_config_path
+from closedloop_walking.core.sensor_map import SensorMap
 from closedloop_walking.core.walking_controller import WalkingController
 from closedloop_walking.humanoid.bag_report import (
     SERIES_NOT_IN_BAG,
@@ -36,7 +37,6 @@ from closedloop_walking.humanoid.bag_report import (
     recording_of,
 )
 from closedloop_walking.humanoid.simulate import (
-    SensorMap,
     _feet,
     _planar,
     _sole_pose,
@@ -44,7 +44,6 @@ from closedloop_walking.humanoid.simulate import (
     zmp_rectangle_centre,
 )
 from closedloop_walking.nodes import messages as m
-from closedloop_walking.nodes.walking_controller_node import sole_poses_at
 from sim_bridge.simulator import Simulator
 
 REPO_ROOT = Path(__file__).resolve().parents[1]
@@ -216,14 +215,12 @@ def test_the_rows_are_the_in_process_loop_started_where_the_controller_started(w
     obs = sim.observe()
     while obs.time_ns < start_ns:
         obs = sim.step(sim.half_sitting)  # bringup's release of tick 0
-    sensors = mapping.sensors(obs)
-    model = controller.estimator.model
-    controller.reset(sensors, sole_poses_at(model, sensors.joint_positions_rad, obs.base))
+    controller.reset(mapping.sensors(sim.readings(obs)))  # anchored as the node anchors
     rows, touchdowns = {}, []
     while obs.time_ns < round(DURATION_S * 1e9):
-        sensors = mapping.sensors(obs)
+        sensors = mapping.sensors(sim.readings(obs))
         out = controller.step(sensors, spec.simulation_spec().command_at(sensors.t_s))
-        obs = sim.step(mapping.command(obs, out.joint_positions_rad))
+        obs = sim.step(mapping.command(obs.command_rad, out.joint_positions_rad))
         contacts = [foot for foot, state in _feet(obs).items() if state.in_contact]
         zmp, _ = _true_zmp(obs, contacts, ROBOT.feet)
         centre = zmp_rectangle_centre(out.layer.plan, out.t_s)

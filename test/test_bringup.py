@@ -8,7 +8,7 @@ planner's command at its start and stop), and
 the final base position against the in-process ``run_simulation`` of the same scenario.
 Faults: a child killed mid-run (bringup exits non-zero, names it, leaves no process);
 Ctrl-C (every child stopped, the bag finalized). Plain parts without DDS: the tick assembly,
-the first-tick anchoring against the simulator's sole poses, the scripted command, settings.
+the scripted command, settings.
 Isolation as in the other node tests: this run's ROS domain, UDP-only Fast DDS.
 """
 
@@ -30,13 +30,7 @@ from closedloop_walking.bringup import PIPELINE_NODES, BringupSpec, node_command
 from closedloop_walking.core.config import ConfigError, load_robot_config, robot_config_path
 from closedloop_walking.core.footstep_planner import VelocityCommand
 from closedloop_walking.core.footsteps import Foot
-from closedloop_walking.core.robot_model import RobotModel, model_spec
-from closedloop_walking.humanoid.simulate import (
-    SimulationSpec,
-    _feet,
-    _sole_pose,
-    run_simulation,
-)
+from closedloop_walking.humanoid.simulate import SimulationSpec, run_simulation
 from closedloop_walking.nodes import messages as m
 from closedloop_walking.nodes.command_filter import (
     SCRIPT_PARAMETERS,
@@ -48,7 +42,6 @@ from closedloop_walking.nodes.walking_controller_node import (
     NODE_PARAMETERS,
     WalkingControllerNode,
     settings_from_parameters,
-    sole_poses_at,
 )
 from closedloop_walking.nodes.wbc_node import FIRST_UPDATE_LINE
 from sim_bridge.simulator import Simulator
@@ -361,35 +354,21 @@ def test_the_newest_complete_tick_is_taken_and_older_ones_counted_as_gaps():
         assembler.add("joints", t, f"joints {t}")
         for stream in (Foot.LEFT, Foot.RIGHT):
             assembler.add(stream, t, f"{stream} {t}")
-    assert assembler.pop_ready(need_odom=False) is None  # no IMU yet
+    assert assembler.pop_ready() is None  # no IMU yet
     assembler.add("imu", 10, "imu 10")
     assembler.add("imu", 15, BAD)
-    stamp, sample, skipped = assembler.pop_ready(need_odom=False)
+    stamp, sample, skipped = assembler.pop_ready()
     assert (stamp, sample, skipped) == (15, None, 2)  # the bad tick 15 overtakes 5 and 10
-    assert assembler.pop_ready(need_odom=False) is None
+    assert assembler.pop_ready() is None
     assert all(not kept for kept in assembler.streams.values())
     assembler.add("joints", 20, "j")
     assembler.add("imu", 20, "i")
-    for stream in (Foot.LEFT, Foot.RIGHT):
-        assembler.add(stream, 20, "w")
-    assert assembler.pop_ready(need_odom=True) is None  # the first tick waits for the odometry
-    assembler.add("odom", 20, "o")
-    stamp, sample, skipped = assembler.pop_ready(need_odom=True)
-    assert (stamp, sample.odom, sample.imu, skipped) == (20, "o", "i", 0)
-
-
-def test_the_anchoring_finds_the_simulators_sole_poses_from_the_base_pose():
-    sim = Simulator(ROBOT)
-    for _ in range(40):  # away from the initial posture: the base has moved and tilted
-        obs = sim.step(sim.half_sitting + 0.05 * np.sin(np.arange(len(sim.joint_names))))
-    model = RobotModel(model_spec(ROBOT))
-    index = [sim.joint_names.index(name) for name in model.joint_names]
-    soles = sole_poses_at(model, obs.joint_positions_rad[index], obs.base)
-    for foot, state in _feet(obs).items():
-        truth = _sole_pose(state)
-        assert np.allclose(soles[foot].translation, truth.translation, atol=1e-9)
-        assert np.allclose(soles[foot].rotation, truth.rotation, atol=1e-9)
-    sim.close()
+    assembler.add(Foot.LEFT, 20, "l")
+    assert assembler.pop_ready() is None  # the right wrench is missing
+    assembler.add(Foot.RIGHT, 20, "r")
+    stamp, sample, skipped = assembler.pop_ready()
+    assert (stamp, sample.stamp_ns, sample.joints, sample.imu, skipped) == (20, 20, "j", "i", 0)
+    assert sample.wrenches == {Foot.LEFT: "l", Foot.RIGHT: "r"}
 
 
 def _script_of(command_line: list[str]) -> ScriptedCommand | None:
@@ -475,12 +454,11 @@ def node_here(dds_env):
             "left": m.wrench_to_msg(obs.left_foot.force_n, obs.left_foot.torque_nm, t, "l"),
             "right": m.wrench_to_msg(obs.right_foot.force_n, obs.right_foot.torque_nm, t, "r"),
             "imu": m.imu_to_msg(obs.imu, t, imu_frame),
-            "odom": m.odometry_to_msg(obs.base, t),
-            "joints": m.joint_state_to_msg(obs, sim.joint_names),
+            "joints": m.joint_state_to_msg(t, sim.readings(obs).joints),
         } | replace
         callbacks = {
             "left": node._wrench_receiver(Foot.LEFT), "right": node._wrench_receiver(Foot.RIGHT),
-            "imu": node._on_imu, "odom": node._on_odom, "joints": node._on_joint_states,
+            "imu": node._on_imu, "joints": node._on_joint_states,
         }  # fmt: skip
         for key, msg in messages.items():
             if msg is not None:
@@ -506,7 +484,7 @@ def test_bad_sensor_messages_hold_the_last_command_and_are_counted(node_here):
     assert node.counters["ticks"] == 10 and node.started
     good = sent[-1]
 
-    malformed = m.joint_state_to_msg(obs, sim.joint_names)
+    malformed = m.joint_state_to_msg(obs.time_ns, sim.readings(obs).joints)
     malformed.position = malformed.position[:-1]  # one position short
     tick(obs, joints=malformed)
     assert node.counters["bad_ticks"] == 1 and node.bad_kinds == {"joints": 1}

@@ -543,9 +543,9 @@ def test_clock_round_trip_is_exact():
 
 def test_joint_state_round_trip_is_exact(simulated):
     sim, obs, _ = simulated
-    msg = over_the_wire(m.joint_state_to_msg(obs, sim.joint_names))
-    sample = m.joint_state_from_msg(msg)
-    assert sample.stamp_ns == obs.time_ns == 300_000_000
+    msg = over_the_wire(m.joint_state_to_msg(obs.time_ns, sim.readings(obs).joints))
+    stamp_ns, sample = m.joint_state_from_msg(msg)
+    assert stamp_ns == obs.time_ns == 300_000_000
     assert sample.names == sim.joint_names and len(sample.names) == 32
     assert np.array_equal(sample.positions_rad, obs.joint_positions_rad)
     assert np.array_equal(sample.velocities_radps, obs.joint_velocities_radps)
@@ -632,24 +632,8 @@ def test_joint_command_round_trip_is_exact_and_checks_counts(simulated):
         m.joint_command_from_msg(msg)
 
 
-def test_push_round_trip_is_exact_and_refuses_nan_or_no_body():
-    from closedloop_walking.core.errors import InvalidInputError
-    from sim_bridge.disturbances import Push
-
-    push = Push("PELVIS_S", 1.25, 0.1, (40.0, -3.5, 0.0), (0.0, 1e-3, 2.0))
-    msg = over_the_wire(m.push_to_msg(push))
-    assert (msg.header.frame_id, m.time_from_msg(msg.header.stamp)) == ("PELVIS_S", 1_250_000_000)
-    assert m.push_from_msg(msg, 0.1) == push
-    msg.wrench.force.y = math.nan
-    with pytest.raises(InvalidInputError, match="not finite"):
-        m.push_from_msg(msg, 0.1)
-    msg.wrench.force.y, msg.header.frame_id = 0.0, ""
-    with pytest.raises(InvalidInputError, match="body name is empty"):
-        m.push_from_msg(msg, 0.1)
-
-
 def test_odometry_twist_of_a_base_turned_left_by_90_degrees():
-    from sim_bridge.simulator import BaseState
+    from closedloop_walking.core.robot_io import BaseState
 
     half = math.sqrt(0.5)  # yaw +90 deg: base x = world y, base y = world -x
     base = BaseState(np.zeros(3), np.array([half, 0, 0, half]), np.array([1.0, 2, 3]), np.zeros(3))

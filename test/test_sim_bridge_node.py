@@ -25,12 +25,21 @@ from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import WrenchStamped
 from nav_msgs.msg import Odometry
 from node_graph import GraphClient, process_launcher
+from rclpy.serialization import deserialize_message, serialize_message
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import Imu, JointState
 
-from closedloop_walking.core.config import load_robot_config, robot_config_path
+from closedloop_walking.core.config import ConfigError, load_robot_config, robot_config_path
+from closedloop_walking.core.errors import InvalidInputError
 from closedloop_walking.nodes import messages as m
 from sim_bridge.disturbances import Push
+from sim_bridge.sim_bridge_node import (
+    NODE_PARAMETERS,
+    check_push_bounds,
+    push_from_msg,
+    push_to_msg,
+    settings_from_parameters,
+)
 from sim_bridge.simulator import Simulator
 
 REPO_ROOT = Path(__file__).resolve().parents[1]
@@ -49,6 +58,11 @@ TOPICS = {
     m.IMU_TOPIC: Imu,
     m.ODOM_TOPIC: Odometry,
 }
+
+
+def over_the_wire(msg):
+    """The message as a subscriber gets it: CDR bytes, then a new message object."""
+    return deserialize_message(serialize_message(msg), type(msg))
 
 
 def stamp_of(msg) -> int:
@@ -187,7 +201,8 @@ def expected_messages(until_ns: int) -> dict[str, dict[int, object]]:
     while observation.time_ns <= until_ns:
         t = observation.time_ns
         expected[m.CLOCK_TOPIC][t] = m.clock_to_msg(t)
-        expected[m.JOINT_STATES_TOPIC][t] = m.joint_state_to_msg(observation, NAMES)
+        joints = sim.readings(observation).joints
+        expected[m.JOINT_STATES_TOPIC][t] = m.joint_state_to_msg(t, joints)
         for topic, foot, frame in zip(
             m.FOOT_WRENCH_TOPICS, observation.feet, m.SOLE_FRAMES, strict=True
         ):
@@ -204,7 +219,7 @@ def test_lockstep_echo_publishes_every_topic_at_its_rate_like_the_in_process_sim
     process = launch("command_timeout_s:=0.5", "imu_period_s:=0.01", "odom_period_s:=0.02")
     h = harness(echo=True)
     h.wait_for_graph()
-    h.push_pub.publish(m.push_to_msg(PUSH))  # stamped 1 s: applied then, whenever it arrives
+    h.push_pub.publish(push_to_msg(PUSH))  # stamped 1 s: applied then, whenever it arrives
     h.wait_for_tick()
     start_ns, wall_start = h.last_stamp(), time.monotonic()
     end_ns = 1_600_000_000
@@ -322,13 +337,16 @@ def test_free_running_survives_malformed_commands_and_pushes_holding_the_last_va
     burst = malformed_commands()
     for _, names, positions in burst:
         h.send(positions, 0, names)
-    h.push_pub.publish(m.push_to_msg(Push("NO_SUCH_BODY", 0.0, 0.1, (10.0, 0.0, 0.0))))
-    nan_push = m.push_to_msg(Push("PELVIS_S", 0.0, 0.1, (10.0, 0.0, 0.0)))
-    nan_push.wrench.force.x = math.nan
-    h.push_pub.publish(nan_push)
+    h.push_pub.publish(push_to_msg(Push("NO_SUCH_BODY", 0.0, 0.1, (10.0, 0.0, 0.0))))
+    bad_pushes = [push_to_msg(Push("PELVIS_S", 0.0, 0.1, (10.0, 0.0, 0.0))) for _ in range(3)]
+    bad_pushes[0].wrench.force.x = math.nan
+    bad_pushes[1].wrench.torque.z = math.inf
+    bad_pushes[2].wrench.force.x = 1e12  # once accepted: MuJoCo's accelerations blew up
+    for push in bad_pushes:
+        h.push_pub.publish(push)
     t_ns = h.last_stamp()
     h.spin_until(
-        lambda: h.counter("rejected_commands") == len(burst) and h.counter("rejected_pushes") == 2,
+        lambda: h.counter("rejected_commands") == len(burst) and h.counter("rejected_pushes") == 4,
         "every refusal in the diagnostics",
     )
     h.spin_until(lambda: h.last_stamp() >= t_ns + 300_000_000, "0.3 s more of sim time")
@@ -343,7 +361,38 @@ def test_free_running_survives_malformed_commands_and_pushes_holding_the_last_va
     lines = [line for line in log.splitlines() if "/joint_commands rejected" in line]
     assert 1 <= len(lines) < len(burst)  # throttled
     assert "no body 'NO_SUCH_BODY'" in log and "Traceback" not in log
+    assert h.counter("pushes") == 0 and not h.diagnostics[-1]["mujoco_warnings"]
     assert process.process.poll() is None
+
+
+def test_push_round_trip_is_exact_and_refuses_nan_or_no_body():
+    push = Push("PELVIS_S", 1.25, 0.1, (40.0, -3.5, 0.0), (0.0, 1e-3, 2.0))
+    msg = over_the_wire(push_to_msg(push))
+    assert (msg.header.frame_id, m.time_from_msg(msg.header.stamp)) == ("PELVIS_S", 1_250_000_000)
+    assert push_from_msg(msg, 0.1) == push
+    msg.wrench.force.y = math.nan
+    with pytest.raises(InvalidInputError, match="not finite"):
+        push_from_msg(msg, 0.1)
+    msg.wrench.force.y, msg.header.frame_id = 0.0, ""
+    with pytest.raises(InvalidInputError, match="body name is empty"):
+        push_from_msg(msg, 0.1)
+
+
+def test_pushes_beyond_the_bounds_are_refused_naming_the_bound():
+    defaults = {name: default for name, (default, _) in NODE_PARAMETERS.items()}
+    settings = settings_from_parameters(defaults)
+    assert (settings.push_max_force_n, settings.push_max_torque_nm) == (5000.0, 1000.0)
+    check_push_bounds(Push("PELVIS_S", 0.0, 0.1, (3000.0, 4000.0, 0.0)), settings)  # |F| = 5000
+    check_push_bounds(Push("PELVIS_S", 0.0, 0.1, torque_nm=(0.0, 0.0, -1000.0)), settings)
+    with pytest.raises(InvalidInputError, match="force.* above push_max_force_n = 5000 N"):
+        check_push_bounds(Push("PELVIS_S", 0.0, 0.1, (3000.0, 4000.0, 1.0)), settings)
+    with pytest.raises(InvalidInputError, match="torque.* above push_max_torque_nm = 1000 N m"):
+        check_push_bounds(Push("PELVIS_S", 0.0, 0.1, torque_nm=(0.0, 1000.5, 0.0)), settings)
+    tight = settings_from_parameters(defaults | {"push_max_force_n": 50.0})
+    with pytest.raises(InvalidInputError, match="push_max_force_n = 50 N"):
+        check_push_bounds(Push("PELVIS_S", 0.0, 0.1, (0.0, 60.0, 0.0)), tight)
+    with pytest.raises(ConfigError, match="push_max_torque_nm"):
+        settings_from_parameters(defaults | {"push_max_torque_nm": 0.0})
 
 
 @pytest.mark.parametrize(

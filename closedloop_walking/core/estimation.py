@@ -39,6 +39,7 @@ from closedloop_walking.core.external_forces import MassEstimator
 from closedloop_walking.core.footsteps import Foot
 from closedloop_walking.core.force_control import SoleWrench
 from closedloop_walking.core.robot_model import RobotModel
+from closedloop_walking.core.sole_anchor import standing_sole_poses
 
 
 @dataclass(frozen=True)
@@ -143,6 +144,15 @@ class StateEstimator:
         self._anchors = {foot: pin.SE3(pose) for foot, pose in sole_poses.items()}
         self._com_velocity = None
         self._last_t = None
+
+    def standing_soles(self, sensors: Sensors) -> dict[Foot, pin.SE3]:
+        """Where the soles of the robot standing on both are, in the start frame the joints
+        and the IMU define (:mod:`~closedloop_walking.core.sole_anchor`): the anchor of a
+        start without ground truth. Raises InvalidInputError on a non-finite sample."""
+        n = len(self.model.joint_names)
+        joints = require_finite("joint positions", sensors.joint_positions_rad, (n,))
+        imu_rotation = require_finite("IMU orientation", sensors.imu_rotation, (3, 3))
+        return standing_sole_poses(self.model, self._imu_frame, joints, imu_rotation)
 
     # ------------------------------------------------------------------ per tick
     def update(self, sensors: Sensors) -> Estimate:

@@ -162,10 +162,14 @@ class WalkingController:
         self.last: ControllerOutput | None = None
 
     # ------------------------------------------------------------------ start
-    def reset(self, sensors: Sensors, sole_poses: dict[Foot, pin.SE3]) -> Estimate:
-        """Start standing on both soles at ``sole_poses`` (world): the estimator is anchored
-        there, the control robot starts at the estimated configuration, the plan is standing
-        on the soles' planar poses."""
+    def reset(self, sensors: Sensors, sole_poses: dict[Foot, pin.SE3] | None = None) -> Estimate:
+        """Start standing on both soles at ``sole_poses`` (world; default: where the joints
+        and the IMU of ``sensors`` put them, in the start frame they define,
+        :meth:`StateEstimator.standing_soles`): the estimator is anchored there, the control
+        robot starts at the estimated configuration, the plan is standing on the soles'
+        planar poses."""
+        if sole_poses is None:
+            sole_poses = self.estimator.standing_soles(sensors)
         self.estimator.reset(sole_poses)
         estimate = self.estimator.update(sensors)
         self.wbc.reset(estimate.q)

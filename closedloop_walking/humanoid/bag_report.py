@@ -21,8 +21,8 @@ out, and the summary says so)::
 
     /ground_truth/odom     required  base_xyz_m, base_rpy_rad, base_tilt_deg; fall, distance
     /joint_states          required  with the odometry, the soles' world poses, by forward
-                                     kinematics of the controller's model (sole_poses_at, as
-                                     walking_controller_node anchors itself)
+                                     kinematics of the controller's model at the true base
+                                     pose (core.sole_anchor.sole_poses_at)
     /left_foot/wrench,     required  normal_forces_n; zmp_xy_m, zmp_outside_support_m (the
     /right_foot/wrench               measured ZMP at those poses); the landings
     /footsteps/optimized   optional  zmp_centre_xy_m
@@ -70,11 +70,13 @@ from closedloop_walking.core.errors import InvalidInputError
 from closedloop_walking.core.footstep_planner import VelocityCommand
 from closedloop_walking.core.footsteps import Foot, FootstepPlan
 from closedloop_walking.core.force_control import SoleWrench
+from closedloop_walking.core.robot_io import BaseState, JointReadings
 from closedloop_walking.core.robot_model import RobotModel, model_spec
+from closedloop_walking.core.sensor_map import SensorMap
+from closedloop_walking.core.sole_anchor import base_pose, sole_poses_at
 from closedloop_walking.core.wbc import WbcConfig
 from closedloop_walking.humanoid.simulate import (
     LOADED_FORCE_N,
-    SensorMap,
     SimulationResult,
     _planar,
     _tilt_deg,
@@ -86,8 +88,6 @@ from closedloop_walking.humanoid.simulate import (
     zmp_rectangle_centre,
 )
 from closedloop_walking.nodes import messages as m
-from closedloop_walking.nodes.walking_controller_node import sole_poses_at
-from sim_bridge.simulator import BaseState
 
 REQUIRED_TOPICS = (m.ODOM_TOPIC, m.JOINT_STATES_TOPIC, *m.FOOT_WRENCH_TOPICS)
 TOPIC_TYPES = {
@@ -180,7 +180,7 @@ class Recording:
     pushes by log time [ns]."""
 
     bases: dict[int, BaseState] = field(default_factory=dict)
-    joints: dict[int, m.JointSample] = field(default_factory=dict)
+    joints: dict[int, JointReadings] = field(default_factory=dict)
     wrenches: dict[Foot, dict[int, m.StampedWrench]] = field(
         default_factory=lambda: {foot: {} for foot in Foot}
     )
@@ -208,8 +208,8 @@ def _odometry(rec: Recording, log_ns: int, msg) -> None:
 
 
 def _joint_states(rec: Recording, log_ns: int, msg) -> None:
-    sample = m.joint_state_from_msg(msg)
-    rec.joints[sample.stamp_ns] = sample
+    stamp_ns, joints = m.joint_state_from_msg(msg)
+    rec.joints[stamp_ns] = joints
 
 
 def _wrench(foot: Foot):
@@ -350,7 +350,8 @@ def build_rows(rec: Recording, robot, stamps: list[int], robot_file=None) -> Row
         base, joints = rec.bases[t_ns], rec.joints[t_ns]
         if joints.names not in mappings:
             mappings[joints.names] = _joint_index(joints.names, model.joint_names)
-        poses = sole_poses_at(model, joints.positions_rad[mappings[joints.names]], base)
+        joint_positions_rad = joints.positions_rad[mappings[joints.names]]
+        poses = sole_poses_at(model, joint_positions_rad, base_pose(base))
         wrenches = {foot: SoleWrench(w[t_ns].force_n, w[t_ns].torque_nm)
                     for foot, w in rec.wrenches.items()}  # fmt: skip
         if not rows.series:

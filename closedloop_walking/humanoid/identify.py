@@ -46,6 +46,7 @@ import numpy as np
 from closedloop_walking.core.config import GRAVITY_MPS2
 from closedloop_walking.core.errors import InvalidInputError
 from closedloop_walking.core.footsteps import Foot
+from closedloop_walking.core.sensor_map import SensorMap
 from closedloop_walking.core.walking import Mode
 from closedloop_walking.core.walking_controller import WalkingController
 from closedloop_walking.humanoid.first_order_fit import (
@@ -56,10 +57,7 @@ from closedloop_walking.humanoid.first_order_fit import (
 from closedloop_walking.humanoid.simulate import (
     FALL_HEIGHT_RATIO,
     FALL_TILT_DEG,
-    SensorMap,
     SimulationSpec,
-    _feet,
-    _sole_pose,
     _tilt_deg,
 )
 from sim_bridge.simulator import Simulator
@@ -184,15 +182,15 @@ def record_step_in_place(
     controller = WalkingController(robot, scheme, spec.options, robot_file)
     mapping = SensorMap(sim.joint_names, controller.joint_names)
     obs = sim.reset(seed=seed)
-    controller.reset(mapping.sensors(obs), {f: _sole_pose(s) for f, s in _feet(obs).items()})
+    controller.reset(mapping.sensors(sim.readings(obs)))
     start_z = float(obs.base.position_m[2])
     rows: dict[str, list] = {key: [] for key in _ROWS}
     fell, wall, next_report = False, time.perf_counter(), 5.0
     for _ in range(round(duration_s / controller.period_s)):
-        sensors = mapping.sensors(obs)
+        sensors = mapping.sensors(sim.readings(obs))
         out = controller.step(sensors, spec.command_at(sensors.t_s))
         _record(rows, sensors, out)
-        obs = sim.step(mapping.command(obs, out.joint_positions_rad))
+        obs = sim.step(mapping.command(obs.command_rad, out.joint_positions_rad))
         tilt = _tilt_deg(obs.base.quat_wxyz)
         if obs.base.position_m[2] < FALL_HEIGHT_RATIO * start_z or tilt > FALL_TILT_DEG:
             fell = True

@@ -22,10 +22,11 @@ import numpy as np
 import pinocchio as pin
 
 from closedloop_walking.core.errors import InvalidInputError
-from closedloop_walking.core.estimation import Sensors, zmp_of_wrenches
+from closedloop_walking.core.estimation import zmp_of_wrenches
 from closedloop_walking.core.footstep_planner import VelocityCommand
 from closedloop_walking.core.footsteps import Foot, SolePose
 from closedloop_walking.core.force_control import SoleWrench
+from closedloop_walking.core.sensor_map import SensorMap, rotation_of_wxyz
 from closedloop_walking.core.support_polygon import distance_outside_polygon, support_polygon
 from closedloop_walking.core.walking_controller import ControllerOptions, WalkingController
 from sim_bridge.disturbances import Push
@@ -104,54 +105,17 @@ class SimulationResult:
     soles: list[tuple[SolePose, str]]  # where the soles touched down (ground truth)
 
 
-class SensorMap:
-    """Simulator observation → controller sensor sample, and commands back, by joint name."""
-
-    def __init__(self, sim_joints: tuple[str, ...], model_joints: tuple[str, ...]):
-        missing = sorted(set(model_joints) - set(sim_joints))
-        if missing:
-            raise InvalidInputError(f"joints of the controller's model not simulated: {missing}")
-        index = {name: i for i, name in enumerate(sim_joints)}
-        self.to_model = np.array([index[name] for name in model_joints])
-        self.sim_joints = sim_joints
-        self._template = None
-
-    def sensors(self, obs: Observation) -> Sensors:
-        imu = obs.imu
-        return Sensors(
-            t_s=obs.time_ns * 1e-9,
-            joint_positions_rad=obs.joint_positions_rad[self.to_model],
-            joint_velocities_radps=obs.joint_velocities_radps[self.to_model],
-            imu_rotation=_rotation(imu.orientation_wxyz),
-            imu_angular_velocity_radps=np.array(imu.angular_velocity_radps),
-            wrenches={
-                foot: SoleWrench(np.array(state.force_n), np.array(state.torque_nm))
-                for foot, state in _feet(obs).items()
-            },
-        )
-
-    def command(self, obs: Observation, model_positions: np.ndarray) -> np.ndarray:
-        """The full simulator command: the model's joints set, any other joint held."""
-        command = np.array(obs.command_rad, dtype=float)
-        command[self.to_model] = model_positions
-        return command
-
-
 def _feet(obs: Observation) -> dict[Foot, object]:
     return {Foot.LEFT: obs.left_foot, Foot.RIGHT: obs.right_foot}
 
 
-def _rotation(quat_wxyz) -> np.ndarray:
-    w, x, y, z = (float(v) for v in quat_wxyz)
-    return pin.Quaternion(w, x, y, z).normalized().matrix()
-
-
 def _sole_pose(state) -> pin.SE3:
-    return pin.SE3(_rotation(state.sole_quat_wxyz), np.array(state.sole_position_m, dtype=float))
+    rotation = rotation_of_wxyz(state.sole_quat_wxyz)
+    return pin.SE3(rotation, np.array(state.sole_position_m, dtype=float))
 
 
 def _tilt_deg(quat_wxyz) -> float:
-    z_axis = _rotation(quat_wxyz)[:, 2]
+    z_axis = rotation_of_wxyz(quat_wxyz)[:, 2]
     return math.degrees(math.acos(float(np.clip(z_axis[2], -1.0, 1.0))))
 
 
@@ -200,10 +164,10 @@ def run_simulation(spec: SimulationSpec, progress: bool = False) -> SimulationRe
     for push in spec.pushes:
         body = push.body or robot.model.base_body
         sim.schedule_push(Push(body, push.start_s, push.duration_s, force_n=push.force_n))
-    controller.reset(mapping.sensors(obs), {f: _sole_pose(s) for f, s in _feet(obs).items()})
+    controller.reset(mapping.sensors(sim.readings(obs)))  # anchored on its own estimate
     start_z = float(obs.base.position_m[2])
     start_xy = np.array(obs.base.position_m[:2])
-    start_yaw = float(pin.rpy.matrixToRpy(_rotation(obs.base.quat_wxyz))[2])
+    start_yaw = float(pin.rpy.matrixToRpy(rotation_of_wxyz(obs.base.quat_wxyz))[2])
     rows: dict[str, list] = {key: [] for key in _SERIES}
     timings: dict[str, list[float]] = {k: [] for k in ("feasibility", "mpc", "force_distribution",
                                                         "wbc", "estimator")}  # fmt: skip
@@ -213,7 +177,7 @@ def run_simulation(spec: SimulationSpec, progress: bool = False) -> SimulationRe
     n_ticks = round(spec.duration_s / controller.period_s)
     wall_start, next_report = time.perf_counter(), 5.0
     for _ in range(n_ticks):
-        sensors = mapping.sensors(obs)
+        sensors = mapping.sensors(sim.readings(obs))
         out = controller.step(sensors, spec.command_at(sensors.t_s))
         if out.error is not None and (not errors or errors[-1] != out.error):
             errors.append(f"t={sensors.t_s:.3f} s: {out.error}")
@@ -226,7 +190,7 @@ def run_simulation(spec: SimulationSpec, progress: bool = False) -> SimulationRe
             touchdowns += 1
         solution = out.layer.solution if out.layer is not None else None
         relaxed += solution is not None and solution.stability_slack is not None
-        obs = sim.step(mapping.command(obs, out.joint_positions_rad))
+        obs = sim.step(mapping.command(obs.command_rad, out.joint_positions_rad))
         contacts = [f for f, s in _feet(obs).items() if s.in_contact]
         for foot in contacts:
             if out.wbc is not None and out.wbc.touchdown is foot:
@@ -303,7 +267,7 @@ def walk_summary(
 
 def base_rpy_rad(quat_wxyz) -> np.ndarray:
     """Roll, pitch, yaw [rad] of a base orientation (w, x, y, z)."""
-    return pin.rpy.matrixToRpy(_rotation(quat_wxyz))
+    return pin.rpy.matrixToRpy(rotation_of_wxyz(quat_wxyz))
 
 
 def zmp_rectangle_centre(plan, t_s: float) -> np.ndarray:

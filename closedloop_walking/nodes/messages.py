@@ -87,9 +87,12 @@ sole, :mod:`sim_bridge.robot_builder`), the IMU frame named after ``model.imu_bo
                                                      CoM; header.stamp = start (0: now); the
                                                      duration is the receiver's parameter
 
-The robot state types are the simulator's (:class:`~sim_bridge.simulator.ImuReading`,
-:class:`~sim_bridge.simulator.BaseState`, :class:`~sim_bridge.disturbances.Push`); quaternions
-are (w, x, y, z) in them and (x, y, z, w) in the messages.
+The robot's types are the core's (:mod:`closedloop_walking.core.robot_io`: joint readings
+and commands, the IMU, the base state), so that a controller node runs with a robot driver
+as with the simulator and needs nothing of MuJoCo; quaternions are (w, x, y, z) in them and
+(x, y, z, w) in the messages. ``/ground_truth/odom`` is the simulator's, for evaluation
+(bringup's summary, bag reports): no controller node reads it. ``/push`` is the simulator's
+too; its conversion lives with the bridge (:mod:`sim_bridge.sim_bridge_node`).
 
 Why these types (common_interfaces has no pendulum or footstep message, and custom .msg
 packages are fragile with the wheels): JointState is the one stamped message with named
@@ -151,8 +154,7 @@ from closedloop_walking.core.footsteps import (
     Stance,
 )
 from closedloop_walking.core.ismpc import MpcSolution, MpcState
-from sim_bridge.disturbances import Push
-from sim_bridge.simulator import BaseState, ImuReading, Observation
+from closedloop_walking.core.robot_io import BaseState, ImuReading, JointCommand, JointReadings
 
 # --- topics and QoS -------------------------------------------------------------------------
 
@@ -655,51 +657,31 @@ def rotation_from_wxyz(wxyz: Sequence[float] | np.ndarray) -> np.ndarray:
     )
 
 
-@dataclass(frozen=True, eq=False)
-class JointSample:
-    """The content of a ``/joint_states`` message."""
-
-    stamp_ns: int
-    names: tuple[str, ...]
-    positions_rad: np.ndarray
-    velocities_radps: np.ndarray
-    efforts_nm: np.ndarray
-
-
-def joint_state_to_msg(observation: Observation, joint_names: Sequence[str]) -> JointState:
-    """``/joint_states`` of an observation; ``joint_names`` is ``Simulator.joint_names``."""
-    msg = JointState(header=_stamped(observation.time_ns, ""), name=list(joint_names))
-    msg.position = _floats(observation.joint_positions_rad)
-    msg.velocity = _floats(observation.joint_velocities_radps)
-    msg.effort = _floats(observation.joint_torques_nm)
+def joint_state_to_msg(stamp_ns: int, joints: JointReadings) -> JointState:
+    """``/joint_states`` of a driver's joint readings taken at ``stamp_ns`` [ns]."""
+    msg = JointState(header=_stamped(stamp_ns, ""), name=list(joints.names))
+    msg.position = _floats(joints.positions_rad)
+    msg.velocity = _floats(joints.velocities_radps)
+    msg.effort = _floats(joints.efforts_nm)
     return msg
 
 
-def joint_state_from_msg(msg: JointState) -> JointSample:
-    """:class:`JointSample` of a ``/joint_states`` message; raises :class:`MessageError` if
-    the position, velocity and effort arrays do not have one value per name."""
+def joint_state_from_msg(msg: JointState) -> tuple[int, JointReadings]:
+    """``(stamp [ns], joint readings)`` of a ``/joint_states`` message; raises
+    :class:`MessageError` if the position, velocity and effort arrays do not have one value
+    per name."""
     n = len(msg.name)
     if not len(msg.position) == len(msg.velocity) == len(msg.effort) == n:
         raise MessageError(
             f"{JOINT_STATES_TOPIC}: {n} names but {len(msg.position)} positions, "
             f"{len(msg.velocity)} velocities and {len(msg.effort)} efforts"
         )
-    return JointSample(
-        stamp_ns=time_from_msg(msg.header.stamp),
+    return time_from_msg(msg.header.stamp), JointReadings(
         names=tuple(msg.name),
         positions_rad=np.array(msg.position, dtype=float),
         velocities_radps=np.array(msg.velocity, dtype=float),
         efforts_nm=np.array(msg.effort, dtype=float),
     )
-
-
-@dataclass(frozen=True, eq=False)
-class JointCommand:
-    """The content of a ``/joint_commands`` message: joint angles [rad] by name."""
-
-    stamp_ns: int
-    names: tuple[str, ...]
-    positions_rad: np.ndarray
 
 
 def joint_command_to_msg(
@@ -740,7 +722,7 @@ class StampedWrench:
 def wrench_to_msg(
     force_n: np.ndarray, torque_nm: np.ndarray, stamp_ns: int, frame_id: str
 ) -> WrenchStamped:
-    """A WrenchStamped (a foot's ground reaction: ``FootState.force_n``, ``torque_nm`` in
+    """A WrenchStamped (a foot's ground reaction: ``SoleWrench.force_n``, ``torque_nm`` in
     :data:`SOLE_FRAMES`)."""
     return WrenchStamped(
         header=_stamped(stamp_ns, frame_id),
@@ -755,29 +737,6 @@ def wrench_from_msg(msg: WrenchStamped) -> StampedWrench:
         frame_id=msg.header.frame_id,
         force_n=_array3(msg.wrench.force),
         torque_nm=_array3(msg.wrench.torque),
-    )
-
-
-def push_to_msg(push: Push) -> WrenchStamped:
-    """``/push`` of a :class:`Push`: body in frame_id, start in the stamp (rounded to the
-    nanosecond); its duration is not in the message (the receiver's ``push_duration_s``)."""
-    start_ns = nanoseconds_from_seconds(push.start_s)
-    return wrench_to_msg(np.array(push.force_n), np.array(push.torque_nm), start_ns, push.body)
-
-
-def push_from_msg(msg: WrenchStamped, duration_s: float) -> Push:
-    """The :class:`Push` of a ``/push`` message lasting ``duration_s`` [s] from its stamp.
-
-    Raises :class:`~closedloop_walking.core.errors.InvalidInputError` (empty body name, NaN
-    force or torque, non-positive duration).
-    """
-    wrench = wrench_from_msg(msg)
-    return Push(
-        body=wrench.frame_id,
-        start_s=seconds_from_nanoseconds(wrench.stamp_ns),
-        duration_s=duration_s,
-        force_n=tuple(wrench.force_n),
-        torque_nm=tuple(wrench.torque_nm),
     )
 
 

@@ -7,13 +7,12 @@ as :func:`~closedloop_walking.humanoid.simulate.run_simulation` drives it in pro
 increment runs the controller in one process; splitting it into ``feasibility_node``,
 ``mpc_node``, ``force_distribution_node`` and ``wbc_node`` is a later increment of issue 6.
 
-**One tick.** The bridge publishes, per control period δ, ``/clock``, both foot wrenches,
-``/imu``, ``/ground_truth/odom`` and ``/joint_states`` last, all stamped t_k. The node keeps
-the messages by stamp (:mod:`~closedloop_walking.nodes.tick_assembly`); when the set for
-t_k is complete (joint states, both wrenches and the IMU stamped t_k; the first tick also
-needs the odometry) it turns them into the controller's
+**One tick.** The robot driver (here the bridge) publishes, per control period δ, both foot
+wrenches, ``/imu`` and ``/joint_states`` last, all stamped t_k. The node keeps the messages
+by stamp (:mod:`~closedloop_walking.nodes.tick_assembly`); when the set for t_k is complete
+(joint states, both wrenches and the IMU stamped t_k) it turns them into the controller's
 :class:`~closedloop_walking.core.estimation.Sensors` with the in-process code
-(:class:`~closedloop_walking.humanoid.simulate.SensorMap`, so both loops see the same
+(:class:`~closedloop_walking.core.sensor_map.SensorMap`, so both loops see the same
 numbers: every field is float64 and travels bit-exactly), calls ``step`` and publishes
 ``/joint_commands`` stamped t_k: the model's joints from the controller, any other simulated
 joint at its half-sitting angle (``model.half_sitting``, the command the simulator starts
@@ -21,11 +20,11 @@ with and the in-process loop holds). That command releases the bridge's next tic
 incomplete tick overtaken by a newer complete one is dropped and counted (``sensor_gaps``).
 
 **First tick: anchoring.** The controller is reset (standing on both soles) at the first
-complete tick. The bridge publishes no sole poses, and the joint angles and the IMU do not
-say where the robot stands; so the soles are placed, once, by the controller's own model at
-the first tick's joint angles and the ground-truth base pose of ``/ground_truth/odom``. The
-in-process loop anchors on the simulator's sole poses at t = 0: the two agree to ~1e-16 m
-for JVRC-1. After that tick the odometry is never read (it is ground truth).
+complete tick, anchored on its own estimate: the soles where the first tick's joint angles
+and IMU put them, in the start frame they define (midway between the soles on the ground,
+heading along the base: :mod:`~closedloop_walking.core.sole_anchor`), as the in-process loop
+does. No ground truth is read (the node does not subscribe ``/ground_truth/odom``): the
+node runs on a robot as on the simulator.
 
 **Commands.** ``/cmd_vel`` (geometry_msgs/Twist), the newest accepted message; zero before
 the first and once none was accepted for ``cmd_vel_timeout_s`` of sim time (counted from the
@@ -47,7 +46,7 @@ non-finite command is never sent.
 
 Topics::
 
-    /joint_states, /left_foot/wrench, /right_foot/wrench, /imu, /ground_truth/odom   in
+    /joint_states, /left_foot/wrench, /right_foot/wrench, /imu   in   stamp t_k
     /cmd_vel               geometry_msgs/Twist                  in   CMD_VEL_QOS
     /joint_commands        sensor_msgs/JointState               out  every tick, stamp t_k
     /footsteps/optimized   trajectory_msgs/JointTrajectory      out  every IS-MPC update
@@ -75,10 +74,8 @@ from collections import deque
 from dataclasses import dataclass
 
 import numpy as np
-import pinocchio as pin
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import Twist, TwistStamped, WrenchStamped
-from nav_msgs.msg import Odometry
 from rclpy.clock import Clock, ClockType
 from rclpy.exceptions import ParameterException
 from rclpy.node import Node
@@ -89,14 +86,15 @@ from closedloop_walking.core.config import ConfigError, RobotConfig
 from closedloop_walking.core.errors import InvalidInputError
 from closedloop_walking.core.footstep_planner import VelocityCommand
 from closedloop_walking.core.footsteps import Foot
-from closedloop_walking.core.robot_model import RobotModel
+from closedloop_walking.core.force_control import SoleWrench
+from closedloop_walking.core.robot_io import JointReadings, SensorReadings
 from closedloop_walking.core.schemes import SCHEMES
+from closedloop_walking.core.sensor_map import SensorMap
 from closedloop_walking.core.walking_controller import (
     ControllerOptions,
     ControllerOutput,
     WalkingController,
 )
-from closedloop_walking.humanoid.simulate import SensorMap
 from closedloop_walking.nodes import messages as m
 from closedloop_walking.nodes.command_filter import (
     SCRIPT_PARAMETERS,
@@ -107,8 +105,7 @@ from closedloop_walking.nodes.command_filter import (
     script_from_parameters,
 )
 from closedloop_walking.nodes.process import freeze_parameters, node_main
-from closedloop_walking.nodes.tick_assembly import BAD, TickAssembler, TickSample, observation_of
-from sim_bridge.simulator import BaseState
+from closedloop_walking.nodes.tick_assembly import BAD, TickAssembler
 
 NODE_NAME = "walking_controller_node"
 WARNING_THROTTLE_S = 1.0
@@ -181,22 +178,10 @@ def settings_from_parameters(values: dict[str, object]) -> ControllerNodeSetting
     )
 
 
-def sole_poses_at(model: RobotModel, joint_positions_rad, base: BaseState) -> dict[Foot, pin.SE3]:
-    """Both soles' poses (world) when the base body (``model.base_frame``) is at the pose of
-    ``base`` and the joints at ``joint_positions_rad`` (model order): forward kinematics of
-    the controller's model, the floating root placed so that the base frame lands there."""
-    q = model.half_sitting_q.copy()
-    q[model.joint_q_index] = joint_positions_rad
-    q[:7] = pin.SE3ToXYZQUAT(pin.SE3.Identity())
-    model.update(q, np.zeros(model.nv))
-    root_to_base = pin.SE3(model.placement(model.base_frame))
-    w, x, y, z = (float(v) for v in base.quat_wxyz)
-    world_to_base = pin.SE3(
-        pin.Quaternion(w, x, y, z).normalized().matrix(), np.asarray(base.position_m, float)
-    )
-    q[:7] = pin.SE3ToXYZQUAT(world_to_base * root_to_base.inverse())
-    model.update(q, np.zeros(model.nv))
-    return {foot: pin.SE3(model.sole_placement(foot)) for foot in Foot}
+def _sole_wrench(msg: WrenchStamped) -> SoleWrench:
+    """The ground reaction of a foot's ``/left_foot/wrench`` or ``/right_foot/wrench``."""
+    wrench = m.wrench_from_msg(msg)
+    return SoleWrench(wrench.force_n, wrench.torque_nm)
 
 
 # --- the node ---------------------------------------------------------------------------------
@@ -276,7 +261,6 @@ class WalkingControllerNode(Node):
         for foot, topic in zip(Foot, m.FOOT_WRENCH_TOPICS, strict=True):
             self.create_subscription(WrenchStamped, topic, self._wrench_receiver(foot), qos)
         self.create_subscription(Imu, m.IMU_TOPIC, self._on_imu, qos)
-        self.create_subscription(Odometry, m.ODOM_TOPIC, self._on_odom, qos)
         if self.PUBLISHES_PLAN:  # the node follows the commands (wbc_node: the planner node)
             followed_pub = self.create_publisher(
                 TwistStamped, m.FOLLOWED_COMMAND_TOPIC, m.OUTPUT_QOS
@@ -333,29 +317,26 @@ class WalkingControllerNode(Node):
         self._try_tick()
 
     def _wrench_receiver(self, foot: Foot):
-        return lambda msg: self._read(foot, msg, m.wrench_from_msg)
+        return lambda msg: self._read(foot, msg, _sole_wrench)
 
     def _on_imu(self, msg: Imu) -> None:
         self._read("imu", msg, lambda x: m.imu_from_msg(x)[1])
 
-    def _on_odom(self, msg: Odometry) -> None:
-        if not self.started:  # ground truth: read for the anchoring only
-            self._read("odom", msg, lambda x: m.odometry_from_msg(x)[1])
-
     def _on_joint_states(self, msg: JointState) -> None:
-        self._read("joints", msg, self._joint_sample)
+        self._read("joints", msg, self._joint_readings)
 
-    def _joint_sample(self, msg: JointState) -> m.JointSample:
-        sample = m.joint_state_from_msg(msg)
-        if self._mapping is None or self._mapping.sim_joints != sample.names:
-            self._mapping = SensorMap(sample.names, self.controller.joint_names)
+    def _joint_readings(self, msg: JointState) -> JointReadings:
+        joints = m.joint_state_from_msg(msg)[1]
+        names = joints.names
+        if self._mapping is None or self._mapping.driver_joints != names:
+            self._mapping = SensorMap(names, self.controller.joint_names)
             posture = self.robot.model.half_sitting_rad
-            self._posture = np.array([posture.get(name, 0.0) for name in sample.names])
+            self._posture = np.array([posture.get(name, 0.0) for name in names])
             if self._held is not None:  # the command in force, in the new order
                 held = dict(zip(*self._held, strict=True))
-                command = [held.get(name, posture.get(name, 0.0)) for name in sample.names]
-                self._held = (sample.names, np.array(command))
-        return sample
+                command = [held.get(name, posture.get(name, 0.0)) for name in names]
+                self._held = (names, np.array(command))
+        return joints
 
     def _on_cmd_vel(self, msg: Twist) -> None:
         self.counters["cmd_vel"] += 1
@@ -367,7 +348,7 @@ class WalkingControllerNode(Node):
 
     # ------------------------------------------------------------------ ticks
     def _try_tick(self) -> None:
-        ready = self.assembler.pop_ready(need_odom=not self.started)
+        ready = self.assembler.pop_ready()
         if ready is None:
             return
         start = time.perf_counter()
@@ -430,30 +411,31 @@ class WalkingControllerNode(Node):
         self.followed.follow(command, t_ns)
         return command
 
-    def _control(self, sample: TickSample) -> None:
-        held = self._held[1] if self._held is not None else self._posture
-        obs = observation_of(sample, held)
+    def _control(self, sample: SensorReadings) -> None:
+        in_force = self._held[1] if self._held is not None else self._posture
         try:
-            sensors = self._mapping.sensors(obs)
+            sensors = self._mapping.sensors(sample)
             if not self.started:
                 self._start(sensors, sample)
-            out = self._step(sensors, sample, obs)
+            out = self._step(sensors, sample, in_force)
         except InvalidInputError as error:
             self.counters["bad_ticks"] += 1
             self._bad("sensors", str(error))
             self._send_held(sample.stamp_ns)
             return
         if out is not None:  # None: the command comes later (wbc_node waits for the pipeline)
-            self._finish(sample, obs, out)
+            self._finish(sample, in_force, out)
 
-    def _step(self, sensors, sample: TickSample, obs) -> ControllerOutput | None:
-        """The controller's output for this tick (the whole controller, in this process)."""
+    def _step(self, sensors, sample: SensorReadings, in_force) -> ControllerOutput | None:
+        """The controller's output for this tick (the whole controller, in this process);
+        ``in_force``: the command in force [rad], in the order of the joint readings."""
         return self.controller.step(sensors, self._velocity_command(sample.stamp_ns))
 
-    def _finish(self, sample: TickSample, obs, out: ControllerOutput) -> None:
-        """Send the joint command of ``out`` for the tick of ``sample`` (held if non-finite)."""
+    def _finish(self, sample: SensorReadings, in_force, out: ControllerOutput) -> None:
+        """Send the joint command of ``out`` for the tick of ``sample`` (held if non-finite);
+        the joints the model lacks stay at ``in_force``."""
         self._report(out)
-        command = self._mapping.command(obs, out.joint_positions_rad)
+        command = self._mapping.command(in_force, out.joint_positions_rad)
         if not np.all(np.isfinite(command)):
             self._note(f"t = {out.t_s:.3f} s: non-finite joint command not sent; holding")
             self._send_held(sample.stamp_ns)
@@ -463,14 +445,12 @@ class WalkingControllerNode(Node):
         if self.PUBLISHES_PLAN and out.layer is not None and out.layer.updated:
             self.plan_pub.publish(m.plan_to_msg(out.layer.plan, sample.stamp_ns))
 
-    def _start(self, sensors, sample: TickSample) -> None:
+    def _start(self, sensors, sample: SensorReadings) -> None:
         """Reset the controller standing at the first tick (module docstring: anchoring)."""
-        model = self.controller.estimator.model
-        soles = sole_poses_at(model, sensors.joint_positions_rad, sample.odom)
+        soles = self.controller.estimator.standing_soles(sensors)
         self.controller.reset(sensors, soles)
         self.started = True
         self.first_tick_ns = sample.stamp_ns
-        self.assembler.streams["odom"].clear()
         where = ", ".join(
             f"{foot.value} ({p.translation[0]:+.3f}, {p.translation[1]:+.3f}) m"
             for foot, p in soles.items()
@@ -491,7 +471,7 @@ class WalkingControllerNode(Node):
         if self._held is not None:
             names, command = self._held
         elif self._mapping is not None:
-            names, command = self._mapping.sim_joints, self._posture
+            names, command = self._mapping.driver_joints, self._posture
         else:
             return  # no joint names known yet: nothing to answer with
         self.command_pub.publish(m.joint_command_to_msg(names, command, stamp_ns))

@@ -151,7 +151,7 @@ class WbcNode(WalkingControllerNode):
         self.command_xy_m = None
         self.plan: FootstepPlan | None = None
         self.feet = None
-        self.waiting = None  # (sample, obs, sensors, estimate, state message, since, timings)
+        self.waiting = None  # (sample, in_force, sensors, estimate, state message, since, timings)
         self.counters |= {"updates": 0, "held_updates": 0, "resent_states": 0,
                           "resent_first_state": 0}  # fmt: skip
         self.wall_ms["pipeline"] = deque(maxlen=WALL_SAMPLES)  # state sent -> answers in [ms]
@@ -180,7 +180,7 @@ class WbcNode(WalkingControllerNode):
         self.plan = standing
         self.stance_pub.publish(m.plan_to_msg(standing, sample.stamp_ns))
 
-    def _step(self, sensors, sample, obs) -> ControllerOutput | None:
+    def _step(self, sensors, sample, in_force) -> ControllerOutput | None:
         timings: dict[str, float] = {}
         estimate = self.controller.estimate(sensors, timings)
         if isinstance(estimate, ControllerOutput):
@@ -197,7 +197,7 @@ class WbcNode(WalkingControllerNode):
                 self.command_xy_m, measured.contacts,
             )  # fmt: skip
             message = m.mpc_state_to_msg(state)
-            self.waiting = (sample, obs, sensors, estimate, message, time.monotonic(), timings)
+            self.waiting = (sample, in_force, sensors, estimate, message, time.monotonic(), timings)
             self._sent_s = time.monotonic()
             self.state_pub.publish(message)
             self._try_outputs()
@@ -224,7 +224,7 @@ class WbcNode(WalkingControllerNode):
         """Finish the waiting tick once the pipeline's outputs of its stamp are in."""
         if self.waiting is None:
             return
-        sample, obs, sensors, estimate, _, since, timings = self.waiting
+        sample, in_force, sensors, estimate, _, since, timings = self.waiting
         found = self.outputs.ready(sample.stamp_ns)
         if found is None:
             return
@@ -256,7 +256,7 @@ class WbcNode(WalkingControllerNode):
             self._bad("pipeline", str(error))
             self._send_held(sample.stamp_ns)
             return
-        self._finish(sample, obs, out)
+        self._finish(sample, in_force, out)
         self._sent_at = time.perf_counter()
         self._tick_wall_s = time.monotonic()  # the sensors' timeout runs from the answer
 
