@@ -12,9 +12,10 @@ set, else one derived from this process's id (so two bringups do not see each ot
 **The start.** The bridge runs with ``wait_for_release``: it publishes nothing until
 released. Once every endpoint is seen (:meth:`_Run.wait_for_graph`: the whole-body node's
 "connected" line, the recorder subscribed to each topic, this process receiving the bridge)
-and a margin has passed, this process sends the release (the half-sitting command, stamped
-before tick 0, so that a late copy steps nothing); the bridge then publishes tick 0 as soon
-as each sensor topic has its readers matched (``min_readers``: the whole-body node and the
+and a margin has passed, this process sends the release (a ``/joint_commands`` message
+with no joints, :func:`~closedloop_walking.nodes.messages.release_to_msg`: it commands
+nothing, so a late copy steps nothing); the bridge then publishes tick 0 as soon as each
+sensor topic has its readers matched (``min_readers``: the whole-body node and the
 recorder). Every reader gets tick 0 and the controller starts at t = 0, as in process.
 
 **The command** (what :class:`~closedloop_walking.humanoid.simulate.SimulationSpec` runs in
@@ -394,11 +395,10 @@ class Observer:
     def spin(self, seconds: float) -> None:
         self.executor.spin_once(timeout_sec=seconds)
 
-    def release(self, joint_names, positions_rad) -> None:
-        """Send, every RELEASE_PERIOD_S until the first /clock, the command that releases the
-        bridge's tick 0. Stamped −1 ns, before tick 0: a copy that arrives after tick 0 went
-        out is late and steps nothing (a stamp of 0 would release any tick)."""
-        msg = self._m.joint_command_to_msg(joint_names, positions_rad, -1)
+    def release(self) -> None:
+        """Send, every RELEASE_PERIOD_S until the first /clock, the release of the bridge's
+        tick 0 (no joints: a copy that arrives after tick 0 went out steps nothing)."""
+        msg = self._m.release_to_msg()
 
         def send() -> None:
             if self.clock_ns is None:
@@ -470,11 +470,6 @@ class _Run:
         self.died: list[dict] = []
         self.respawned: list[dict] = []
         self.commands: dict[str, list[str]] = {}
-        from sim_bridge.simulator import Simulator
-
-        sim = Simulator(spec.robot, spec.terrain, spec.seed, robot_file=spec.robot_file)
-        self.posture = (sim.joint_names, sim.half_sitting)  # the bridge's, for the release
-        sim.close()
         self.observer = Observer(spec, int(self.env["ROS_DOMAIN_ID"]))
 
     def say(self, text: str) -> None:
@@ -535,7 +530,7 @@ class _Run:
             self.wait_for_command_readers(readers)
         self.start("sim_bridge_node", commands["sim_bridge_node"])
         self.wait_for_graph()
-        self.observer.release(*self.posture)
+        self.observer.release()
         self.walking = True
         self.say(f"walking: {self.spec.duration_s:g} s of sim time")
         while not self.observer.done():

@@ -34,10 +34,14 @@ doing so every ``command_timeout_s`` while no controller answers. A slow machine
 gives a slower run, never a different one, as long as no timeout fires.
 
 **The start** (``wait_for_release: true``, as ``bringup`` runs it): tick 0 is not published
-at start-up (it would go out before anyone has matched, and be lost) but after the first
-command — the *release*, which steps nothing — once each sensor topic has ``min_readers``
-matched subscriptions; so every reader gets tick 0 and the walk starts at t = 0, as the
-in-process loop does. A release repeated before that counts as late.
+at start-up (it would go out before anyone has matched, and be lost) but after the
+*release* — a ``/joint_commands`` message with no joints
+(:func:`~closedloop_walking.nodes.messages.release_to_msg`, stamp 0), or the first valid
+command, which steps nothing — once each sensor topic has ``min_readers`` matched
+subscriptions; so every reader gets tick 0 and the walk starts at t = 0, as the in-process
+loop does. A command repeated before that counts as late. A release commands nothing and
+never steps: its copies that come later (a sender repeats it until it sees ``/clock``) are
+counted (``releases``) and ignored.
 
 **Free running** (``lockstep: false``): a wall-clock timer every δ / ``real_time_factor``
 steps, with the latest valid command, the ticks that sim time owes the wall clock (so
@@ -115,6 +119,7 @@ COUNTERS = (
     "late_commands",
     "timeouts",
     "overruns",
+    "releases",
     "pushes",
     "rejected_pushes",
 )
@@ -489,6 +494,12 @@ class SimBridgeNode(Node):
             raise RejectedCommandError("out_of_range", str(error)) from None
 
     def _on_command(self, msg: JointState) -> None:
+        if m.is_release(msg):
+            self.counters["releases"] += 1
+            if self.settings.lockstep and not self._released:
+                self._released = True
+                self._release_timer.reset()
+            return
         try:
             self._command = self.command_from_msg(msg)
         except RejectedCommandError as error:

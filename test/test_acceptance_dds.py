@@ -107,7 +107,7 @@ def run(tmp_path_factory):
 
 
 def read_bag(bag: Path) -> tuple[dict[str, list[int]], dict[str, list]]:
-    return bag_messages(bag, {m.ODOM_TOPIC, *m.FOOT_WRENCH_TOPICS})
+    return bag_messages(bag, {m.ODOM_TOPIC, *m.FOOT_WRENCH_TOPICS, m.JOINT_COMMANDS_TOPIC})
 
 
 def test_the_teleoperated_robot_walks_1_5_m_and_stops_standing(run):
@@ -142,13 +142,16 @@ def _exit_counts(stderr: str) -> dict[str, int]:
 
 def test_the_bag_holds_every_message_of_the_graph_from_the_first_tick_on(run):
     _, bag, stderr, _ = run
-    stamps, _ = read_bag(bag)
+    stamps, messages = read_bag(bag)
     ticks = stamps[m.CLOCK_TOPIC]
     assert ticks[0] == 0  # the bridge publishes tick 0 once every reader matched
     for topic in BRIDGE_TOPICS:  # one per tick, none missing (the last tick may be cut)
         assert stamps[topic] == list(range(0, stamps[topic][-1] + 1, TICK_NS)), topic
         assert stamps[topic][-1] >= ticks[-1] - TICK_NS, topic
-    answers = [stamp for stamp in stamps[m.JOINT_COMMANDS_TOPIC] if stamp != -1]  # -1: release
+    commands = messages[m.JOINT_COMMANDS_TOPIC]
+    stamped = zip(stamps[m.JOINT_COMMANDS_TOPIC], commands, strict=True)
+    answers = [t for t, msg in stamped if msg.name]
+    assert len(answers) < len(commands)  # bringup's release of tick 0: no joints, stamp 0
     assert answers == ticks[: len(answers)] and len(answers) >= len(ticks) - 1
     updates = stamps[m.PENDULUM_STATE_TOPIC]
     assert updates == list(range(0, updates[-1] + 1, UPDATE_NS))

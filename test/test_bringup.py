@@ -118,17 +118,20 @@ def test_jvrc1_walks_forward_over_dds_in_lockstep(walk):
 
 def test_the_bag_has_one_message_per_tick_on_every_topic(walk):
     _, summary, bag = walk
-    stamps = bag_stamps(bag)
+    stamps, messages = bag_messages(bag, {m.JOINT_COMMANDS_TOPIC})
     ticks = list(range(0, round(DURATION_S * 1e9) + 1, TICK_NS))  # from tick 0 (released)
     for topic in BRIDGE_TOPICS:  # the run goes on for END_MARGIN_S after the end
         assert stamps[topic][: len(ticks)] == ticks, topic
         assert np.all(np.diff(stamps[topic]) == TICK_NS), topic
-    # the controller's answer to each tick, and bringup's release of tick 0 (stamped 1 ns,
+    # no stamp before t = 0 on any topic (rclpy's Time.from_msg refuses one)
+    assert min(min(topic_stamps) for topic_stamps in stamps.values()) >= 0
+    # the controller's answer to each tick, after bringup's release of tick 0 (no joints,
     # repeated until the first /clock; sent while the recorder may still be matching)
-    commands = stamps[m.JOINT_COMMANDS_TOPIC]
-    answers = [stamp for stamp in commands if stamp != -1]
+    releases = [not msg.name for msg in messages[m.JOINT_COMMANDS_TOPIC]]
+    stamped = zip(stamps[m.JOINT_COMMANDS_TOPIC], releases, strict=True)
+    answers = [t for t, release in stamped if not release]
     assert answers[: len(ticks)] == ticks
-    assert all(stamp == -1 for stamp in commands[: len(commands) - len(answers)])
+    assert releases == sorted(releases, reverse=True)  # the releases, then only answers
     counts = summary["bag"]["message_counts"]
     assert counts[m.JOINT_STATES_TOPIC] == len(stamps[m.JOINT_STATES_TOPIC]) >= len(ticks)
     # no /cmd_vel: the planner follows bringup's script, and says so when the command changes

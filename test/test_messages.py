@@ -66,11 +66,17 @@ NS_VALUES = [
 
 @pytest.mark.parametrize("ns", NS_VALUES)
 def test_time_and_duration_messages_hold_nanoseconds_exactly(ns):
-    time_msg = over_the_wire(m.time_to_msg(ns))
-    assert m.time_from_msg(time_msg) == ns
-    assert 0 <= time_msg.nanosec < 1_000_000_000
-    if ns >= 0:  # rclpy's Time holds no negative times
+    if ns >= 0:
+        time_msg = over_the_wire(m.time_to_msg(ns))
+        assert m.time_from_msg(time_msg) == ns
+        assert 0 <= time_msg.nanosec < 1_000_000_000
         assert time_msg == rclpy.time.Time(nanoseconds=ns).to_msg()
+        assert rclpy.time.Time.from_msg(time_msg).nanoseconds == ns
+    else:  # rclpy's Time holds no negative times: no stamp is negative
+        with pytest.raises(m.MessageError, match="cannot be negative"):
+            m.time_to_msg(ns)
+        with pytest.raises(ValueError):
+            rclpy.time.Time.from_msg(Time(sec=ns // 10**9, nanosec=ns % 10**9))
     assert m.duration_from_msg(over_the_wire(m.duration_to_msg(ns))) == ns
     assert m.time_from_msg(Time(sec=ns // 10**9, nanosec=ns % 10**9)) == ns
     assert m.duration_from_msg(Duration(sec=ns // 10**9, nanosec=ns % 10**9)) == ns
@@ -79,6 +85,8 @@ def test_time_and_duration_messages_hold_nanoseconds_exactly(ns):
 @pytest.mark.parametrize("ns", [2**31 * 1_000_000_000, -(2**31) * 1_000_000_000 - 1])
 def test_times_beyond_int32_seconds_are_refused(ns):
     with pytest.raises(m.MessageError, match="int32"):
+        m.duration_to_msg(ns)
+    with pytest.raises(m.MessageError, match="int32" if ns > 0 else "negative"):
         m.time_to_msg(ns)
 
 

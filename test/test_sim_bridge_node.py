@@ -300,6 +300,30 @@ def test_lockstep_holds_until_a_command_and_times_out_with_a_report(launch, harn
     assert process.process.poll() is None
 
 
+def test_the_release_publishes_tick_0_and_its_late_copies_step_nothing(launch, harness):
+    """``wait_for_release``: nothing until the release (no joints, stamp 0), then tick 0; a
+    copy of the release arriving after tick 0 commands nothing and steps nothing (the old
+    release was the half-sitting command stamped -1 ns, a stamp rclpy refuses)."""
+    launch("wait_for_release:=true", "min_readers:=1", "command_timeout_s:=5.0",
+           "diagnostics_period_s:=0.2")  # fmt: skip
+    h = harness()
+    h.wait_for_graph()
+    h.spin_for(0.5)
+    assert h.received[m.JOINT_STATES_TOPIC] == []  # waiting for the release
+    release = m.release_to_msg()
+    assert m.time_from_msg(release.header.stamp) == 0 and m.is_release(release)
+    h.command_pub.publish(release)
+    assert h.wait_for_tick() == 0
+    h.command_pub.publish(release)  # late copies: no tick, no command
+    h.command_pub.publish(m.release_to_msg())
+    h.spin_until(lambda: h.counter("releases") == 3, "the releases counted")
+    h.spin_for(0.3)
+    assert h.stamps(m.JOINT_STATES_TOPIC) == [0]
+    assert h.counter("commands") == 0 and h.counter("rejected_commands") == 0
+    h.send(SIM.half_sitting, 0)  # the answer to tick 0
+    h.spin_until(lambda: h.last_stamp() == TICK_NS, "tick 1")
+
+
 def malformed_commands():
     """(kind, names, positions): each would move L_ELBOW_P to -0.1 rad if it were taken."""
     command = SIM.half_sitting

@@ -81,7 +81,9 @@ sole, :mod:`sim_bridge.robot_builder`), the IMU frame named after ``model.imu_bo
                                                      base_link axes (REP-105); covariances 0
     /joint_commands      sensor_msgs/JointState      positions [rad] by name, every joint once,
                                                      any order; velocity and effort ignored;
-                                                     header.stamp = the tick it answers (or 0)
+                                                     header.stamp = the tick it answers (or 0);
+                                                     no joints at all: the release of tick 0
+                                                     (stamp 0; it commands nothing)
     /push                geometry_msgs/WrenchStamped frame_id = the body pushed; force [N] and
                                                      torque [N m] in world axes at the body's
                                                      CoM; header.stamp = start (0: now); the
@@ -110,7 +112,8 @@ Times: sim time is an integer number of nanoseconds. ``t_s = ns / 1e9`` (correct
 and ``ns = nearest integer to t_s · 1e9`` (computed exactly), so ns → s → ns is exact for
 |t| < 2^52 ns (52 days) and s → ns → s is exact for every time on the nanosecond grid, which
 is where every stamp of the graph lies. ``builtin_interfaces/Time`` and ``Duration`` hold
-``sec = ns // 10^9`` (floor, may be negative) and ``0 <= nanosec < 10^9``.
+``sec = ns // 10^9`` (floor) and ``0 <= nanosec < 10^9``; a Duration may be negative, a Time
+(a stamp) may not: rclpy's ``Time.from_msg`` refuses it, so no stamp is before t = 0.
 """
 
 from __future__ import annotations
@@ -250,7 +253,10 @@ def _sec_nanosec(ns: int, what: str) -> tuple[int, int]:
 
 
 def time_to_msg(ns: int) -> Time:
-    """``builtin_interfaces/Time`` of ``ns`` nanoseconds (floor seconds, 0 <= nanosec < 1e9)."""
+    """``builtin_interfaces/Time`` of ``ns`` >= 0 nanoseconds (floor seconds, 0 <= nanosec <
+    1e9); :class:`MessageError` for a negative time (module docstring: times)."""
+    if ns < 0:
+        raise MessageError(f"time of {ns} ns is before t = 0: a stamp cannot be negative")
     sec, nanosec = _sec_nanosec(ns, "time")
     return Time(sec=sec, nanosec=nanosec)
 
@@ -692,6 +698,17 @@ def joint_command_to_msg(
     msg = JointState(header=_stamped(stamp_ns, ""), name=list(joint_names))
     msg.position = _floats(positions_rad)
     return msg
+
+
+def release_to_msg() -> JointState:
+    """The release of a lockstep simulation waiting to publish its tick 0: a
+    ``/joint_commands`` message with no joints, stamped 0 (module table)."""
+    return JointState(header=_stamped(0, ""))
+
+
+def is_release(msg: JointState) -> bool:
+    """Whether a ``/joint_commands`` message is the release (no joints, no positions)."""
+    return not msg.name and not msg.position
 
 
 def joint_command_from_msg(msg: JointState) -> JointCommand:
