@@ -38,8 +38,11 @@ running.
 
 **The summary** (``summary.json``, keys as in-process ``simulate`` where they exist): from
 the ground-truth odometry this process received — distance, final base position at the
-last tick ≤ ``duration_s``, the commanded final position, the maximum tilt and the fall rule
-of :mod:`~closedloop_walking.humanoid.simulate` —, the nodes' last diagnostics, the
+last tick ≤ ``duration_s``, the maximum tilt and the fall rule of
+:mod:`~closedloop_walking.humanoid.simulate` —; the commanded final position, where the
+commands the planner followed lead (``/footsteps/command``: the script, or the ``/cmd_vel``
+it accepted, zero once stale; listed under ``command.followed``), as ``summary BAG``
+computes it; the nodes' last diagnostics, the
 real-time factor (sim time over wall time from the first tick), the children's exit codes
 and, when recording, the bag's per-topic message counts.
 """
@@ -63,12 +66,8 @@ from pathlib import Path
 import numpy as np
 
 from closedloop_walking.core.config import RobotConfig
-from closedloop_walking.humanoid.simulate import (
-    FALL_HEIGHT_RATIO,
-    FALL_TILT_DEG,
-    SimulationSpec,
-    commanded_final_xy,
-)
+from closedloop_walking.humanoid.bag_report import commanded_path, timed_segments
+from closedloop_walking.humanoid.simulate import FALL_HEIGHT_RATIO, FALL_TILT_DEG, SimulationSpec
 from sim_bridge.terrain import Terrain
 
 STOP_TIMEOUT_S = 10.0
@@ -240,14 +239,8 @@ def node_commands(spec: BringupSpec) -> dict[str, list[str]]:
             "force_distribution_node": {},
             "wbc_node": {"robot_file": spec.robot_file or "''"},
         }  # fmt: skip
-        # the stages run on the stamps of what they answer (sim time) and need no clock of
-        # their own: without /clock in those four processes the graph runs ~40 % faster
-        # (JVRC-1: real-time factor 0.44 -> 0.6; rclpy's time source wakes every node per tick)
-        stamped = ["--ros-args", "--params-file", str(spec.params_file), "-p",
-                   "use_sim_time:=false"]  # fmt: skip
         for name in PIPELINE_NODES:
-            args = common if name == "wbc_node" else stamped
-            commands[name] = [*node_executable(name, MODULES[name]), *args, *params(own[name])]
+            commands[name] = [*node_executable(name, MODULES[name]), *common, *params(own[name])]
     commands["sim_bridge_node"] = [
         *node_executable("sim_bridge_node", "sim_bridge.sim_bridge_node"),
         *common,
@@ -353,7 +346,7 @@ class Observer:
     def __init__(self, spec: BringupSpec, domain_id: int):
         import rclpy
         from diagnostic_msgs.msg import DiagnosticArray
-        from geometry_msgs.msg import Twist
+        from geometry_msgs.msg import Twist, TwistStamped
         from nav_msgs.msg import Odometry
         from rclpy.context import Context
         from rclpy.executors import SingleThreadedExecutor
@@ -380,6 +373,10 @@ class Observer:
             self.node.create_subscription(Clock, m.CLOCK_TOPIC, self._on_clock, qos),
             self.node.create_subscription(Odometry, m.ODOM_TOPIC, self._on_odom, qos),
         ]
+        self.followed_sub = self.node.create_subscription(
+            TwistStamped, m.FOLLOWED_COMMAND_TOPIC, self._on_followed, qos
+        )
+        self.followed: list[tuple[int, object]] = []  # (stamp [ns], VelocityCommand)
         self.node.create_subscription(DiagnosticArray, m.DIAGNOSTICS_TOPIC, self._on_diag, qos)
         self.duration_ns = m.nanoseconds_from_seconds(spec.duration_s)
         self.clock_ns: int | None = None
@@ -430,6 +427,9 @@ class Observer:
         low = base.position_m[2] < FALL_HEIGHT_RATIO * self.start_base.position_m[2]
         if low or tilt > FALL_TILT_DEG:
             self.fell_at_s = stamp_ns / 1e9
+
+    def _on_followed(self, msg) -> None:
+        self.followed.append(self._m.followed_command_from_msg(msg))
 
     def _on_diag(self, msg) -> None:
         for status in msg.status:
@@ -567,6 +567,7 @@ class _Run:
                 recorded
                 and any(CONNECTED_LINE in line for line in controller.lines)
                 and all(sub.get_publisher_count() >= 1 for sub in o.bridge_subscriptions)
+                and o.followed_sub.get_publisher_count() >= 1
                 and o.release_pub.get_subscription_count() >= 1
                 and o.node.count_subscribers(BRIDGE_TOPICS[1]) >= readers
             )
@@ -640,12 +641,14 @@ def build_summary(spec: BringupSpec, observer: Observer, codes, died, wall_s: fl
     """``summary.json`` of a run (module docstring)."""
     summary = {"robot": spec.robot.name, "scheme": spec.scheme, "graph": f"dds-{spec.graph}",
                "fell": observer.fell_at_s is not None, "fell_at_s": observer.fell_at_s}  # fmt: skip
+    command = {"vx_mps": spec.vx_mps, "vy_mps": spec.vy_mps, "wz_radps": spec.wz_radps,
+               "until_s": spec.simulation_spec().command_end_s,
+               "source": "/cmd_vel" if spec.external_command else "scripted"}  # fmt: skip
     if observer.start_base is not None and observer.final is not None:
         start, (stamp_ns, final) = observer.start_base, observer.final
         start_xy, final_xy = np.array(start.position_m[:2]), np.array(final.position_m[:2])
-        rotation = observer._m.rotation_from_wxyz(start.quat_wxyz)
-        commanded = commanded_final_xy(
-            spec.simulation_spec(), start_xy, math.atan2(rotation[1, 0], rotation[0, 0])
+        commanded, command["followed"] = commanded_path(
+            timed_segments(observer.followed, stamp_ns), stamp_ns, spec.robot.steps, start
         )
         summary |= {
             "duration_s": stamp_ns / 1e9,
@@ -663,13 +666,7 @@ def build_summary(spec: BringupSpec, observer: Observer, codes, died, wall_s: fl
     summary |= {
         "first_tick_s": None if first is None else first[0] / 1e9,
         "wall_time_s": wall_s,
-        "command": {
-            "vx_mps": spec.vx_mps,
-            "vy_mps": spec.vy_mps,
-            "wz_radps": spec.wz_radps,
-            "until_s": spec.simulation_spec().command_end_s,
-            "source": "/cmd_vel" if spec.external_command else "scripted",
-        },  # fmt: skip
+        "command": command,
         "terrain": spec.terrain.__dict__,
         "seed": spec.seed,
         "diagnostics": observer.diagnostics,

@@ -29,6 +29,7 @@ from rosgraph_msgs.msg import Clock
 
 from closedloop_walking.core.config import load_robot_config
 from closedloop_walking.core.footstep_planner import VelocityCommand
+from closedloop_walking.humanoid.bag_report import load_bag_run
 from closedloop_walking.nodes import messages as m
 
 REPO_ROOT = Path(__file__).resolve().parents[1]
@@ -94,8 +95,8 @@ def run(tmp_path_factory):
         base = [str(CLI)] if CLI.exists() else [sys.executable, "-m", "closedloop_walking.cli"]
         try:
             done = subprocess.run(
-                [*base, "bringup", "--robot", "jvrc1", "--external-cmd-vel",
-                 "--duration", str(DURATION_S), "--stop", str(STOP_S), "--vx", str(VX_MPS),
+                [*base, "bringup", "--robot", "jvrc1", "--external-cmd-vel",  # no --vx: the
+                 "--duration", str(DURATION_S),  # walk follows this process's /cmd_vel only
                  "--record", str(out / "bag"), "--out", str(out)],
                 cwd=REPO_ROOT, env=dict(os.environ), capture_output=True, text=True,
                 timeout=TIMEOUT_S,
@@ -130,6 +131,23 @@ def test_the_teleoperated_robot_walks_1_5_m_and_stops_standing(run):
         assert forces.min() > 0.2 * weight, topic
     planner = summary["diagnostics"]["footstep_planner_node: velocity-command footstep planner"]
     assert planner["mode"] == "standing"
+
+
+def test_the_summary_scores_the_command_the_planner_followed_as_summary_bag_does(run):
+    """The commanded final position is where the /cmd_vel the planner followed leads, as
+    ``summary BAG`` finds it (before: bringup's --vx, here its default 0, was scored: 2 m of
+    final error for a walk that did what it was told)."""
+    summary, bag, _, _ = run
+    _, report = load_bag_run(bag, until_s=DURATION_S)
+    np.testing.assert_allclose(
+        summary["commanded_final_xy"], report.summary["commanded_final_xy"], atol=1e-4
+    )
+    followed = summary["command"]["followed"]
+    assert summary["command"]["source"] == m.CMD_VEL_TOPIC
+    assert max(s["vx_mps"] for s in followed) == VX_MPS and followed[-1]["vx_mps"] == 0.0
+    assert STOP_S - 0.1 <= followed[-1]["from_s"] <= STOP_S + 0.1
+    print(f"commanded {summary['commanded_final_xy']}, final error {summary['final_error_m']} m")
+    assert summary["final_error_m"] < 0.3
 
 
 def _exit_counts(stderr: str) -> dict[str, int]:

@@ -20,16 +20,24 @@ import subprocess
 import sys
 import time
 from pathlib import Path
+from types import SimpleNamespace
 
 import numpy as np
 import pytest
 from bag_reading import bag_messages
 from dds_isolation import dds_settings
 
-from closedloop_walking.bringup import PIPELINE_NODES, BringupSpec, node_commands
+from closedloop_walking.bringup import (
+    GRAPHS,
+    PIPELINE_NODES,
+    BringupSpec,
+    build_summary,
+    node_commands,
+)
 from closedloop_walking.core.config import ConfigError, load_robot_config, robot_config_path
 from closedloop_walking.core.footstep_planner import VelocityCommand
 from closedloop_walking.core.footsteps import Foot
+from closedloop_walking.core.robot_io import BaseState
 from closedloop_walking.humanoid.simulate import SimulationSpec, run_simulation
 from closedloop_walking.nodes import messages as m
 from closedloop_walking.nodes.command_filter import (
@@ -123,8 +131,10 @@ def test_the_bag_has_one_message_per_tick_on_every_topic(walk):
     for topic in BRIDGE_TOPICS:  # the run goes on for END_MARGIN_S after the end
         assert stamps[topic][: len(ticks)] == ticks, topic
         assert np.all(np.diff(stamps[topic]) == TICK_NS), topic
-    # no stamp before t = 0 on any topic (rclpy's Time.from_msg refuses one)
+    # no stamp before t = 0 on any topic (rclpy's Time.from_msg refuses one), and every
+    # node's /diagnostics in sim time, as the node's clock (use_sim_time) is
     assert min(min(topic_stamps) for topic_stamps in stamps.values()) >= 0
+    assert max(stamps[m.DIAGNOSTICS_TOPIC]) <= stamps[m.CLOCK_TOPIC][-1]
     # the controller's answer to each tick, after bringup's release of tick 0 (no joints,
     # repeated until the first /clock; sent while the recorder may still be matching)
     releases = [not msg.name for msg in messages[m.JOINT_COMMANDS_TOPIC]]
@@ -323,8 +333,10 @@ def test_sensor_messages_that_stop_make_the_wbc_hold_its_command_and_say_so(dds_
     warnings = [line for line in stderr.splitlines() if "no sensor tick for 1 s" in line]
     assert len(warnings) == 1 and warnings[0].startswith("[wbc_node]"), warnings
     assert "holding the last command" in warnings[0]
-    commands = bag_stamps(tmp_path / "bag")[m.JOINT_COMMANDS_TOPIC]
-    repeated = {stamp for stamp in commands if commands.count(stamp) > 1 and stamp != -1}
+    stamps, messages = bag_messages(tmp_path / "bag", {m.JOINT_COMMANDS_TOPIC})
+    stamped = zip(stamps[m.JOINT_COMMANDS_TOPIC], messages[m.JOINT_COMMANDS_TOPIC], strict=True)
+    commands = [stamp for stamp, msg in stamped if msg.name]  # not the releases
+    repeated = {stamp for stamp in commands if commands.count(stamp) > 1}
     assert len(repeated) == 1  # the held command, re-sent during the outage
     assert commands.count(repeated.pop()) >= 3  # the answer + one re-send per second (3 s)
     summary = json.loads((tmp_path / "bag" / "summary.json").read_text())
@@ -404,14 +416,40 @@ def test_the_command_goes_to_the_node_that_follows_commands_as_its_script():
     assert list(commands) == [*PIPELINE_NODES, "sim_bridge_node"]
     for name in commands:
         assert str(robot_config_path("jvrc1")) in commands[name]
-    for name in ("wbc_node", "sim_bridge_node"):  # the stages run on their inputs' stamps
-        assert "use_sim_time:=true" in commands[name]
+    for graph in GRAPHS:  # every node on sim time, as the README says (/diagnostics too)
+        for name, command in node_commands(dataclasses.replace(spec, graph=graph)).items():
+            assert "use_sim_time:=true" in command, name
+            assert "use_sim_time:=false" not in command, name
     for name in ("footstep_planner_node", "mpc_node"):  # both run as pipeline stages
         assert "lockstep:=true" in commands[name]
     single = node_commands(dataclasses.replace(spec, graph="single"))
     assert list(single) == ["walking_controller_node", "sim_bridge_node"]
     with pytest.raises(ValueError, match="closed-loop scheme only"):
         node_commands(dataclasses.replace(spec, scheme="open-loop-stabilizer"))
+
+
+def test_the_summary_scores_the_commands_the_planner_followed():
+    """``/footsteps/command`` as bringup received it decides the commanded final position,
+    not bringup's --vx (here 0, its default, as with --external-cmd-vel and a teleop)."""
+    spec = BringupSpec(ROBOT, robot_config_path("jvrc1"), 4.0, external_command=True)
+    upright = np.array([1.0, 0.0, 0.0, 0.0])
+    start = BaseState(np.array([0.0, 0.0, 0.8]), upright, np.zeros(3), np.zeros(3))
+    final = BaseState(np.array([0.39, 0.01, 0.8]), upright, np.zeros(3), np.zeros(3))
+    walk, stand = VelocityCommand(0.2), VelocityCommand()
+    followed = [(0, stand), (50_000_000, walk), (100_000_000, walk), (2_050_000_000, stand)]
+    observer = SimpleNamespace(
+        fell_at_s=None, start_base=start, final=(4_000_000_000, final), followed=followed,
+        max_tilt_deg=1.0, first_clock=(0, 0.0), end_wall_s=8.0, duration_ns=4_000_000_000,
+        diagnostics={},
+    )  # fmt: skip
+    summary = build_summary(spec, observer, {}, [], 8.0)
+    np.testing.assert_allclose(summary["commanded_final_xy"], [0.4, 0.0], atol=1e-12)  # 2 s
+    assert summary["final_error_m"] == pytest.approx(np.hypot(0.01, 0.01), abs=1e-12)
+    assert [s["vx_mps"] for s in summary["command"]["followed"]] == [0.0, 0.2, 0.0]
+    assert summary["command"]["source"] == "/cmd_vel"
+    observer.followed = []  # none received (the run ended before the first update)
+    np.testing.assert_allclose(build_summary(spec, observer, {}, [], 8.0)["commanded_final_xy"],
+                               [0.0, 0.0])  # fmt: skip
 
 
 def test_node_settings_are_validated_naming_the_key():

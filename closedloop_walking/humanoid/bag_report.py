@@ -404,26 +404,36 @@ def _joint_index(names: tuple[str, ...], model_joints: tuple[str, ...]) -> np.nd
 
 
 def command_segments(rec: Recording, end_ns: int) -> list[tuple[int, VelocityCommand]]:
-    """``(from [ns], command)`` up to ``end_ns``, each kept until the next different one: of
-    ``/footsteps/command`` (from its stamp) if the bag has it, else of the ``/cmd_vel``
-    commands received (from their log time)."""
+    """:func:`timed_segments` of ``/footsteps/command`` (from its stamp) if the bag has it,
+    else of the ``/cmd_vel`` commands received (from their log time)."""
+    return timed_segments(rec.followed_commands or rec.commands, end_ns)
+
+
+def timed_segments(
+    timed: Iterable[tuple[int, VelocityCommand]], end_ns: int
+) -> list[tuple[int, VelocityCommand]]:
+    """``(from [ns], command)`` up to ``end_ns`` of commands each timed [ns], each kept
+    until the next different one."""
     segments: list[tuple[int, VelocityCommand]] = []
-    timed = rec.followed_commands or rec.commands
-    for log_ns, command in sorted(timed, key=lambda entry: entry[0]):
-        if log_ns <= end_ns and (not segments or segments[-1][1] != command):
-            segments.append((log_ns, command))
+    for from_ns, command in sorted(timed, key=lambda entry: entry[0]):
+        if from_ns <= end_ns and (not segments or segments[-1][1] != command):
+            segments.append((from_ns, command))
     return segments
 
 
-def _commanded_xy(rec: Recording, robot, end_ns: int, start) -> tuple[np.ndarray, list[dict]]:
-    segments = command_segments(rec, end_ns)
-    ends = [t for t, _ in segments[1:]] + [end_ns]
+def commanded_path(
+    segments: list[tuple[int, VelocityCommand]], end_ns: int, steps, start: BaseState
+) -> tuple[np.ndarray, list[dict]]:
+    """Where the commands of ``segments`` (:func:`timed_segments`) lead the base from
+    ``start`` until ``end_ns`` (``steps``: the robot's StepConfig, for its limits), and the
+    segments as a summary lists them; no segments: the start (commanded to stand)."""
+    ends = [t for t, _ in segments[1:]] + [end_ns] if segments else []
     timed = [(m.seconds_from_nanoseconds(max(e - max(t, 0), 0)), c)
              for (t, c), e in zip(segments, ends, strict=True)]  # fmt: skip
     start_xy, start_yaw = np.array(start.position_m[:2]), float(base_rpy_rad(start.quat_wxyz)[2])
     listed = [{"from_s": m.seconds_from_nanoseconds(t), "vx_mps": c.vx_mps, "vy_mps": c.vy_mps,
                "wz_radps": c.wz_radps} for t, c in segments]  # fmt: skip
-    return integrate_commands(timed, robot.steps, start_xy, start_yaw), listed
+    return integrate_commands(timed, steps, start_xy, start_yaw), listed
 
 
 def _mujoco_warnings(diagnostics: dict[str, dict[str, str]]) -> dict[str, int] | None:
@@ -451,7 +461,8 @@ def bag_result(rec: Recording, robot, counts: dict[str, int], path: Path | str,
     series = {key: np.array(values) for key, values in rows.series.items()}
     end_ns = m.nanoseconds_from_seconds(float(series["t_s"][-1]))
     start = rec.bases[stamps[0]]
-    commanded, segments = _commanded_xy(rec, robot, end_ns, start)
+    segments = command_segments(rec, end_ns)
+    commanded, segments = commanded_path(segments, end_ns, robot.steps, start)
     not_in_bag = dict(NOT_IN_BAG)
     if not segments:
         not_in_bag["command_segments"] = (
