@@ -1,6 +1,5 @@
 """The core layer imports neither rclpy nor mujoco, statically or at run time."""
 
-import ast
 import json
 import os
 import subprocess
@@ -8,6 +7,7 @@ import sys
 from pathlib import Path
 
 import pytest
+from import_check import forbidden_imports as imports_within
 
 REPO_ROOT = Path(__file__).resolve().parents[1]
 CORE_DIR = REPO_ROOT / "closedloop_walking" / "core"
@@ -18,39 +18,9 @@ CORE_MODULES = sorted(
 )
 
 
-def _is_forbidden(module: str | None) -> bool:
-    return module is not None and module.split(".")[0] in FORBIDDEN
-
-
 def forbidden_imports(source: str, filename: str = "<source>") -> list[str]:
-    """``file:line: module`` for each import of a forbidden package in ``source``.
-
-    Covers ``import x``, ``from x import y`` and ``importlib.import_module("x")`` /
-    ``__import__("x")`` with a literal name.
-    """
-    found = []
-    for node in ast.walk(ast.parse(source, filename=filename)):
-        if isinstance(node, ast.Import):
-            names = [alias.name for alias in node.names]
-        elif isinstance(node, ast.ImportFrom):
-            names = [node.module] if node.level == 0 else []
-        elif isinstance(node, ast.Call) and _is_dynamic_import(node):
-            names = [node.args[0].value]
-        else:
-            continue
-        found += [f"{filename}:{node.lineno}: {name}" for name in names if _is_forbidden(name)]
-    return found
-
-
-def _is_dynamic_import(node: ast.Call) -> bool:
-    func = node.func
-    name = func.attr if isinstance(func, ast.Attribute) else getattr(func, "id", None)
-    return (
-        name in ("import_module", "__import__")
-        and bool(node.args)
-        and isinstance(node.args[0], ast.Constant)
-        and isinstance(node.args[0].value, str)
-    )
+    """``file:line: module`` for each import of rclpy or mujoco in ``source``."""
+    return imports_within(source, FORBIDDEN, filename)
 
 
 @pytest.mark.parametrize(
