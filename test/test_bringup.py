@@ -18,6 +18,7 @@ import os
 import signal
 import subprocess
 import sys
+import threading
 import time
 from pathlib import Path
 from types import SimpleNamespace
@@ -26,6 +27,8 @@ import numpy as np
 import pytest
 from bag_reading import bag_messages
 from dds_isolation import dds_settings
+from node_graph import GraphClient
+from rosgraph_msgs.msg import Clock
 
 from closedloop_walking.bringup import (
     GRAPHS,
@@ -276,6 +279,35 @@ def test_a_child_killed_mid_run_makes_bringup_exit_nonzero_and_name_it(running):
     assert not any(_alive(pid) for pid in pids.values())
 
 
+KILL_AT_NS = 1_000_000_000
+"""Sim time from which the respawn test kills mpc_node (mid-walk)."""
+
+
+def _drain(process: subprocess.Popen, lines: list[str]) -> threading.Thread:
+    """A thread that reads the rest of ``process``'s stderr into ``lines`` (so that a
+    child's output never fills the pipe while the test waits for something else)."""
+    thread = threading.Thread(target=lambda: lines.extend(process.stderr), daemon=True)
+    thread.start()
+    return thread
+
+
+def _wait_for_sim_time(dds_env: dict[str, str], t_ns: int) -> None:
+    """Until the graph's /clock reaches ``t_ns`` (a reader of /clock in this process)."""
+    with pytest.MonkeyPatch.context() as patch:
+        for key, value in dds_env.items():
+            patch.setenv(key, value)
+        client = GraphClient("bringup_test_clock", TIMEOUT_S)
+    latest = [0]
+    client.node.create_subscription(
+        Clock, m.CLOCK_TOPIC, lambda msg: latest.__setitem__(0, m.clock_from_msg(msg)),
+        m.OUTPUT_QOS,
+    )  # fmt: skip
+    try:
+        client.spin_until(lambda: latest[0] >= t_ns, f"sim time {t_ns / 1e9:g} s")
+    finally:
+        client.close()
+
+
 def test_the_mpc_node_killed_mid_walk_and_respawned_the_walk_goes_on(dds_env, tmp_path):
     """Item 7: the IS-MPC node SIGKILLed while walking, restarted by bringup (--respawn).
     In lockstep sim time waits for the pipeline (the whole-body node re-sends the state it
@@ -290,9 +322,12 @@ def test_the_mpc_node_killed_mid_walk_and_respawned_the_walk_goes_on(dds_env, tm
     try:
         lines: list[str] = []
         _wait_for_line(process, FIRST_UPDATE_LINE, lines)  # the stages are warm
-        time.sleep(3.0)  # walking by now (about 1 s of sim time)
+        rest = _drain(process, lines)
+        _wait_for_sim_time(dds_env, KILL_AT_NS)  # walking by then, whatever the machine's load
         os.kill(_pids(lines)["mpc_node"], signal.SIGKILL)
-        _, stderr = process.communicate(timeout=TIMEOUT_S)
+        process.wait(timeout=TIMEOUT_S)
+        rest.join(timeout=10.0)
+        stderr = "".join(lines)
     finally:
         _end(process)
     assert process.returncode == 0, stderr[-3000:]
@@ -301,7 +336,7 @@ def test_the_mpc_node_killed_mid_walk_and_respawned_the_walk_goes_on(dds_env, tm
     assert "a restarted stage is back; sending the state again" in stderr, stderr[-3000:]
     summary = json.loads((tmp_path / "summary.json").read_text())
     (respawn,) = summary["respawned"]
-    assert respawn["node"] == "mpc_node" and respawn["sim_time_s"] > 0.5
+    assert respawn["node"] == "mpc_node" and respawn["sim_time_s"] >= KILL_AT_NS / 1e9
     assert not summary["fell"] and summary["max_base_tilt_deg"] < 5.0
     spec = SimulationSpec(robot=ROBOT, vx_mps=VX_MPS, duration_s=DURATION_S, stop_s=STOP_S)
     uninterrupted = np.array(run_simulation(spec).summary["final_base_xy"])
