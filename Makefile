@@ -27,11 +27,12 @@ LOCK_REQUIREMENTS := "ros-jazzy-rclpy[fastrtps]" ros-jazzy-std-msgs ros-jazzy-ge
 LOCK_BOOTSTRAP := pip==25.3 setuptools==65.5.0 wheel==0.45.1
 LOCK_FILE ?= requirements.lock
 
-.PHONY: help setup test lint format run bench lock clean
+.PHONY: help setup test test-fast lint format run bench lock clean
 
 help:
 	@echo "make setup   create .venv, install requirements.lock and this package (editable)"
-	@echo "make test    setup, ruff check, pytest"
+	@echo "make test    setup, ruff check, pytest (the whole suite; what CI runs)"
+	@echo "make test-fast  setup, ruff check, pytest without the slow tests (-m \"not slow\")"
 	@echo "make lint    ruff check and ruff format --check"
 	@echo "make format  ruff format and ruff check --fix"
 	@echo "make run     setup, closedloop-walking demo --out results/demo"
@@ -53,6 +54,11 @@ test: setup
 	@mkdir -p "$(ROS_LOG_DIR)"
 	$(VENV)/bin/ruff check .
 	$(VENV_PY) -m pytest -q test
+
+test-fast: setup
+	@mkdir -p "$(ROS_LOG_DIR)"
+	$(VENV)/bin/ruff check .
+	$(VENV_PY) -m pytest -q -m "not slow" test
 
 lint: setup
 	$(VENV)/bin/ruff check .

@@ -31,6 +31,8 @@ from closedloop_walking.core.config import load_robot_config
 from closedloop_walking.core.footstep_planner import VelocityCommand
 from closedloop_walking.nodes import messages as m
 
+pytestmark = pytest.mark.slow  # long simulations or ROS processes: not in `make test-fast`
+
 REPO_ROOT = Path(__file__).resolve().parents[1]
 ROBOT = load_robot_config("jvrc1")
 CLI = Path(sys.executable).with_name("closedloop-walking")

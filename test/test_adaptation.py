@@ -22,6 +22,8 @@ import pytest
 from closedloop_walking.core.config import load_robot_config
 from closedloop_walking.pendulum.sweep import SweepSetup, largest_survived_impulse, survives
 
+pytestmark = pytest.mark.slow  # long simulations or ROS processes: not in `make test-fast`
+
 VX_MPS = 0.2  # issue 3: walking at 0.2 m/s
 
 

@@ -47,6 +47,8 @@ from closedloop_walking.nodes import messages as m
 from closedloop_walking.nodes.walking_controller_node import sole_poses_at
 from sim_bridge.simulator import Simulator
 
+pytestmark = pytest.mark.slow  # long simulations or ROS processes: not in `make test-fast`
+
 REPO_ROOT = Path(__file__).resolve().parents[1]
 ROBOT = load_robot_config("jvrc1")
 CLI = Path(sys.executable).with_name("closedloop-walking")

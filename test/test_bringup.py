@@ -53,6 +53,8 @@ from closedloop_walking.nodes.walking_controller_node import (
 from closedloop_walking.nodes.wbc_node import FIRST_UPDATE_LINE
 from sim_bridge.simulator import Simulator
 
+pytestmark = pytest.mark.slow  # long simulations or ROS processes: not in `make test-fast`
+
 REPO_ROOT = Path(__file__).resolve().parents[1]
 ROBOT = load_robot_config("jvrc1")
 CLI = Path(sys.executable).with_name("closedloop-walking")

@@ -32,6 +32,8 @@ from rclpy.node import Node
 
 from closedloop_walking.nodes import messages as m
 
+pytestmark = pytest.mark.slow  # long simulations or ROS processes: not in `make test-fast`
+
 REPO_ROOT = Path(__file__).resolve().parents[1]
 PACKAGE = "closedloop_walking"
 EXECUTABLES = {"closedloop-walking", "mpc_node", "recorder_node"}

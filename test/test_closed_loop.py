@@ -14,6 +14,8 @@ from closedloop_walking.pendulum.episode import EpisodeSpec, run_episode
 from closedloop_walking.pendulum.plant import Push, SensorNoise
 from closedloop_walking.pendulum.sweep import SweepSetup, largest_survived_impulse, survives
 
+pytestmark = pytest.mark.slow  # long simulations or ROS processes: not in `make test-fast`
+
 
 def _dcm_spread(series) -> float:
     """Largest distance between the DCM and the centre of the ZMP rectangle [m]."""

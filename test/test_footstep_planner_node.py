@@ -46,6 +46,8 @@ from closedloop_walking.nodes import footstep_planner_node as fpn
 from closedloop_walking.nodes import messages as m
 from closedloop_walking.nodes.command_filter import CommandFilter, CommandLimits
 
+pytestmark = pytest.mark.slow  # long simulations or ROS processes: not in `make test-fast`
+
 REPO_ROOT = Path(__file__).resolve().parents[1]
 ROBOT_FILE = robot_config_path("jvrc1")
 ROBOT = load_robot_config("jvrc1")

@@ -6,11 +6,14 @@ from __future__ import annotations
 import math
 
 import numpy as np
+import pytest
 
 from closedloop_walking.core.config import load_robot_config
 from closedloop_walking.core.footsteps import Foot, SolePose
 from closedloop_walking.pendulum.episode import EpisodeSpec, run_episode
 from closedloop_walking.pendulum.feet import DoubleSupportFeet, FootReferences
+
+pytestmark = pytest.mark.slow  # long simulations or ROS processes: not in `make test-fast`
 
 SOLES = {Foot.LEFT: SolePose(0.1, 0.1, 0.3), Foot.RIGHT: SolePose(0.0, -0.1, 0.0)}
 

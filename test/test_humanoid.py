@@ -18,6 +18,8 @@ from closedloop_walking.core.footstep_planner import STOP_SETTLED_M
 from closedloop_walking.humanoid.simulate import SimPush, SimulationSpec, run_simulation
 from sim_bridge.terrain import Terrain
 
+pytestmark = pytest.mark.slow  # long simulations or ROS processes: not in `make test-fast`
+
 
 @pytest.fixture(scope="module")
 def jvrc1():

@@ -16,6 +16,8 @@ import pytest
 from closedloop_walking.core.config import load_robot_config
 from closedloop_walking.humanoid.simulate import SimulationSpec, run_simulation
 
+pytestmark = pytest.mark.slow  # long simulations or ROS processes: not in `make test-fast`
+
 VX_MPS = 0.15
 DURATION_S = 15.0
 MAX_TILT_DEG = 10.0

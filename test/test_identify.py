@@ -25,6 +25,8 @@ from closedloop_walking.humanoid.identify import (
 )
 from sim_bridge.terrain import Terrain
 
+pytestmark = pytest.mark.slow  # long simulations or ROS processes: not in `make test-fast`
+
 PERIOD_S = 0.005  # δ of JVRC-1
 HOLD_S = 0.05  # references held over Δt, as the IS-MPC sends them
 

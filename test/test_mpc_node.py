@@ -37,6 +37,8 @@ from closedloop_walking.core.zmp_dynamics import ZmpModel
 from closedloop_walking.nodes import messages as m
 from closedloop_walking.pendulum.gait import stance_at, velocity_plan
 
+pytestmark = pytest.mark.slow  # long simulations or ROS processes: not in `make test-fast`
+
 REPO_ROOT = Path(__file__).resolve().parents[1]
 ROBOT_FILE = robot_config_path("jvrc1")
 ROBOT = load_robot_config("jvrc1")

@@ -32,6 +32,8 @@ from closedloop_walking.nodes.wbc_node import (
     resend_due,
 )
 
+pytestmark = pytest.mark.slow  # long simulations or ROS processes: not in `make test-fast`
+
 REPO_ROOT = Path(__file__).resolve().parents[1]
 ROBOT_FILE = robot_config_path("jvrc1")
 STAGES = {

@@ -16,6 +16,8 @@ from closedloop_walking.humanoid.sweep import (
     sweep_scheme,
 )
 
+pytestmark = pytest.mark.slow  # long simulations or ROS processes: not in `make test-fast`
+
 
 def test_bisection_brackets_the_threshold_of_a_monotone_test():
     threshold, upper, iterations = 17.3, 60.0, 10

@@ -39,6 +39,8 @@ from closedloop_walking import bag
 from closedloop_walking.nodes import messages as m
 from closedloop_walking.nodes import recorder_node as rec
 
+pytestmark = pytest.mark.slow  # long simulations or ROS processes: not in `make test-fast`
+
 REPO_ROOT = Path(__file__).resolve().parents[1]
 CONSOLE_SCRIPT = Path(sys.executable).with_name("recorder_node")
 TIMEOUT_S = 30.0

@@ -33,6 +33,8 @@ from closedloop_walking.nodes import messages as m
 from sim_bridge.disturbances import Push
 from sim_bridge.simulator import Simulator
 
+pytestmark = pytest.mark.slow  # long simulations or ROS processes: not in `make test-fast`
+
 REPO_ROOT = Path(__file__).resolve().parents[1]
 ROBOT_FILE = robot_config_path("jvrc1")
 ROBOT = load_robot_config("jvrc1")

@@ -12,6 +12,8 @@ from sim_bridge.robot_builder import FEET
 from sim_bridge.sim_check import run_sim_check, tilt_deg
 from sim_bridge.simulator import Simulator
 
+pytestmark = pytest.mark.slow  # long simulations or ROS processes: not in `make test-fast`
+
 ROBOTS = ("jvrc1", "talos", "g1", "h1")
 
 

@@ -22,6 +22,8 @@ from closedloop_walking.core.footstep_planner import VelocityCommand
 from closedloop_walking.nodes import messages as m
 from closedloop_walking.nodes.teleop_keyboard import KeyState, TeleopSteps, apply_key
 
+pytestmark = pytest.mark.slow  # long simulations or ROS processes: not in `make test-fast`
+
 STEPS = TeleopSteps()  # 0.05 m/s, 0.1 rad/s; at most 0.5 m/s, 1.0 rad/s
 CONSOLE_SCRIPT = Path(sys.executable).with_name("teleop_keyboard")
 REPO_ROOT = Path(__file__).resolve().parents[1]

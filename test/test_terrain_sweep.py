@@ -13,6 +13,8 @@ from closedloop_walking.humanoid.terrain_sweep import (
     sweep_terrain,
 )
 
+pytestmark = pytest.mark.slow  # long simulations or ROS processes: not in `make test-fast`
+
 
 @pytest.fixture(scope="module")
 def robot():
