@@ -1,12 +1,11 @@
-"""The three walking control schemes compared in Sec. VI-B, behind one interface.
+"""The pendulum layer's controller of a scheme of Sec. VI-B: feasibility, IS-MPC, and the
+ZMP command every δ.
 
-- ``closed-loop`` (ours, Sec. III): the IS-MPC with the delayed first-order ZMP model runs
-  on the measured CoM, CoM velocity and ZMP; its reference goes to the robot unchanged.
-- ``dcm-closed-loop-stabilizer``: the IS-MPC with the original model (the ZMP is its
-  reference) is fed the measured CoM and CoM velocity, i.e. the measured DCM, but its own
-  ZMP; a DCM stabilizer corrects the reference (Fig. 3(a) with the semi-closed loop).
-- ``open-loop-stabilizer``: the same IS-MPC runs on its own predicted state (a pattern
-  generator), and the DCM stabilizer closes the loop (Fig. 3(a)).
+:class:`PendulumController` runs any of the three schemes of
+:mod:`~closedloop_walking.core.control_scheme` (``closed-loop``,
+``dcm-closed-loop-stabilizer``, ``open-loop-stabilizer``); the scheme object decides the
+ZMP model, the state the IS-MPC is given, whether known forces reach it and the command
+between updates, so nothing here asks which scheme it runs.
 
 A controller is stepped at the whole-body rate δ; the MPC runs at the first tick at or after
 each multiple of Δt (every Δt/δ ticks when δ divides Δt; otherwise, e.g. HRP-2KAI's 4 ms,
@@ -21,6 +20,12 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
+from closedloop_walking.core.control_scheme import (
+    SCHEMES,
+    PendulumMeasurement,
+    UpdateReference,
+    make_scheme,
+)
 from closedloop_walking.core.errors import InvalidInputError, require_finite
 from closedloop_walking.core.feasibility import (
     FeasibilityResult,
@@ -30,24 +35,8 @@ from closedloop_walking.core.feasibility import (
 from closedloop_walking.core.footsteps import Footstep, FootstepPlan, SoleContact
 from closedloop_walking.core.ismpc import ExternalForce, IsMpc, MpcSolution, MpcState
 from closedloop_walking.core.qp import InfeasibleQpError
-from closedloop_walking.core.stabilizer import DcmStabilizer
-from closedloop_walking.core.support_polygon import project_onto_polygon, support_polygon
-from closedloop_walking.core.zmp_dynamics import ZmpModel
 
-SCHEMES = ("closed-loop", "dcm-closed-loop-stabilizer", "open-loop-stabilizer")
-
-
-@dataclass(frozen=True)
-class PendulumMeasurement:
-    """Measured pendulum state at ``t_s`` [s]: CoM [m], CoM velocity [m/s], ZMP [m], and the
-    soles on the ground (SoleContact; the humanoid's whole-body controller, none for the
-    pendulum plant)."""
-
-    t_s: float
-    com_xy_m: np.ndarray
-    com_velocity_xy_mps: np.ndarray
-    zmp_xy_m: np.ndarray
-    contacts: tuple[SoleContact, ...] = ()
+__all__ = ["SCHEMES", "ControlOutput", "PendulumController", "PendulumMeasurement"]
 
 
 @dataclass(frozen=True)
@@ -61,26 +50,26 @@ class ControlOutput:
 
 
 class PendulumController:
-    """One of :data:`SCHEMES` for a robot (a RobotConfig), stepped every ``period_s``."""
+    """The scheme called ``scheme`` (one of :data:`SCHEMES`) for a robot (a RobotConfig),
+    stepped every ``period_s``.
+
+    What it keeps of the last solved update, also set by a node that gets the update over
+    DDS: :attr:`update` (what the stabilizer tracks) and :attr:`model_state` (the update's
+    modelled (c, ċ, z) at the next update, rows (3, 2)); :attr:`given`: the state the
+    IS-MPC was given at the last update."""
 
     def __init__(self, scheme: str, robot, period_s: float | None = None, adapt: bool = False):
-        if scheme not in SCHEMES:
-            raise ValueError(f"unknown scheme {scheme!r}; expected one of {SCHEMES}")
-        self.scheme = scheme
         self.robot = robot
         self.period = robot.force_control.wbc_period_s if period_s is None else period_s
+        self.scheme = make_scheme(scheme, robot, self.period)
         self.next_update_s = -math.inf
-        model = (
-            ZmpModel(robot.zmp_model.lambda_per_s, robot.zmp_model.delay_s)
-            if scheme == "closed-loop"
-            else ZmpModel.instantaneous()
-        )
+        model = self.scheme.zmp_model
         self.mpc = IsMpc(robot.mpc, robot.omega_per_s, model, robot.feet, robot.steps)
-        self.stabilizer = (
-            None if scheme == "closed-loop" else DcmStabilizer(robot.stabilizer, self.period)
-        )
         self.command = None
         self.solution: MpcSolution | None = None
+        self.update: UpdateReference | None = None
+        self.model_state: np.ndarray | None = None
+        self.given: MpcState | None = None
         self.executed: FootstepPlan | None = None
         self.failures = 0
         # Sec. IV: re-plan step positions and timings before each MPC update
@@ -93,15 +82,8 @@ class PendulumController:
         self.timings_ms: dict[str, float] = {}  # this tick's feasibility and MPC updates [ms]
 
     def mpc_state(self, m: PendulumMeasurement) -> MpcState:
-        """The state each scheme gives its MPC (with the command in force)."""
-        if self.scheme == "closed-loop" or self.solution is None:
-            com, velocity, zmp = m.com_xy_m, m.com_velocity_xy_mps, m.zmp_xy_m
-        else:
-            model = self.solution.next_state  # modelled state at this update, rows c, ċ, z
-            com, velocity, zmp = model
-            if self.scheme == "dcm-closed-loop-stabilizer":
-                com, velocity = m.com_xy_m, m.com_velocity_xy_mps
-        return MpcState(m.t_s, com, velocity, zmp, self.command, m.contacts)
+        """The state the scheme gives its MPC at ``m`` (with the command in force)."""
+        return self.scheme.mpc_state(m, self.command, self.model_state)
 
     def step(
         self,
@@ -137,7 +119,7 @@ class PendulumController:
             self.next_update_s = (
                 m.t_s if math.isinf(self.next_update_s) else self.next_update_s
             ) + self.robot.mpc.dt_s
-            state = self.mpc_state(m)
+            state = self.given = self.mpc_state(m)
             try:
                 base = self.feasible_plan(state, plan)
             except (InfeasibleQpError, InvalidInputError) as exc:
@@ -146,8 +128,8 @@ class PendulumController:
             else:
                 solution, error = self.solve(state, base, external_force)
         executed = self.executed_plan(plan, m.t_s if m is not None else -math.inf)
-        if self.stabilizer is not None and m is not None and self.solution is not None:
-            self.command = self._stabilize(m, executed)
+        if m is not None and self.update is not None:
+            self.command = self.scheme.command(m, self.update, executed, self.command)
         return ControlOutput(self.command.copy(), executed, solution, error)
 
     # The stages of one update, in order; the node graph runs each in its own node
@@ -169,7 +151,7 @@ class PendulumController:
         """Stage 2 (Sec. III): the IS-MPC (24)-(38) on ``base``; a solved update becomes the
         plan being executed and (closed loop) the command. ``(solution, None)`` or ``(None,
         reason)``: on failure the last command is held."""
-        known = external_force if self.scheme == "closed-loop" else None
+        known = self.scheme.known_force(external_force)
         start = time.perf_counter()
         try:
             solution = self.mpc.solve(state, base, known)
@@ -178,9 +160,10 @@ class PendulumController:
             return None, str(exc)
         self.timings_ms["mpc"] = 1e3 * (time.perf_counter() - start)
         self.solution = solution
+        self.update = UpdateReference.of(solution)
+        self.model_state = solution.next_state
         self.executed = solution.plan
-        if self.stabilizer is None:
-            self.command = solution.zmp_reference_xy_m
+        self.command = self.scheme.command_after_update(solution, self.command)
         return solution, None
 
     def executed_plan(self, reference: FootstepPlan, t_s: float) -> FootstepPlan:
@@ -244,24 +227,6 @@ class PendulumController:
         result = self.feasibility.solve(executing, state.t_s, dcm)
         self.last_feasibility = result
         return result.plan
-
-    def _stabilize(self, m: PendulumMeasurement, plan: FootstepPlan) -> np.ndarray:
-        """x_z^* = x_z,r + PID(x_u − x_u,r), with x_u,r the MPC model's DCM now."""
-        sol = self.solution
-        # past Δt (a failed update) hold the reference at the end of its interval
-        elapsed = min(m.t_s - sol.t_s, self.robot.mpc.dt_s)
-        zmp_reference = sol.references_xy_m[0]
-        omega = self.robot.omega_per_s
-        # (3) with the ZMP held at its reference: x_u,r(t) = x_z,r + (x_u(t⁰) − x_z,r) e^{ω(t−t⁰)}
-        dcm_reference = zmp_reference + (sol.dcm_xy_m[0] - zmp_reference) * np.exp(omega * elapsed)
-        dcm_measured = m.com_xy_m + m.com_velocity_xy_mps / omega
-        feet = self.robot.feet
-        polygon = support_polygon(
-            [c.pose for c in plan.contacts_at(m.t_s)], feet.sole_length_m, feet.sole_width_m
-        )
-        return self.stabilizer.update(
-            dcm_measured, dcm_reference, zmp_reference, lambda p: project_onto_polygon(p, polygon)
-        )
 
 
 def _same_feet(a: FootstepPlan, b: FootstepPlan) -> bool:

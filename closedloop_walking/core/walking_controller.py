@@ -8,8 +8,10 @@ One :meth:`WalkingController.step` per whole-body period δ:
    velocity-command planner, the standing recovery, the feasibility solver and the IS-MPC of
    the scheme on that measured state, and the force distribution in double support;
 3. the CoM reference of the whole-body QP is the IS-MPC's own model (20) — the CoM, its
-   velocity and the delayed first-order ZMP — restarted from the state the MPC was given at
-   each update and integrated every δ with the ZMP command sent δ_d earlier; its
+   velocity and the delayed first-order ZMP — restarted after each solved update where the
+   scheme says (the state the IS-MPC was given,
+   :meth:`~closedloop_walking.core.control_scheme.Scheme.restart_state`) and integrated
+   every δ with the ZMP command sent δ_d earlier; its
    acceleration is ω² (c − z) (1). The CoM height is held above the support soles;
 4. the reference wrenches of the support soles: the force distribution's per-foot vertical
    force and CoP in double support (Sec. V-A); in single support the whole weight at the ZMP
@@ -19,7 +21,8 @@ One :meth:`WalkingController.step` per whole-body period δ:
    QP (:mod:`~closedloop_walking.core.wbc`) turns all of it into joint position commands.
 
 A bad sensor sample or a failed QP holds the last command and says why (``error``).
-The three schemes of Sec. VI-B drive the same robot: only the pendulum layer differs.
+The three schemes of Sec. VI-B drive the same robot: only the pendulum layer's scheme
+object (:mod:`~closedloop_walking.core.control_scheme`) differs.
 """
 
 from __future__ import annotations
@@ -39,6 +42,7 @@ from closedloop_walking.core.footstep_planner import VelocityCommand
 from closedloop_walking.core.footsteps import Foot, FootstepPlan, SoleContact, SolePose, Stance
 from closedloop_walking.core.force_control import SoleWrench
 from closedloop_walking.core.force_distribution import ForceDistributionSolution
+from closedloop_walking.core.ismpc import MpcState
 from closedloop_walking.core.lipm import delayed_zmp_lipm_transition
 from closedloop_walking.core.qp import InfeasibleQpError
 from closedloop_walking.core.robot_model import RobotModel, frame_yaw_rad, model_spec
@@ -112,17 +116,23 @@ class FootReferences:
 @dataclass(frozen=True)
 class PendulumCommand:
     """What the whole-body layer takes from the pendulum layer at a tick: the plan being
-    executed, the ZMP command x_z^* in force, whether an IS-MPC update solved at this tick
-    (the CoM reference then restarts from the state it saw), the force distribution's
-    references (None: single support, or none run), the mode and the update's error."""
+    executed, the ZMP command x_z^* in force, the state the IS-MPC was given if an update
+    solved at this tick (None otherwise; the CoM reference then restarts where the scheme
+    says, :meth:`~closedloop_walking.core.control_scheme.Scheme.restart_state`), the force
+    distribution's references (None: single support, or none run), the mode and the
+    update's error."""
 
     t_s: float
     plan: FootstepPlan
     zmp_command_xy_m: np.ndarray
-    solved: bool
+    mpc_state: MpcState | None
     feet: FootReferences | None
     mode: Mode
     error: str | None = None
+
+    @property
+    def solved(self) -> bool:
+        return self.mpc_state is not None
 
 
 class WalkingController:
@@ -209,8 +219,9 @@ class WalkingController:
         start = time.perf_counter()
         layer = self.layer.step(measurement, command)
         timings["pendulum"] = 1e3 * (time.perf_counter() - start)
+        given = self.layer.controller.given if layer.solution is not None else None
         pendulum = PendulumCommand(
-            layer.t_s, layer.plan, layer.zmp_command_xy_m, layer.solution is not None,
+            layer.t_s, layer.plan, layer.zmp_command_xy_m, given,
             None if layer.feet is None else FootReferences.of(layer.feet), layer.mode,
             layer.error,
         )  # fmt: skip
@@ -254,8 +265,9 @@ class WalkingController:
         """The whole-body layer for this tick, given the pendulum layer's output (in process
         or from the node graph; ``layer``: the in-process details, for the record)."""
         timings = {} if timings is None else timings
-        if pendulum.solved:  # restart the model from the state the MPC saw
-            self._reference = self._mpc_state(self.measurement(estimate), layer)
+        if pendulum.solved:  # restart the model where the scheme says
+            scheme = self.layer.controller.scheme
+            self._reference = scheme.restart_state(pendulum.mpc_state, self._reference)
         com = self._com_reference(pendulum.zmp_command_xy_m)
         references = self._reference_wrenches(pendulum, estimate)
         self._update_ground_normal(estimate)
@@ -295,16 +307,6 @@ class WalkingController:
         )  # fmt: skip
 
     # ------------------------------------------------------------------ CoM reference
-    def _mpc_state(self, m: PendulumMeasurement, layer: LayerOutput | None) -> np.ndarray:
-        """(c, ċ, z) the IS-MPC started from: measured for the closed loop, its own model
-        otherwise (Sec. VI-B)."""
-        if self.scheme == "closed-loop":
-            return np.stack([m.com_xy_m, m.com_velocity_xy_mps, m.zmp_xy_m])
-        previous = self.layer.controller.solution
-        if self.scheme == "dcm-closed-loop-stabilizer":
-            return np.stack([m.com_xy_m, m.com_velocity_xy_mps, self._reference[2]])
-        return previous.next_state.copy() if previous is not None else self._reference
-
     def _com_reference(self, zmp_command: np.ndarray) -> np.ndarray:
         """(3, 3): CoM position, velocity, acceleration references (world) for this tick, then
         the model advanced by δ under the command sent δ_d ago (19)-(20)."""

@@ -15,7 +15,7 @@ from __future__ import annotations
 import math
 import sys
 import time
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -27,7 +27,11 @@ from closedloop_walking.core.footstep_planner import VelocityCommand
 from closedloop_walking.core.footsteps import Foot, SolePose
 from closedloop_walking.core.force_control import SoleWrench
 from closedloop_walking.core.support_polygon import distance_outside_polygon, support_polygon
-from closedloop_walking.core.walking_controller import ControllerOptions, WalkingController
+from closedloop_walking.core.walking_controller import (
+    ControllerOptions,
+    ControllerOutput,
+    WalkingController,
+)
 from sim_bridge.disturbances import Push
 from sim_bridge.simulator import Observation, Simulator
 from sim_bridge.terrain import Terrain
@@ -190,8 +194,13 @@ def is_fall(base_z_m: float, start_z_m: float, tilt_deg: float) -> bool:
     return base_z_m < FALL_HEIGHT_RATIO * start_z_m or tilt_deg > FALL_TILT_DEG
 
 
-def run_simulation(spec: SimulationSpec, progress: bool = False) -> SimulationResult:
-    """Run the spec; see the module docstring."""
+def run_simulation(
+    spec: SimulationSpec,
+    progress: bool = False,
+    on_tick: Callable[[ControllerOutput], None] | None = None,
+) -> SimulationResult:
+    """Run the spec; see the module docstring. ``on_tick`` is called with every tick's
+    controller output (to look inside the controller without recording it)."""
     robot = spec.robot
     sim = Simulator(robot, terrain=spec.terrain, seed=spec.seed, robot_file=spec.robot_file)
     controller = WalkingController(robot, spec.scheme, spec.options, spec.robot_file)
@@ -215,6 +224,8 @@ def run_simulation(spec: SimulationSpec, progress: bool = False) -> SimulationRe
     for _ in range(n_ticks):
         sensors = mapping.sensors(obs)
         out = controller.step(sensors, spec.command_at(sensors.t_s))
+        if on_tick is not None:
+            on_tick(out)
         if out.error is not None and (not errors or errors[-1] != out.error):
             errors.append(f"t={sensors.t_s:.3f} s: {out.error}")
         for key, value in out.timings_ms.items():

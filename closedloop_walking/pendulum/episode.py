@@ -7,7 +7,6 @@ reproducible bit for bit.
 
 from __future__ import annotations
 
-import math
 import sys
 import time
 from dataclasses import dataclass, field
@@ -241,10 +240,8 @@ def run_episode(
         "commanded_final_xy_m": np.asarray(target).tolist(),
         "plant_lambda_per_s": plant.params.zmp_lambda_per_s,
         "plant_delay_s": plant.params.zmp_delay_s,
-        "model_lambda_per_s": robot.zmp_model.lambda_per_s
-        if spec.scheme == "closed-loop"
-        else math.inf,
-        "model_delay_s": robot.zmp_model.delay_s if spec.scheme == "closed-loop" else 0.0,
+        "model_lambda_per_s": controller.mpc.model.lambda_per_s,
+        "model_delay_s": controller.mpc.model.delay_s,
         "pushes": [p.__dict__ for p in spec.pushes],
         "seed": spec.seed,
         "recoveries": recoveries,
