@@ -114,6 +114,29 @@ def test_an_impossible_push_makes_it_fall_and_the_loop_reports_without_nan():
     assert np.all(np.isfinite(episode.series["zmp_command_xy_m"]))
 
 
+def test_the_summary_counts_the_updates_solved_with_36_relaxed():
+    """The impossible push again, the IS-MPC relaxing (36) when infeasible (as on the robot):
+    ``relaxed_updates`` is the number of solutions that carry a stability slack, counted
+    here at the MPC itself; with (36) hard the same push counts none and fails instead."""
+    robot = load_robot_config("jvrc1")
+    push = Push(start_s=3.0, duration_s=0.1, force_x_n=0.0, force_y_n=800.0)
+    spec = EpisodeSpec(robot=robot, vx_mps=0.2, duration_s=6.0, pushes=(push,))
+    controller = PendulumController("closed-loop", robot)
+    controller.mpc.relax_when_infeasible = True
+    solve, slacks = controller.mpc.solve, []
+
+    def counted(*args, **kwargs):
+        solution = solve(*args, **kwargs)
+        slacks.append(solution.stability_slack is not None)
+        return solution
+
+    controller.mpc.solve = counted
+    relaxed = run_episode(spec, controller=controller).summary
+    assert relaxed["relaxed_updates"] == sum(slacks) > 0
+    hard = run_episode(spec).summary
+    assert hard["relaxed_updates"] == 0 and hard["mpc_failures"] >= 1
+
+
 def test_controller_holds_its_command_on_a_nan_measurement():
     """A NaN measurement is refused with a reason and the previous command is repeated."""
     robot = load_robot_config("jvrc1")

@@ -146,7 +146,7 @@ def test_walks_sideways(jvrc1):
     """0.1 m/s to the left (a few IS-MPC updates may need (36) relaxed: at most 3)."""
     result = run_simulation(SimulationSpec(robot=jvrc1, vy_mps=0.1, duration_s=12.0))
     assert_walk(result.summary)
-    assert result.summary["relaxed_mpc_updates"] <= 3
+    assert result.summary["relaxed_updates"] <= 3
     assert result.summary["distance_m"] > 0.6  # 0.1 m/s for 9 s
 
 

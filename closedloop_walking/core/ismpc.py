@@ -18,6 +18,16 @@ QP layout (x and y are coupled only by the rotated ZMP and step rectangles):
                  each step in the kinematic box of the previous one          (29)-(31)
 
 Samples: the modelled state is predicted exactly (20) at t⁰ + δ_d + kΔt, k = 0..C.
+
+What it does when (36) cannot hold: the equality is hard, and an infeasible problem raises
+InfeasibleQpError (the pendulum experiments then hold the last command). With
+``relax_when_infeasible`` — set on the robot: the humanoid's walking controller and the MPC
+node of the node graph — the same update is solved again with (36) relaxed, A x + σ = b
+with σ penalized by STABILITY_SLACK_WEIGHT ‖σ‖² and the ZMP and step constraints kept hard
+(:meth:`IsMpc._relaxed`); the solution carries σ (``stability_slack``), so its plan no
+longer guarantees a bounded CoM. Every summary counts such updates (``relaxed_updates``:
+pendulum episodes, the humanoid's summary.json, a bag's summary from ``/diagnostics``), and
+the MPC node reports them on ``/diagnostics``.
 """
 
 from __future__ import annotations

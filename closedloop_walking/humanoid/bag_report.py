@@ -32,7 +32,10 @@ out, and the summary says so)::
                                      planner followed, from the update that followed it)
     /cmd_vel               optional  the same, as received, when /footsteps/command is absent
     /diagnostics           optional  the robot (hardware_id), the nodes' last diagnostics,
-                                     mujoco_warnings
+                                     mujoco_warnings, relaxed_updates (the sum of the nodes'
+                                     last counts: mpc_node's, walking_controller_node's; the
+                                     last message came up to a second of wall time before
+                                     the end)
     /push                  optional  pushes
 
 What the bag cannot give is left out, never made up: the estimator's CoM, DCM and ZMP, the
@@ -125,7 +128,6 @@ NOT_IN_BAG = {
     "seed": "a parameter of sim_bridge_node, not published",
     "controller_errors": "not published one by one (/diagnostics has the walking "
     "controller's count and last problem)",
-    "relaxed_mpc_updates": "not published",
 }
 
 
@@ -435,6 +437,14 @@ def _mujoco_warnings(diagnostics: dict[str, dict[str, str]]) -> dict[str, int] |
     return None
 
 
+def _relaxed_updates(diagnostics: dict[str, dict[str, str]]) -> int | None:
+    """The IS-MPC updates solved with (36) relaxed, summed over the nodes' last
+    ``relaxed_updates`` counts; None if no node reported one."""
+    counts = [int(values["relaxed_updates"]) for values in diagnostics.values()
+              if "relaxed_updates" in values]  # fmt: skip
+    return sum(counts) if counts else None
+
+
 def bag_result(rec: Recording, robot, counts: dict[str, int], path: Path | str,
                until_s: float | None = None, robot_file=None) -> SimulationResult:  # fmt: skip
     """The run's summary, series and soles (module docstring)."""
@@ -459,6 +469,9 @@ def bag_result(rec: Recording, robot, counts: dict[str, int], path: Path | str,
     warnings = _mujoco_warnings(rec.diagnostics)
     if warnings is None:
         not_in_bag["mujoco_warnings"] = "no diagnostics of sim_bridge_node in the bag"
+    relaxed = _relaxed_updates(rec.diagnostics)
+    if relaxed is None:
+        not_in_bag["relaxed_updates"] = "no relaxed_updates on /diagnostics in the bag"
     absent = {key: why for key, why in SERIES_NOT_IN_BAG.items() if key not in series}
     for key, topic in (("zmp_centre_xy_m", m.OPTIMIZED_FOOTSTEPS_TOPIC),
                        ("zmp_command_xy_m", m.ZMP_REFERENCE_TOPIC)):  # fmt: skip
@@ -473,6 +486,7 @@ def bag_result(rec: Recording, robot, counts: dict[str, int], path: Path | str,
         "command_source": m.FOLLOWED_COMMAND_TOPIC if rec.followed_commands else m.CMD_VEL_TOPIC,
         "pushes": rec.pushes,
         **({} if warnings is None else {"mujoco_warnings": warnings}),
+        **({} if relaxed is None else {"relaxed_updates": relaxed}),
         "diagnostics": rec.diagnostics,
         "bag": {"path": str(path), "message_counts": counts, "unreadable": rec.unreadable},
         "not_in_bag": not_in_bag,

@@ -272,7 +272,7 @@ def run_simulation(
         "terrain": spec.terrain.__dict__,
         "seed": spec.seed,
         "controller_errors": errors[:20],
-        "relaxed_mpc_updates": relaxed,  # solved with (36) relaxed (IsMpc._relaxed)
+        "relaxed_updates": relaxed,  # solved with (36) relaxed (IsMpc._relaxed)
         "mujoco_warnings": sim.warnings(),
     }
     sim.close()

@@ -15,7 +15,8 @@ state (the plan is transient-local). Message layouts: :mod:`closedloop_walking.n
 
 A state it cannot use (NaN, malformed) or an infeasible QP: one throttled warning, the last
 valid reference re-published with the state's stamp (never NaN), and the failure counters
-on ``/diagnostics`` (also published every second).
+on ``/diagnostics`` (also published every second), which also counts the updates solved
+with the stability condition (36) relaxed, ``relaxed_updates`` (lockstep only: see below).
 
 **Lockstep** (parameter ``lockstep: true``, as ``bringup`` runs it): a stage of the pipeline
 of :mod:`~closedloop_walking.nodes.pipeline`, the second stage of
@@ -80,6 +81,7 @@ class MpcNode(Node):
         self.plan = None
         self.last_reference_xy_m = None
         self.updates = 0
+        self.relaxed_updates = 0  # solved with (36) relaxed (IsMpc._relaxed)
         self.failures = dict.fromkeys(FAILURE_KINDS, 0)
         self.last_failure = ""
         self.last_update_failed = False
@@ -134,8 +136,7 @@ class MpcNode(Node):
         if state is not None and base is not None:
             solution, error = self.controller.solve(state, base)
         if solution is not None:
-            self.updates += 1
-            self.last_update_failed = False
+            self._count_update(solution)
             self.last_reference_xy_m = solution.zmp_reference_xy_m.copy()
             prediction = m.prediction_from_solution(solution)
         else:
@@ -225,8 +226,7 @@ class MpcNode(Node):
 
     # ------------------------------------------------------------------ outputs
     def _publish_solution(self, solution: MpcSolution, stamp_ns: int) -> None:
-        self.updates += 1
-        self.last_update_failed = False
+        self._count_update(solution)
         self.last_reference_xy_m = solution.zmp_reference_xy_m.copy()
         self.optimized_pub.publish(m.plan_to_msg(solution.plan, stamp_ns))
         self.prediction_pub.publish(m.prediction_to_msg(m.prediction_from_solution(solution)))
@@ -257,6 +257,11 @@ class MpcNode(Node):
             f"({self.updates} solved, {failed} failed)"
         )
 
+    def _count_update(self, solution: MpcSolution) -> None:
+        self.updates += 1
+        self.relaxed_updates += solution.stability_slack is not None
+        self.last_update_failed = False
+
     def _count_failure(self, kind: str, reason: str) -> None:
         self.failures[kind] += 1
         self.last_failure = f"{kind}: {reason}"
@@ -274,6 +279,7 @@ class MpcNode(Node):
                 KeyValue(key=key, value=str(value))
                 for key, value in (
                     ("updates", self.updates),
+                    ("relaxed_updates", self.relaxed_updates),
                     ("failures", failed),
                     *self.failures.items(),
                     ("last_failure", self.last_failure),

@@ -55,7 +55,8 @@ Topics::
                                                                      (steady clock)
 
 ``/diagnostics``: the counters (``ticks``, ``sensor_gaps``, ``bad_ticks``, one
-``bad_<stream>`` per kind, ``controller_errors``, ``cmd_vel``, ``cmd_vel_refused``), the first
+``bad_<stream>`` per kind, ``controller_errors``, ``cmd_vel``, ``cmd_vel_refused``,
+``relaxed_updates``: IS-MPC updates solved with (36) relaxed), the first
 and last tick, whether the command is stale, the pendulum layer's mode, the last problem,
 and the wall-time medians over the last :data:`WALL_SAMPLES` ticks of a tick
 (``tick_ms_median``: sensors complete → command sent) and of the wait for the next one
@@ -128,7 +129,7 @@ NODE_PARAMETERS: dict[str, tuple[object, str]] = {
 }
 """The node's own parameters: name → (default, description); the rest is the robot file."""
 COUNTERS = ("ticks", "sensor_gaps", "bad_ticks", "controller_errors", "cmd_vel", "cmd_vel_refused",
-            "sensor_timeouts", "held_resends")  # fmt: skip
+            "sensor_timeouts", "held_resends", "relaxed_updates")  # fmt: skip
 WALL_SAMPLES = 2000
 """Ticks over which the wall-time medians of /diagnostics are taken."""
 CONNECTED_LINE = "connected to the simulation"
@@ -480,6 +481,10 @@ class WalkingControllerNode(Node):
         )
 
     def _report(self, out: ControllerOutput) -> None:
+        solution = out.layer.solution if out.layer is not None else None
+        self.counters["relaxed_updates"] += (
+            solution is not None and solution.stability_slack is not None
+        )
         if out.error is None:
             self._problem_now = False
             return

@@ -142,6 +142,7 @@ def run_episode(
     rows: dict[str, list] = {k: [] for k in _SERIES}
     mpc_ms: list[float] = []
     failures: list[str] = []
+    relaxed = 0  # updates solved with (36) relaxed (IsMpc._relaxed)
     dcm_errors: list[float] = []
     predicted_dcm = None
     fell = False
@@ -178,6 +179,7 @@ def run_episode(
         plan = out.plan
         if out.solution is not None:
             mpc_ms.append(1e3 * elapsed)
+            relaxed += out.solution.stability_slack is not None
             if predicted_dcm is not None:
                 dcm_errors.append(float(np.linalg.norm(plant.state().dcm_xy_m - predicted_dcm)))
             nxt = out.solution.next_state
@@ -235,6 +237,7 @@ def run_episode(
         "mpc_ms": _stats(mpc_ms),
         "mpc_failures": len(failures),
         "first_failure": failures[0] if failures else None,
+        "relaxed_updates": relaxed,
         "final_com_xy_m": final.com_xy_m.tolist(),
         "final_dcm_xy_m": final.dcm_xy_m.tolist(),
         "commanded_final_xy_m": np.asarray(target).tolist(),
