@@ -226,18 +226,16 @@ def node_commands(spec: BringupSpec) -> dict[str, list[str]]:
             *common, *params(controller),
         ]  # fmt: skip
     else:
-        if spec.scheme != "closed-loop":
-            raise ValueError("the split graph runs the closed-loop scheme only (graph 'single')")
         if not spec.force_distribution:
             raise ValueError("the split graph always runs the force distribution")
         own = {
             "footstep_planner_node": {"lockstep": "true", "recovery": _bool(spec.recovery),
                                       "step_in_place": _bool(spec.step_in_place),
-                                      **script_parameters(spec)},
-            "feasibility_node": {"adapt": _bool(spec.adapt)},
-            "mpc_node": {"lockstep": "true"},
-            "force_distribution_node": {},
-            "wbc_node": {"robot_file": spec.robot_file or "''"},
+                                      "scheme": spec.scheme, **script_parameters(spec)},
+            "feasibility_node": {"adapt": _bool(spec.adapt), "scheme": spec.scheme},
+            "mpc_node": {"lockstep": "true", "scheme": spec.scheme},
+            "force_distribution_node": {"scheme": spec.scheme},
+            "wbc_node": {"robot_file": spec.robot_file or "''", "scheme": spec.scheme},
         }  # fmt: skip
         # the stages run on the stamps of what they answer (sim time) and need no clock of
         # their own: without /clock in those four processes the graph runs ~40 % faster

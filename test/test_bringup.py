@@ -181,6 +181,30 @@ def test_the_single_node_graph_is_the_in_process_loop_bit_for_bit(dds_env, tmp_p
     assert np.linalg.norm(difference) < 1e-6
 
 
+@pytest.mark.parametrize("scheme", ["dcm-closed-loop-stabilizer", "open-loop-stabilizer"])
+def test_the_split_graph_runs_a_baseline_as_the_in_process_loop(scheme, dds_env, tmp_path):
+    """A baseline scheme over DDS: each stage runs its part of the same scheme object
+    (core/control_scheme.py), the DCM stabilizer every δ in wbc_node. 0.15 m/s for 6 s (the
+    open-loop stabilizer does not stand: it falls 3.1 s after a standing start; so no
+    stop): it walks and ends within 5 mm of the in-process walk. Measured: DCM stabilizer
+    0.000 mm, open-loop 2.0 mm (the closed loop: 1.0-1.8 mm; the split graph's MPC, see the
+    single-graph test)."""
+    done = subprocess.run(
+        cli("--scheme", scheme, "--duration", "6", "--stop", "6", "--vx", "0.15",
+            "--out", str(tmp_path)),
+        cwd=REPO_ROOT, env=dds_env, capture_output=True, text=True, timeout=TIMEOUT_S,
+    )  # fmt: skip
+    assert done.returncode == 0, done.stderr[-4000:]
+    summary = json.loads((tmp_path / "summary.json").read_text())
+    assert summary["scheme"] == scheme and not summary["fell"]
+    spec = SimulationSpec(robot=ROBOT, scheme=scheme, vx_mps=0.15, duration_s=6.0, stop_s=6.0)
+    in_process = run_simulation(spec).summary
+    difference = np.array(summary["final_base_xy"]) - np.array(in_process["final_base_xy"])
+    print(f"{scheme}: DDS vs in process {1e3 * np.linalg.norm(difference):.3f} mm")
+    assert not in_process["fell"] and in_process["distance_m"] > 0.6
+    assert np.linalg.norm(difference) < 0.005
+
+
 def _end(process: subprocess.Popen) -> None:
     """A bringup still running (a test that failed or timed out) gets Ctrl-C, so that it
     stops its children and its bag in order; SIGKILL only if it hangs."""
@@ -428,8 +452,9 @@ def test_the_command_goes_to_the_node_that_follows_commands_as_its_script():
         assert "lockstep:=true" in commands[name]
     single = node_commands(dataclasses.replace(spec, graph="single"))
     assert list(single) == ["walking_controller_node", "sim_bridge_node"]
-    with pytest.raises(ValueError, match="closed-loop scheme only"):
-        node_commands(dataclasses.replace(spec, scheme="open-loop-stabilizer"))
+    baseline = node_commands(dataclasses.replace(spec, scheme="open-loop-stabilizer"))
+    for name in PIPELINE_NODES:  # every stage runs its part of the scheme
+        assert "scheme:=open-loop-stabilizer" in baseline[name], name
 
 
 def test_node_settings_are_validated_naming_the_key():

@@ -167,7 +167,10 @@ def test_a_mistyped_parameter_file_ends_a_stage_with_one_line_naming_the_key(
     [
         ("feasibility_node", "adapt:=maybe", "adapt"),
         ("force_distribution_node", "diagnostics_period_s:=-1.0", "diagnostics_period_s"),
-        ("wbc_node", "scheme:=open-loop-stabilizer", "scheme"),
+        ("wbc_node", "scheme:=open-loop", "scheme"),
+        ("mpc_node", "scheme:=open-loop", "scheme"),
+        ("feasibility_node", "scheme:=stabilizer", "scheme"),
+        ("force_distribution_node", "scheme:=closed", "scheme"),
         ("wbc_node", "pendulum_resend_s:=0.0", "pendulum_resend_s"),
     ],
 )
@@ -204,7 +207,8 @@ def test_a_malformed_first_reference_is_answered_standing_on_the_measured_soles(
     contacts = (SoleContact(Foot.LEFT, -math.inf, left), SoleContact(Foot.RIGHT, 1.2, right))
     state = MpcState(1.5, np.zeros(2), np.zeros(2), np.zeros(2), np.zeros(2), contacts)
     inputs = {
-        m.PENDULUM_STATE_TOPIC: state, m.FOOTSTEPS_TOPIC: None, m.OPTIMIZED_FOOTSTEPS_TOPIC: None
+        m.PENDULUM_STATE_TOPIC: state, m.FOOTSTEPS_TOPIC: None, m.OPTIMIZED_FOOTSTEPS_TOPIC: None,
+        m.PREDICTION_TOPIC: None,
     }  # fmt: skip
     [(publisher, message)] = feasibility_here.answer(1_500_000_000, inputs)
     assert publisher is feasibility_here.feasible_pub

@@ -1,10 +1,12 @@
 """The control schemes of Sec. VI-B as strategies (core/control_scheme.py): the registry, what
 each gives its IS-MPC, where the CoM reference restarts after an update (on the pendulum and
-on the humanoid), the stabilizer law against its closed form."""
+on the humanoid), the stabilizer law against its closed form, and that no other module
+compares a scheme's name."""
 
 from __future__ import annotations
 
 import functools
+import re
 from pathlib import Path
 
 import numpy as np
@@ -218,3 +220,22 @@ def test_the_open_loop_restart_on_the_humanoid_is_the_previous_solutions_state()
     assert not result.summary["fell"]
     assert len(updates) == round(3.0 / robot().mpc.dt_s)
     assert assert_restarts_from_the_previous_prediction(updates, rows=1) > 10
+
+
+# ---------------------------------------------------------------------------- no name tests
+def test_no_module_outside_the_scheme_classes_compares_a_scheme_name():
+    """STYLE item 14: a scheme name compared in several files is where behaviour diverges
+    unnoticed. Only core/control_scheme.py may branch on a scheme; the rest holds a name
+    to pass on (defaults, choice lists)."""
+    name = "|".join(re.escape(name) for name in SCHEMES)
+    quoted = rf"""["']({name})["']"""
+    comparison = re.compile(rf"(==|!=|\bin)\s*[(\[{{]?\s*{quoted}|{quoted}\s*(==|!=|\bin\b)")
+    found = []
+    for package in ("closedloop_walking", "sim_bridge"):
+        for path in sorted((REPO_ROOT / package).rglob("*.py")):
+            if path.name == "control_scheme.py":
+                continue
+            for number, line in enumerate(path.read_text().splitlines(), 1):
+                if comparison.search(line):
+                    found.append(f"{path.relative_to(REPO_ROOT)}:{number}: {line.strip()}")
+    assert found == []

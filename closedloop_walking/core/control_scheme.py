@@ -104,8 +104,11 @@ class Scheme(ABC):
         return None
 
     @abstractmethod
-    def command_after_update(self, solution: MpcSolution, command_xy_m: np.ndarray) -> np.ndarray:
-        """The ZMP command once ``solution`` is solved (before :meth:`command` of the tick)."""
+    def command_after_update(
+        self, zmp_reference_xy_m: np.ndarray, command_xy_m: np.ndarray
+    ) -> np.ndarray:
+        """The ZMP command once an update is solved with the reference x_z,r^0 [m], from the
+        command in force (before :meth:`command` of the tick)."""
 
     @abstractmethod
     def command(
@@ -137,8 +140,8 @@ class ClosedLoop(Scheme):
     def known_force(self, force: ExternalForce | None) -> ExternalForce | None:
         return force
 
-    def command_after_update(self, solution, command_xy_m) -> np.ndarray:
-        return solution.zmp_reference_xy_m
+    def command_after_update(self, zmp_reference_xy_m, command_xy_m) -> np.ndarray:
+        return zmp_reference_xy_m
 
     def command(self, m, update, plan, command_xy_m) -> np.ndarray:
         return command_xy_m
@@ -155,7 +158,7 @@ class _Stabilized(Scheme):
     def _zmp_model(self) -> ZmpModel:
         return ZmpModel.instantaneous()
 
-    def command_after_update(self, solution, command_xy_m) -> np.ndarray:
+    def command_after_update(self, zmp_reference_xy_m, command_xy_m) -> np.ndarray:
         return command_xy_m  # the stabilizer corrects the new reference at this tick
 
     def command(self, m, update, plan, command_xy_m) -> np.ndarray:

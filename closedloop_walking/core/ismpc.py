@@ -415,6 +415,11 @@ class IsMpc:
             )
         return a_eq, b_eq
 
+    def next_state(self, state_after_delay: np.ndarray, reference_xy_m: np.ndarray) -> np.ndarray:
+        """The modelled (x_c, ẋ_c, x_z) at t⁰ + Δt, rows (3, 2): (20) from the state at
+        t⁰ + δ_d under the update's first reference x_z,r^0 [m], held over Δt − δ_d."""
+        return self.a_rest @ state_after_delay + np.outer(self.b_rest, reference_xy_m)
+
     def _solution(self, cy: _Cycle, x: np.ndarray, problem: QpProblem) -> MpcSolution:
         free, s_delay, zmp_bar0, times = cy.free, cy.s_delay, cy.zmp_bar0, cy.times
         plan, decision = cy.plan, cy.decision
@@ -442,7 +447,7 @@ class IsMpc:
             plan=optimized,
             optimized_steps=tuple(decision),
             standing=cy.standing,
-            next_state=self.a_rest @ s_delay + np.outer(self.b_rest, references[0]),
+            next_state=self.next_state(s_delay, references[0]),
             problem=problem,
         )
 

@@ -85,6 +85,16 @@ class PendulumController:
         """The state the scheme gives its MPC at ``m`` (with the command in force)."""
         return self.scheme.mpc_state(m, self.command, self.model_state)
 
+    def mpc_state_of(self, measured: MpcState) -> MpcState:
+        """:meth:`mpc_state` for a measured state that carries the command in force (what
+        a node receives on ``/pendulum/state``); that command becomes the one in force."""
+        self.command = measured.zmp_command_xy_m
+        m = PendulumMeasurement(
+            measured.t_s, measured.com_xy_m, measured.com_velocity_xy_mps, measured.zmp_xy_m,
+            measured.contacts,
+        )  # fmt: skip
+        return self.mpc_state(m)
+
     def step(
         self,
         measurement: PendulumMeasurement,
@@ -159,12 +169,17 @@ class PendulumController:
             self.failures += 1
             return None, str(exc)
         self.timings_ms["mpc"] = 1e3 * (time.perf_counter() - start)
+        self.accept(solution)
+        return solution, None
+
+    def accept(self, solution: MpcSolution) -> None:
+        """Keep a solved update: it becomes the plan being executed, what the stabilizer
+        tracks, the model's state at the next update, and the command the scheme sends."""
         self.solution = solution
         self.update = UpdateReference.of(solution)
         self.model_state = solution.next_state
         self.executed = solution.plan
-        self.command = self.scheme.command_after_update(solution, self.command)
-        return solution, None
+        self.command = self.scheme.command_after_update(solution.zmp_reference_xy_m, self.command)
 
     def executed_plan(self, reference: FootstepPlan, t_s: float) -> FootstepPlan:
         """The plan being executed for the reference ``reference`` at ``t_s``: the last solved

@@ -56,6 +56,7 @@ from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import JointTrajectory
 
 from closedloop_walking.core.config import ConfigError, RobotConfig
+from closedloop_walking.core.control_scheme import make_scheme
 from closedloop_walking.core.errors import InvalidInputError
 from closedloop_walking.core.footstep_planner import (
     DEFAULT_START_DELAY_S,
@@ -67,7 +68,6 @@ from closedloop_walking.core.footstep_planner import (
 from closedloop_walking.core.footsteps import Foot, FootstepPlan, SolePose, Stance
 from closedloop_walking.core.schemes import PendulumMeasurement
 from closedloop_walking.core.walking import Mode, ReferenceStage
-from closedloop_walking.core.zmp_dynamics import ZmpModel
 from closedloop_walking.nodes import messages as m
 from closedloop_walking.nodes.command_filter import (
     REJECTION_KINDS,
@@ -79,7 +79,15 @@ from closedloop_walking.nodes.command_filter import (
     ScriptedCommand,
     script_from_parameters,
 )
-from closedloop_walking.nodes.pipeline import Input, StampJoin, publish, receiver, run_pending
+from closedloop_walking.nodes.pipeline import (
+    SCHEME_PARAMETER,
+    Input,
+    StampJoin,
+    checked_scheme,
+    publish,
+    receiver,
+    run_pending,
+)
 from closedloop_walking.nodes.process import freeze_parameters, node_main
 
 NODE_NAME = "footstep_planner_node"
@@ -108,6 +116,7 @@ NODE_PARAMETERS: dict[str, tuple[object, str]] = {
     "lockstep": (False, "plan on each /pendulum/state, a stage of the lockstep pipeline"),
     "recovery": (True, "lockstep: standing step recovery (Sec. IV-E)"),
     "diagnostics_period_s": (1.0, "steady-clock period of /diagnostics [s]"),
+    "scheme": SCHEME_PARAMETER,
     **SCRIPT_PARAMETERS,
 }
 """The node's own parameters: name → (default, description); the rest is the robot file."""
@@ -139,6 +148,8 @@ class PlannerNodeSettings:
     recovery: bool = True
     script: ScriptedCommand | None = None
     """Follow this command instead of ``/cmd_vel`` (``scripted_command``)."""
+    scheme: str = "closed-loop"
+    """Lockstep: the scheme whose IS-MPC's ZMP model the recovery plans with."""
 
 
 def _value(name: str, values: dict[str, object]) -> object:
@@ -190,6 +201,7 @@ def settings_from_parameters(values: dict[str, object], robot: RobotConfig) -> P
         lockstep=v["lockstep"],
         recovery=v["recovery"],
         script=script_from_parameters(v, v["step_in_place"]),
+        scheme=checked_scheme(v["scheme"]),
     )
 
 
@@ -309,7 +321,7 @@ class FootstepPlannerNode(Node):
             self._planner_error(f"on {m.STANCE_TOPIC}: {error}")
             return
         r, s = self.robot, self.settings
-        model = ZmpModel(r.zmp_model.lambda_per_s, r.zmp_model.delay_s)
+        model = make_scheme(s.scheme, r, r.force_control.wbc_period_s).zmp_model
         self.stage = ReferenceStage(
             r, standing, model.response_s, model, recovery=s.recovery, planner=True,
             start_delay_s=s.start_delay_s,

@@ -17,7 +17,8 @@ FOOT_REFERENCE_CHANNELS`): one point per sample, ``t`` the absolute time [s] fro
 holds, then per foot the vertical force [N] and CoP (x, y) in the sole frame [m]; no points
 in single support (the whole-body node then puts the weight at the ZMP command). After a
 failed MPC update (a prediction without points) or unusable input the references of the
-last update are sent again, as in process. Parameters: the robot's file; a bad value ends
+last update are sent again, as in process. Parameters: the robot's file and ``scheme``
+(its IS-MPC's ZMP model is the one the planned ZMP follows); a bad value ends
 the process with one line naming the key and exit code 1; Ctrl-C or SIGTERM: exit code 0.
 """
 
@@ -30,17 +31,19 @@ from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import JointTrajectory
 
 from closedloop_walking.core.config import ConfigError
+from closedloop_walking.core.control_scheme import make_scheme
 from closedloop_walking.core.errors import InvalidInputError
 from closedloop_walking.core.qp import InfeasibleQpError
 from closedloop_walking.core.schemes import PendulumMeasurement
 from closedloop_walking.core.walking import ForceDistributionStage
 from closedloop_walking.core.walking_controller import FootReferences
-from closedloop_walking.core.zmp_dynamics import ZmpModel
 from closedloop_walking.nodes import messages as m
-from closedloop_walking.nodes.pipeline import StageNode
+from closedloop_walking.nodes.pipeline import SCHEME_PARAMETER, StageNode
 from closedloop_walking.nodes.process import node_main
 
 NODE_NAME = "force_distribution_node"
+NODE_PARAMETERS = {"scheme": SCHEME_PARAMETER}
+"""The scheme sets the ZMP model the planned ZMP samples follow (its IS-MPC's)."""
 
 
 class ForceDistributionNode(StageNode):
@@ -54,11 +57,10 @@ class ForceDistributionNode(StageNode):
             (m.PENDULUM_STATE_TOPIC, JointState, qos, m.mpc_state_from_msg, False),
             (m.OPTIMIZED_FOOTSTEPS_TOPIC, JointTrajectory, qos, m.plan_from_msg, False),
         ]
-        super().__init__(source_name, inputs, **kwargs)
+        super().__init__(source_name, inputs, NODE_PARAMETERS, **kwargs)
         r = self.robot
-        self.stage = ForceDistributionStage(
-            r, ZmpModel(r.zmp_model.lambda_per_s, r.zmp_model.delay_s)
-        )
+        scheme = make_scheme(self.values["scheme"], r, r.force_control.wbc_period_s)
+        self.stage = ForceDistributionStage(r, scheme.zmp_model)
         self.references: FootReferences | None = None
         self.references_pub = self.create_publisher(JointTrajectory, m.FOOT_REFERENCES_TOPIC, qos)
         self.counters["double_support"] = 0

@@ -150,7 +150,7 @@ from closedloop_walking.core.footsteps import (
     SolePose,
     Stance,
 )
-from closedloop_walking.core.ismpc import MpcSolution, MpcState
+from closedloop_walking.core.ismpc import IsMpc, MpcSolution, MpcState
 from sim_bridge.disturbances import Push
 from sim_bridge.simulator import BaseState, ImuReading, Observation
 
@@ -567,6 +567,18 @@ def prediction_from_msg(msg: JointTrajectory) -> MpcPrediction:
         inputs_xy_m=inputs,
         references_xy_m=references,
     )
+
+
+def modelled_next_state(prediction: MpcPrediction, mpc: IsMpc) -> np.ndarray | None:
+    """The (c, ċ, z) (3, 2) that the update of ``prediction`` models at t⁰ + Δt, as its
+    solution's ``next_state``: (20) from its first sample (t⁰ + δ_d; ċ = ω (x_u − c), (2))
+    under its first reference, by ``mpc``'s model. None for a failed update or a
+    prediction without references."""
+    if prediction.failed or prediction.references_xy_m is None:
+        return None
+    com, dcm = prediction.com_xy_m[0], prediction.dcm_xy_m[0]
+    state = np.stack([com, mpc.omega * (dcm - com), prediction.zmp_xy_m[0]])
+    return mpc.next_state(state, prediction.references_xy_m[0])
 
 
 # --- force distribution -----------------------------------------------------------------------

@@ -1,9 +1,14 @@
-"""The closed-loop IS-MPC of Sec. III as a ROS 2 node: one MPC update per pendulum state.
+"""The IS-MPC of Sec. III as a ROS 2 node: one MPC update per pendulum state.
 
-A thin shell over :class:`~closedloop_walking.core.ismpc.IsMpc`. All parameters come from the
-robot's file (``--ros-args --params-file config/robots/jvrc1.yaml``), declared from the
-file's overrides and validated by :func:`~closedloop_walking.core.config.config_from_dict`;
-a bad file ends the process with one line naming the key and exit code 1.
+A thin shell over :class:`~closedloop_walking.core.ismpc.IsMpc`, run for the scheme of
+Sec. VI-B named by the parameter ``scheme`` (default ``closed-loop``;
+:mod:`~closedloop_walking.core.control_scheme`): the scheme sets the IS-MPC's ZMP model and
+the state it is given for the measured state it receives (the baselines' model state is the
+node's own previous solution's prediction: a restarted node starts from the measured one).
+All parameters come from the robot's file (``--ros-args --params-file
+config/robots/jvrc1.yaml``) and :data:`NODE_PARAMETERS`, declared from the file's overrides
+and validated by :func:`~closedloop_walking.core.config.config_from_dict`; a bad file ends
+the process with one line naming the key and exit code 1.
 
 Subscribes ``/footsteps`` (the reference plan P̂_f) and ``/pendulum/state`` (the measured
 state and the ZMP command already sent). On each state it solves (24)-(38) once and
@@ -26,8 +31,9 @@ process). The state of t_k is solved on the feasibility stage's ``/footsteps/fea
 t_k; ``/footsteps/optimized`` of t_k is the plan being executed (the solution's, or the
 reference ``/footsteps`` of t_k rebased after a failure); ``/mpc/prediction`` carries the
 inputs and references too (:data:`~closedloop_walking.nodes.messages.INPUT_CHANNELS`), and
-has no points after a failed update; ``/mpc/zmp_reference`` is the command in force (the
-state's own command after a failure). All on PIPELINE_QOS. A restarted node has no plan
+has no points after a failed update; ``/mpc/zmp_reference`` is the update's reference
+x_z,r^0 (the closed loop's command; the baselines' stabilizer corrects it in ``wbc_node``),
+the state's own command after a failure. All on PIPELINE_QOS. A restarted node has no plan
 executed: it starts from the next solution.
 """
 
@@ -45,19 +51,27 @@ from trajectory_msgs.msg import JointTrajectory
 
 from closedloop_walking.core.config import ConfigError, RobotConfig, config_from_dict
 from closedloop_walking.core.errors import InvalidInputError
-from closedloop_walking.core.ismpc import IsMpc, MpcSolution
+from closedloop_walking.core.ismpc import MpcSolution
 from closedloop_walking.core.qp import InfeasibleQpError
 from closedloop_walking.core.schemes import PendulumController
-from closedloop_walking.core.zmp_dynamics import ZmpModel
 from closedloop_walking.nodes import messages as m
-from closedloop_walking.nodes.pipeline import Input, StampJoin, receiver
+from closedloop_walking.nodes.pipeline import (
+    SCHEME_PARAMETER,
+    Input,
+    StampJoin,
+    checked_scheme,
+    receiver,
+)
 from closedloop_walking.nodes.process import node_main
 
 NODE_NAME = "mpc_node"
 DIAGNOSTICS_PERIOD_S = 1.0
 WARNING_THROTTLE_S = 1.0
 FAILURE_KINDS = ("invalid_state", "infeasible_qp", "malformed_message")
-NODE_PARAMETERS = {"lockstep": (False, "a stage of the lockstep pipeline (module docstring)")}
+NODE_PARAMETERS = {
+    "lockstep": (False, "a stage of the lockstep pipeline (module docstring)"),
+    "scheme": SCHEME_PARAMETER,
+}
 
 
 class MpcNode(Node):
@@ -76,8 +90,8 @@ class MpcNode(Node):
             raise
         r = self.robot
         self.lockstep = bool(self.get_parameter("lockstep").value)
-        model = ZmpModel(r.zmp_model.lambda_per_s, r.zmp_model.delay_s)
-        self.mpc = IsMpc(r.mpc, r.omega_per_s, model, r.feet, r.steps)
+        self.controller = PendulumController(self.scheme, r)
+        self.mpc = self.controller.mpc
         self.plan = None
         self.last_reference_xy_m = None
         self.updates = 0
@@ -107,15 +121,14 @@ class MpcNode(Node):
         self.create_timer(DIAGNOSTICS_PERIOD_S, self._publish_diagnostics)
         plan_topic = m.FEASIBLE_FOOTSTEPS_TOPIC if self.lockstep else m.FOOTSTEPS_TOPIC
         self.get_logger().info(
-            f"IS-MPC for {r.name} ready (Δt = {r.mpc.dt_s:g} s, C = {r.mpc.control_samples}, "
+            f"IS-MPC for {r.name} ready ({self.scheme}, Δt = {r.mpc.dt_s:g} s, "
+            f"C = {r.mpc.control_samples}, "
             f"tail {r.mpc.tail}, lockstep {self.lockstep}): waiting for {plan_topic} and "
             f"{m.PENDULUM_STATE_TOPIC}"
         )
 
     def _create_pipeline(self) -> None:
-        self.controller = PendulumController("closed-loop", self.robot)
-        self.controller.mpc.relax_when_infeasible = True  # as on the robot in process
-        self.mpc = self.controller.mpc
+        self.mpc.relax_when_infeasible = True  # as on the robot in process
         topics = (m.PENDULUM_STATE_TOPIC, m.FEASIBLE_FOOTSTEPS_TOPIC, m.FOOTSTEPS_TOPIC)
         self.join = StampJoin([Input(topic) for topic in topics])
         decoders = (m.mpc_state_from_msg, m.plan_from_msg, m.plan_from_msg)
@@ -134,7 +147,7 @@ class MpcNode(Node):
         reference = inputs[m.FOOTSTEPS_TOPIC] or base
         solution, error = None, None  # a malformed input was counted when it came
         if state is not None and base is not None:
-            solution, error = self.controller.solve(state, base)
+            solution, error = self.controller.solve(self.controller.mpc_state_of(state), base)
         if solution is not None:
             self._count_update(solution)
             self.last_reference_xy_m = solution.zmp_reference_xy_m.copy()
@@ -150,7 +163,9 @@ class MpcNode(Node):
             )
             prediction = m.failed_prediction(stamp_ns)
         if state is not None:
-            command = self.controller.command if solution is not None else state.zmp_command_xy_m
+            command = (
+                solution.zmp_reference_xy_m if solution is not None else state.zmp_command_xy_m
+            )
         else:
             command = self.last_reference_xy_m
         messages = []
@@ -173,6 +188,7 @@ class MpcNode(Node):
         if type(flat["lockstep"]) is not bool:
             error = ConfigError("lockstep", f"expected a bool, got {flat['lockstep']!r}")
             raise error.in_file(source_name)
+        self.scheme = checked_scheme(flat["scheme"], source_name)
         flat = {k: v for k, v in flat.items() if k not in NODE_PARAMETERS}
         try:
             if not isinstance(flat["use_sim_time"], bool):  # rclpy only logs it and goes on
@@ -214,7 +230,9 @@ class MpcNode(Node):
                 self._waiting_logged = True
             return
         try:
-            solution = self.mpc.solve(m.mpc_state_from_msg(msg), self.plan)
+            solution = self.mpc.solve(
+                self.controller.mpc_state_of(m.mpc_state_from_msg(msg)), self.plan
+            )
         except m.MessageError as error:
             self._hold(stamp_ns, "malformed_message", str(error))
         except InvalidInputError as error:
@@ -222,6 +240,7 @@ class MpcNode(Node):
         except InfeasibleQpError as error:
             self._hold(stamp_ns, "infeasible_qp", str(error))
         else:
+            self.controller.accept(solution)
             self._publish_solution(solution, stamp_ns)
 
     # ------------------------------------------------------------------ outputs
@@ -272,7 +291,7 @@ class MpcNode(Node):
         failed = sum(self.failures.values())
         status = DiagnosticStatus(
             level=DiagnosticStatus.WARN if self.last_update_failed else DiagnosticStatus.OK,
-            name=f"{NODE_NAME}: closed-loop IS-MPC",
+            name=f"{NODE_NAME}: {self.scheme} IS-MPC",
             message=self.last_failure if self.last_update_failed else "ok",
             hardware_id=self.robot.name,
             values=[

@@ -31,6 +31,7 @@ from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 
 from closedloop_walking.core.config import ConfigError, RobotConfig
+from closedloop_walking.core.schemes import SCHEMES
 from closedloop_walking.nodes import messages as m
 from closedloop_walking.nodes.process import freeze_parameters
 
@@ -147,6 +148,19 @@ def repeat(join: StampJoin, stamp_ns: int, publish) -> bool:
 # --- the stage node ---------------------------------------------------------------------------
 
 WARNING_THROTTLE_S = 1.0
+SCHEME_PARAMETER = ("closed-loop", f"the scheme of Sec. VI-B ({', '.join(SCHEMES)})")
+"""The ``scheme`` parameter of the stages that run a scheme's part (default, description)."""
+
+
+def checked_scheme(name: object, source_name: str = "") -> str:
+    """``name`` if it is one of :data:`SCHEMES`, else the ConfigError of the key ``scheme``
+    (in ``source_name``)."""
+    if not isinstance(name, str) or name not in SCHEMES:
+        error = ConfigError("scheme", f"expected one of {', '.join(SCHEMES)}, got {name!r}")
+        raise error.in_file(source_name)
+    return name
+
+
 STAGE_PARAMETERS: dict[str, tuple[object, str]] = {
     "diagnostics_period_s": (1.0, "steady-clock period of /diagnostics [s]"),
 }
@@ -202,6 +216,8 @@ class StageNode(Node):
             if isinstance(value, float) and not 0.0 < value < float("inf"):
                 raise ConfigError(name, f"must be finite and > 0, got {value}").in_file(source_name)
             values[name] = value
+        if "scheme" in values:
+            checked_scheme(values["scheme"], source_name)
         freeze_parameters(self, self.node_parameters, m.NODE_PARAMETERS)
         return robot, values
 

@@ -27,9 +27,14 @@ very first state after :data:`FIRST_RESEND_S`, ``resent_first_state``), the stat
 again; the stages that answered it already send their answers again, so that
 a restarted stage picks up the update it missed. A stage that is only slow (the first
 update on a loaded machine once took over 2 s) gets no copy: a copy would repeat every
-stage's answer in the bag. Waiting is logged (WARN on ``/diagnostics`` with the time waited). The
-pendulum layer runs the closed-loop scheme only (Sec. III); the baselines run in
-``walking_controller_node`` or in process.
+stage's answer in the bag. Waiting is logged (WARN on ``/diagnostics`` with the time waited).
+
+**Schemes** (parameter ``scheme``, as ``mpc_node``'s and ``feasibility_node``'s): the ZMP
+command of every δ is the scheme's (:mod:`~closedloop_walking.core.control_scheme`): the
+closed loop holds the update's reference; the baselines' DCM stabilizer runs here, every δ,
+on the last solved ``/mpc/prediction`` (its reference and modelled DCM). After a solved
+update the CoM reference restarts from the state ``mpc_node`` gave its IS-MPC, which this
+node rebuilds with the same scheme from the state it sent and the last solved prediction.
 """
 
 from __future__ import annotations
@@ -45,6 +50,7 @@ from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import JointTrajectory
 
 from closedloop_walking.core.config import ConfigError
+from closedloop_walking.core.control_scheme import UpdateReference
 from closedloop_walking.core.errors import InvalidInputError
 from closedloop_walking.core.footsteps import FootstepPlan
 from closedloop_walking.core.ismpc import MpcState
@@ -151,7 +157,8 @@ class WbcNode(WalkingControllerNode):
         self.command_xy_m = None
         self.plan: FootstepPlan | None = None
         self.feet = None
-        self.waiting = None  # (sample, obs, sensors, estimate, state message, since, timings)
+        # (sample, obs, sensors, estimate, state message, since, timings, measured, given)
+        self.waiting = None
         self.counters |= {"updates": 0, "held_updates": 0, "resent_states": 0,
                           "resent_first_state": 0}  # fmt: skip
         self.wall_ms["pipeline"] = deque(maxlen=WALL_SAMPLES)  # state sent -> answers in [ms]
@@ -163,8 +170,6 @@ class WbcNode(WalkingControllerNode):
 
     def _settings(self, flat: dict[str, object]) -> ControllerNodeSettings:
         settings = super()._settings(flat)
-        if settings.scheme != "closed-loop":
-            raise ConfigError("scheme", "the node graph runs the closed-loop scheme only")
         if settings.script is not None:
             raise ConfigError("scripted_command", "footstep_planner_node follows the commands")
         resend = flat["pendulum_resend_s"]
@@ -197,15 +202,32 @@ class WbcNode(WalkingControllerNode):
                 self.command_xy_m, measured.contacts,
             )  # fmt: skip
             message = m.mpc_state_to_msg(state)
-            self.waiting = (sample, obs, sensors, estimate, message, time.monotonic(), timings)
+            given = self._scheme.mpc_state_of(state)  # what mpc_node gives its IS-MPC
+            self.waiting = (sample, obs, sensors, estimate, message, time.monotonic(), timings,
+                            measured, given)  # fmt: skip
             self._sent_s = time.monotonic()
             self.state_pub.publish(message)
             self._try_outputs()
             return None
+        self._stabilize(measured)
         pendulum = PendulumCommand(
-            t, self.plan, self.command_xy_m, False, self.feet, self._plan_mode(t)
+            t, self.plan, self.command_xy_m, None, self.feet, self._plan_mode(t)
         )
         return self.controller.act(sensors, estimate, pendulum, timings)
+
+    @property
+    def _scheme(self):
+        """The pendulum layer's controller of the scheme (its stabilizer, the update it
+        tracks and its model's state), kept here as the stages' outputs arrive."""
+        return self.controller.layer.controller
+
+    def _stabilize(self, measured) -> None:
+        """The scheme's ZMP command for this δ (the baselines' DCM stabilizer, every δ)."""
+        pendulum = self._scheme
+        if pendulum.update is not None:
+            self.command_xy_m = pendulum.scheme.command(
+                measured, pendulum.update, self.plan, self.command_xy_m
+            )
 
     def _output(self, topic: str, decode):
         def receive(msg) -> None:
@@ -224,7 +246,7 @@ class WbcNode(WalkingControllerNode):
         """Finish the waiting tick once the pipeline's outputs of its stamp are in."""
         if self.waiting is None:
             return
-        sample, obs, sensors, estimate, _, since, timings = self.waiting
+        sample, obs, sensors, estimate, _, since, timings, measured, given = self.waiting
         found = self.outputs.ready(sample.stamp_ns)
         if found is None:
             return
@@ -239,17 +261,19 @@ class WbcNode(WalkingControllerNode):
                 f"{FIRST_UPDATE_LINE} in {self.wall_ms['pipeline'][-1]:.0f} ms (wall)"
             )
         if solved and prediction.references_xy_m is not None:
-            self.command_xy_m = prediction.references_xy_m[0].copy()
+            self._accept(prediction)
         else:
             self.counters["held_updates"] += 1
             solved = False
         if plan is not None:
             self.plan = plan
         self.feet = found[m.FOOT_REFERENCES_TOPIC]
+        self._stabilize(measured)
         t = estimate.t_s
         pendulum = PendulumCommand(
-            t, self.plan, self.command_xy_m, solved, self.feet, self._plan_mode(t)
-        )
+            t, self.plan, self.command_xy_m, given if solved else None, self.feet,
+            self._plan_mode(t),
+        )  # fmt: skip
         try:
             out = self.controller.act(sensors, estimate, pendulum, timings)
         except InvalidInputError as error:
@@ -259,6 +283,17 @@ class WbcNode(WalkingControllerNode):
         self._finish(sample, obs, out)
         self._sent_at = time.perf_counter()
         self._tick_wall_s = time.monotonic()  # the sensors' timeout runs from the answer
+
+    def _accept(self, prediction: m.MpcPrediction) -> None:
+        """A solved update: what the scheme's stabilizer tracks, its model's state at the
+        next update, and the command (the closed loop's: the update's reference)."""
+        pendulum = self._scheme
+        reference = prediction.references_xy_m[0].copy()
+        pendulum.update = UpdateReference(
+            m.seconds_from_nanoseconds(prediction.stamp_ns), reference, prediction.dcm_xy_m[0]
+        )
+        pendulum.model_state = m.modelled_next_state(prediction, pendulum.mpc)
+        self.command_xy_m = pendulum.scheme.command_after_update(reference, self.command_xy_m)
 
     def _resend(self) -> None:
         """Send the state waited for again when :func:`resend_due` says so (a lost message,
@@ -270,7 +305,7 @@ class WbcNode(WalkingControllerNode):
         self._readers_seen = readers
         if self.waiting is None:
             return
-        sample, _, _, _, message, since, _ = self.waiting
+        sample, _, _, _, message, since, *_ = self.waiting
         restarted = self._new_reader_s is not None
         first = self.counters["updates"] == 0
         if not resend_due(now, self._sent_s, self._new_reader_s, first,
