@@ -31,6 +31,7 @@ from closedloop_walking.core.config import load_robot_config, robot_config_path
 from closedloop_walking.core.walking_controller import WalkingController
 from closedloop_walking.humanoid.bag_report import (
     SERIES_NOT_IN_BAG,
+    _relaxed_updates,
     bag_result,
     read_bag,
     recording_of,
@@ -117,6 +118,20 @@ def test_the_summary_of_the_bag_is_bringups_summary(walk, tmp_path, capsys):
     assert set(summary["series_not_in_bag"]) == set(SERIES_NOT_IN_BAG)  # mpc_node's reference
     assert "timings_ms" in summary["not_in_bag"] and summary["mujoco_warnings"] == {}
     assert summary["diagnostics"]["wbc_node: state estimation and whole-body control"]["ticks"]
+    # mpc_node's count on /diagnostics: (36) held at every update of this walk, as in process
+    assert summary["relaxed_updates"] == 0 and "relaxed_updates" not in summary["not_in_bag"]
+
+
+def test_the_relaxed_updates_of_a_bag_are_the_sum_of_the_nodes_last_counts():
+    """Whichever node runs the IS-MPC (mpc_node, or walking_controller_node alone) reports
+    its count; a bag without any has none (the summary then says why, in not_in_bag)."""
+    diagnostics = {
+        "mpc_node: closed-loop IS-MPC": {"updates": "80", "relaxed_updates": "3"},
+        "wbc_node: state estimation and whole-body control": {"ticks": "700"},
+        "walking_controller_node: walking controller": {"relaxed_updates": "2"},
+    }
+    assert _relaxed_updates(diagnostics) == 5
+    assert _relaxed_updates({"sim_bridge_node: MuJoCo simulation": {"timeouts": "0"}}) is None
 
 
 def _messages(bag: Path, topics: list[str]) -> list[tuple[str, object]]:
