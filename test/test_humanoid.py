@@ -142,16 +142,20 @@ def test_walks_over_a_random_1_cm_floor(jvrc1):
     assert result.summary["distance_m"] > 3.0
 
 
+def assert_walks_10_s_at_0_15_mps(robot, scheme: str) -> None:
+    """The walking criteria for 10 s at 0.15 m/s, commanded throughout, and 8 steps."""
+    spec = SimulationSpec(robot=robot, scheme=scheme, vx_mps=0.15, duration_s=10.0, stop_s=10.0)
+    summary = run_simulation(spec).summary
+    assert_walk(summary)
+    assert summary["steps_completed"] >= 8
+
+
 def test_the_dcm_stabilizer_baseline_walks_10_s_at_0_15_mps(jvrc1):
     """The semi-closed-loop baseline of Sec. VI-B (IS-MPC on the measured DCM with the
     instantaneous ZMP model, DCM stabilizer every δ; stabilizer gains of jvrc1.yaml, not
     tuned), commanded for the whole 10 s. Measured: 1.38 m, final error 0.14 m, max tilt
     0.8°. It also walks 0.1 and 0.2 m/s and stands after a stop."""
-    spec = SimulationSpec(robot=jvrc1, scheme="dcm-closed-loop-stabilizer", vx_mps=0.15,
-                          duration_s=10.0, stop_s=10.0)  # fmt: skip
-    result = run_simulation(spec)
-    assert_walk(result.summary)
-    assert result.summary["steps_completed"] >= 8
+    assert_walks_10_s_at_0_15_mps(jvrc1, "dcm-closed-loop-stabilizer")
 
 
 def test_the_open_loop_stabilizer_baseline_walks_10_s_at_0_15_mps(jvrc1):
@@ -161,11 +165,7 @@ def test_the_open_loop_stabilizer_baseline_walks_10_s_at_0_15_mps(jvrc1):
     fell at 5.9 s while its CoM reference restarted from the new solution (Δt ahead). It
     does not stand with these gains: from a standing start it falls at 3.1 s, after a stop
     at 7 s at 12.8 s (the sagittal DCM oscillation grows)."""
-    spec = SimulationSpec(robot=jvrc1, scheme="open-loop-stabilizer", vx_mps=0.15,
-                          duration_s=10.0, stop_s=10.0)  # fmt: skip
-    result = run_simulation(spec)
-    assert_walk(result.summary)
-    assert result.summary["steps_completed"] >= 8
+    assert_walks_10_s_at_0_15_mps(jvrc1, "open-loop-stabilizer")
 
 
 def test_walks_sideways(jvrc1):
