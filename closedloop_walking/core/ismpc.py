@@ -18,6 +18,16 @@ QP layout (x and y are coupled only by the rotated ZMP and step rectangles):
                  each step in the kinematic box of the previous one          (29)-(31)
 
 Samples: the modelled state is predicted exactly (20) at t⁰ + δ_d + kΔt, k = 0..C.
+
+What it does when (36) cannot hold: the equality is hard, and an infeasible problem raises
+InfeasibleQpError (the pendulum experiments then hold the last command). With
+``relax_when_infeasible`` — set on the robot: the humanoid's walking controller and the MPC
+node of the node graph — the same update is solved again with (36) relaxed, A x + σ = b
+with σ penalized by STABILITY_SLACK_WEIGHT ‖σ‖² and the ZMP and step constraints kept hard
+(:meth:`IsMpc._relaxed`); the solution carries σ (``stability_slack``), so its plan no
+longer guarantees a bounded CoM. Every summary counts such updates (``relaxed_updates``:
+pendulum episodes, the humanoid's summary.json, a bag's summary from ``/diagnostics``), and
+the MPC node reports them on ``/diagnostics``.
 """
 
 from __future__ import annotations
@@ -405,6 +415,11 @@ class IsMpc:
             )
         return a_eq, b_eq
 
+    def next_state(self, state_after_delay: np.ndarray, reference_xy_m: np.ndarray) -> np.ndarray:
+        """The modelled (x_c, ẋ_c, x_z) at t⁰ + Δt, rows (3, 2): (20) from the state at
+        t⁰ + δ_d under the update's first reference x_z,r^0 [m], held over Δt − δ_d."""
+        return self.a_rest @ state_after_delay + np.outer(self.b_rest, reference_xy_m)
+
     def _solution(self, cy: _Cycle, x: np.ndarray, problem: QpProblem) -> MpcSolution:
         free, s_delay, zmp_bar0, times = cy.free, cy.s_delay, cy.zmp_bar0, cy.times
         plan, decision = cy.plan, cy.decision
@@ -432,7 +447,7 @@ class IsMpc:
             plan=optimized,
             optimized_steps=tuple(decision),
             standing=cy.standing,
-            next_state=self.a_rest @ s_delay + np.outer(self.b_rest, references[0]),
+            next_state=self.next_state(s_delay, references[0]),
             problem=problem,
         )
 
