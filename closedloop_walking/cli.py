@@ -242,7 +242,7 @@ def cmd_sim_check(args) -> int:
     print(
         f"{result['robot']} on {result['terrain']} ground, {result['duration_s']:g} s: mass "
         f"{result['mass_kg']:.2f} kg, sum Fz {result['sum_fz_N']:.1f} N "
-        f"(m g = {result['expected_fz_N']:.1f} N), tilt {result['tilt_deg']:.2f} deg, CoP "
+        f"(expected {result['expected_fz_N']:.1f} N), tilt {result['tilt_deg']:.2f} deg, CoP "
         f"error {result['cop_error_mm']:.2g} mm, {result['physics_steps_per_s']:.0f} physics "
         f"steps/s ({result['real_time_factor']:.1f}x real time), warnings "
         f"{result['warnings'] or 'none'}"

@@ -18,6 +18,14 @@ position-controlled humanoids of the paper (Sec. VI–VII):
   at the sole centre carries ``force`` and ``torque`` sensors. MuJoCo reports the wrench the
   foot exerts on the plate, in the site frame; the plate being massless, the ground reaction
   on the sole is exactly its negative (:mod:`sim_bridge.simulator` reports that);
+- with ``model.ankle_compliance`` (the rubber bush of HRP feet, Sec. II-C, VII-D), per foot
+  instead: ankle → a massless jointless *sensor body* at the sole frame carrying the F/T site
+  → a sole plate of ``plate_mass_kg`` (taken from the foot body's mass) on three passive
+  spring-dampers pivoting at the sole centre, :data:`BUSH_JOINTS` (a vertical slide, a roll
+  and a pitch hinge, no servo) → the sole geom. The sensor sits between the ankle and the
+  bush, as on HRP robots: it reads the ground reaction minus the plate's weight and inertia,
+  in the sole frame of the controller's rigid model; the bush slides start at their standing
+  deflection;
 - an IMU site (``framequat``, ``gyro``, ``accelerometer``) on ``model.imu_body``;
 - the half-sitting posture as initial state, soles level on the ground, centred on the origin.
 
@@ -38,7 +46,7 @@ from pathlib import Path
 import mujoco
 import numpy as np
 
-from closedloop_walking.core.config import RobotConfig
+from closedloop_walking.core.config import AnkleComplianceConfig, RobotConfig
 from closedloop_walking.core.robot_description import RobotDescription
 from sim_bridge.terrain import Terrain, add_terrain, apply_soft_ground
 
@@ -48,6 +56,19 @@ SOLE_PLATE_THICKNESS_M = 0.01
 """Height of the sole contact box above the sole surface [m] (its bottom face is the sole)."""
 SIM_PREFIX = "sim_"
 """Prefix of every element the builder adds (sites, sensors, bodies), avoiding name clashes."""
+BUSH_JOINTS = (
+    ((0.0, 0.0, 1.0), "vertical", mujoco.mjtJoint.mjJNT_SLIDE),
+    ((1.0, 0.0, 0.0), "roll", mujoco.mjtJoint.mjJNT_HINGE),
+    ((0.0, 1.0, 0.0), "pitch", mujoco.mjtJoint.mjJNT_HINGE),
+)
+"""The bush's joints between the F/T sensor body and the sole plate, in kinematic order:
+(axis in the sole frame, kind, type); joint ``sim_<foot>_bush_<kind>``, no servo."""
+PLATE_CONTACT_TIMECONST_STEPS = 2.0
+"""Contact time constant of a compliant sole plate, in physics steps (``solref[0]``; MuJoCo's
+stiffest without its safety clamp). MuJoCo's default 0.02 s is a floor about as stiff as the
+bush under the light plate (7e5 N/m for JVRC-1's two soles) and, with it, the robot bounced
+on its soles at 12 Hz between 0 and 2 m g; at 2 ms (JVRC-1, 1 ms physics) the floor is
+3.6e7 N/m, rigid next to the bush, and the bounce is gone in 50 ms."""
 
 
 class ModelBuildError(ValueError):
@@ -86,14 +107,25 @@ class BuiltRobot:
     base_body_id: int
     imu_site_id: int
     sole_site_ids: tuple[int, int]
+    """The F/T sites, at the sole frame of the foot body (the controller's sole frame)."""
     sole_geom_ids: tuple[int, int]
+    """The colliding sole boxes."""
     sole_body_ids: tuple[int, int]
+    """The bodies of the sole boxes (with ankle compliance: the sole plates below the bush)."""
     foot_body_ids: tuple[int, int]
+    """The foot bodies (``model.*_foot_body``) that carry the F/T sensors."""
 
     @property
     def mass_kg(self) -> float:
         """Total mass of the robot [kg]."""
         return float(self.model.body_subtreemass[0])
+
+    @property
+    def mass_below_sensors_kg(self) -> float:
+        """Mass below the two F/T sensors [kg] (the sole plates of ``model.ankle_compliance``;
+        0 with rigid ankles): standing at rest, the sensors read (m − this) g together."""
+        bodies = self.model.site_bodyid[list(self.sole_site_ids)]
+        return float(self.model.body_subtreemass[bodies].sum())
 
     def sensor_slice(self, name: str) -> slice:
         """The ``sensordata`` range of the sensor this builder added as ``name``."""
@@ -183,10 +215,13 @@ def _add_free_joint(spec: mujoco.MjSpec, path: Path) -> None:
 
 
 def _add_servos(spec: mujoco.MjSpec, robot: RobotConfig) -> list[str]:
-    """A position servo per hinge/slide joint, in joint order; returns the joint names."""
+    """A position servo per hinge/slide joint of the model file, in joint order; returns the
+    joint names."""
     names = []
     for joint in spec.joints:
         if joint.type not in (mujoco.mjtJoint.mjJNT_HINGE, mujoco.mjtJoint.mjJNT_SLIDE):
+            continue
+        if joint.name.startswith(SIM_PREFIX):  # the builder's own passive joints (the bush)
             continue
         kp, kd = robot.model.servo_gains(joint.name)
         joint.armature = robot.model.armature
@@ -203,14 +238,62 @@ def _add_servos(spec: mujoco.MjSpec, robot: RobotConfig) -> list[str]:
     return names
 
 
-def _add_sole(spec: mujoco.MjSpec, robot: RobotConfig, foot: str, path: Path) -> None:
+def add_compliant_plate(
+    sensor_body: mujoco.MjsBody,
+    foot_body: mujoco.MjsBody,
+    compliance: AnkleComplianceConfig,
+    foot: str,
+    path: Path,
+) -> mujoco.MjsBody:
+    """The sole plate hanging from the F/T sensor body on the bush's three spring-dampers
+    (``model.ankle_compliance``), pivots at the sole centre; its mass comes out of the foot
+    body (mass and inertia scaled alike), so the robot's total mass is unchanged."""
+    plate_kg = compliance.plate_mass_kg
+    if not foot_body.mass > plate_kg:
+        key = "model.ankle_compliance.plate_mass_kg"
+        reason = f"{key}: must be below the mass of {foot_body.name} ({foot_body.mass:g} kg)"
+        raise ModelBuildError(path, f"{reason}, which carries the sole plate")
+    scale = (foot_body.mass - plate_kg) / foot_body.mass
+    foot_body.mass -= plate_kg
+    foot_body.fullinertia = scale * np.asarray(foot_body.fullinertia)
+    foot_body.inertia = scale * np.asarray(foot_body.inertia)
+    plate = sensor_body.add_body(name=f"{SIM_PREFIX}{foot}_sole")
+    for axis, kind, joint_type in BUSH_JOINTS:
+        stiffness, damping, armature = compliance_joint_values(compliance, kind)
+        plate.add_joint(
+            name=f"{SIM_PREFIX}{foot}_bush_{kind}", type=joint_type, axis=axis,
+            stiffness=[stiffness, 0.0, 0.0], damping=[damping, 0.0, 0.0], armature=armature,
+        )  # fmt: skip
+    return plate
+
+
+def compliance_joint_values(
+    compliance: AnkleComplianceConfig, kind: str
+) -> tuple[float, float, float]:
+    """(stiffness, damping, armature) of one bush joint, ``kind`` in ``BUSH_JOINTS``:
+    [N/m, N·s/m, kg] for the vertical slide, [N·m/rad, N·m·s/rad, kg·m²] for the hinges."""
+    if kind == "vertical":
+        return (compliance.vertical_stiffness_n_per_m, compliance.vertical_damping_n_s_per_m,
+                compliance.vertical_armature_kg)  # fmt: skip
+    stiffness = getattr(compliance, f"{kind}_stiffness_n_m_per_rad")
+    damping = getattr(compliance, f"{kind}_damping_n_m_s_per_rad")
+    return stiffness, damping, compliance.hinge_armature_kg_m2
+
+
+def _add_sole(
+    spec: mujoco.MjSpec, robot: RobotConfig, foot: str, path: Path, physics_dt_s: float
+) -> None:
     model = robot.model
     foot_body = _body(spec, getattr(model, f"{foot}_foot_body"), f"model.{foot}_foot_body", path)
-    plate = foot_body.add_body(
-        name=f"{SIM_PREFIX}{foot}_sole", pos=getattr(model, f"{foot}_sole_position_m")
-    )
+    position = getattr(model, f"{foot}_sole_position_m")
+    compliance = model.ankle_compliance
+    if compliance is None:
+        plate = sensor_body = foot_body.add_body(name=f"{SIM_PREFIX}{foot}_sole", pos=position)
+    else:
+        sensor_body = foot_body.add_body(name=f"{SIM_PREFIX}{foot}_ft", pos=position)
+        plate = add_compliant_plate(sensor_body, foot_body, compliance, foot, path)
     half = [0.5 * robot.feet.sole_length_m, 0.5 * robot.feet.sole_width_m]
-    plate.add_geom(
+    geom = plate.add_geom(
         name=f"{SIM_PREFIX}{foot}_sole",
         type=mujoco.mjtGeom.mjGEOM_BOX,
         size=[*half, 0.5 * SOLE_PLATE_THICKNESS_M],
@@ -223,7 +306,10 @@ def _add_sole(spec: mujoco.MjSpec, robot: RobotConfig, foot: str, path: Path) ->
         friction=[model.sole_friction, 0.005, 0.0001],
         rgba=[0.2, 0.6, 0.9, 1.0],
     )
-    site = plate.add_site(name=f"{SIM_PREFIX}{foot}_sole")
+    if compliance is not None:
+        geom.mass = compliance.plate_mass_kg
+        geom.solref = [PLATE_CONTACT_TIMECONST_STEPS * physics_dt_s, 1.0]
+    site = sensor_body.add_site(name=f"{SIM_PREFIX}{foot}_sole")
     for kind, sensor_type in (("force", "mjSENS_FORCE"), ("torque", "mjSENS_TORQUE")):
         spec.add_sensor(
             name=f"{SIM_PREFIX}{foot}_sole_{kind}",
@@ -266,7 +352,7 @@ def build_spec(
     spec = _load_spec(description, robot.model.locked_joints)
     _add_free_joint(spec, path)
     for foot in FEET:
-        _add_sole(spec, robot, foot, path)
+        _add_sole(spec, robot, foot, path, physics_dt_s)
     _add_imu(spec, robot, path)
     if robot.model.base_body:
         _body(spec, robot.model.base_body, "model.base_body", path)
@@ -292,18 +378,35 @@ def compile_spec(spec: mujoco.MjSpec, path: Path) -> mujoco.MjModel:
 
 
 def _standing_qpos(model: mujoco.MjModel, robot: BuiltRobotParts) -> np.ndarray:
-    """qpos of the half-sitting robot with the sole centres' midpoint at (0, 0, 0)."""
+    """qpos of the half-sitting robot with the sole centres' midpoint at (0, 0, 0), the bush
+    slides (if any) at their standing deflection."""
     data = mujoco.MjData(model)
     qpos = model.qpos0.copy()
     qpos[robot.qpos_addresses] = robot.half_sitting_rad
+    for address, value in robot.bush_preload_m:
+        qpos[address] = value
     free = robot.free_qpos_address
     qpos[free : free + 7] = [0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0]
     data.qpos[:] = qpos
     mujoco.mj_kinematics(model, data)
-    soles = data.site_xpos[list(robot.sole_site_ids)]
+    soles = data.xpos[list(robot.sole_body_ids)]
     qpos[free : free + 2] -= soles[:, :2].mean(axis=0)
     qpos[free + 2] -= soles[:, 2].min()
     return qpos
+
+
+def _bush_preload_m(model: mujoco.MjModel, robot: RobotConfig) -> tuple[tuple[int, float], ...]:
+    """(qpos address, deflection [m]) of each vertical bush slide standing on both soles: half
+    the weight above the sole plates over K_z (none without ``model.ankle_compliance``)."""
+    compliance = robot.model.ankle_compliance
+    if compliance is None:
+        return ()
+    above_n = (model.body_subtreemass[0] - len(FEET) * compliance.plate_mass_kg) * float(
+        np.linalg.norm(model.opt.gravity)
+    )
+    deflection_m = above_n / len(FEET) / compliance.vertical_stiffness_n_per_m
+    joints = (model.joint(f"{SIM_PREFIX}{foot}_bush_vertical").id for foot in FEET)
+    return tuple((int(model.jnt_qposadr[j]), deflection_m) for j in joints)
 
 
 @dataclass(frozen=True)
@@ -314,7 +417,8 @@ class BuiltRobotParts:
     dof_addresses: np.ndarray
     half_sitting_rad: np.ndarray
     free_qpos_address: int
-    sole_site_ids: tuple[int, int]
+    sole_body_ids: tuple[int, int]
+    bush_preload_m: tuple[tuple[int, float], ...]
 
 
 def finish(
@@ -337,9 +441,11 @@ def finish(
         raise ModelBuildError(path, f"model.half_sitting: outside the joint limits: {bad}")
     free_joint = int(np.flatnonzero(model.jnt_type == mujoco.mjtJoint.mjJNT_FREE)[0])
     sole_sites = tuple(model.site(f"{SIM_PREFIX}{foot}_sole").id for foot in FEET)
-    parts = BuiltRobotParts(
-        qpos_addresses, dof_addresses, half_sitting, int(model.jnt_qposadr[free_joint]), sole_sites
-    )
+    sole_geoms = tuple(model.geom(f"{SIM_PREFIX}{foot}_sole").id for foot in FEET)
+    sole_bodies = tuple(int(model.geom_bodyid[g]) for g in sole_geoms)
+    parts = BuiltRobotParts(qpos_addresses, dof_addresses, half_sitting,
+                            int(model.jnt_qposadr[free_joint]), sole_bodies,
+                            _bush_preload_m(model, robot))  # fmt: skip
     base = robot.model.base_body
     base_id = model.body(base).id if base else int(model.jnt_bodyid[free_joint])
     return BuiltRobot(
@@ -354,8 +460,8 @@ def finish(
         base_body_id=base_id,
         imu_site_id=model.site(SIM_PREFIX + "imu").id,
         sole_site_ids=sole_sites,
-        sole_geom_ids=tuple(model.geom(f"{SIM_PREFIX}{foot}_sole").id for foot in FEET),
-        sole_body_ids=tuple(model.body(f"{SIM_PREFIX}{foot}_sole").id for foot in FEET),
+        sole_geom_ids=sole_geoms,
+        sole_body_ids=sole_bodies,
         foot_body_ids=tuple(int(model.body_parentid[model.site_bodyid[s]]) for s in sole_sites),
     )
 

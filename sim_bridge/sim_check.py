@@ -4,8 +4,9 @@
 ``sim_check.json``:
 
 - ``mass_kg``: total mass of the simulated model;
-- ``sum_fz_N``: vertical ground reaction of both feet from the F/T sensors at the end
-  (standing at rest it must equal m·g, ``expected_fz_N``);
+- ``sum_fz_N``: vertical force of both F/T sensors at the end (standing at rest it must equal
+  ``expected_fz_N`` = (m − the mass below the sensors)·g: m·g with rigid ankles; the sole
+  plates of ``model.ankle_compliance`` hang below the sensors);
 - ``tilt_deg``: largest base tilt (angle between the base z axis and the vertical);
 - ``cop_error_mm``: largest distance, over every control tick after ``settle_s`` and both
   loaded feet, between the CoP from the F/T sensor and the CoP of MuJoCo's contact forces
@@ -78,7 +79,7 @@ def run_sim_check(
         "duration_s": observation.time_s,
         "mass_kg": sim.mass_kg,
         "sum_fz_N": float(observation.left_foot.force_n[2] + observation.right_foot.force_n[2]),
-        "expected_fz_N": sim.mass_kg * gravity_mps2(sim),
+        "expected_fz_N": (sim.mass_kg - sim.built.mass_below_sensors_kg) * gravity_mps2(sim),
         "tilt_deg": max_tilt,
         "cop_error_mm": 1e3 * max_cop_error,
         "physics_steps_per_s": steps_per_s,

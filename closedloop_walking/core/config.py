@@ -24,6 +24,7 @@ import difflib
 import math
 import os
 import sys
+import types
 from dataclasses import MISSING, Field, dataclass, field, fields, is_dataclass
 from pathlib import Path
 from typing import Any, ClassVar
@@ -69,8 +70,27 @@ def _describe(value: object) -> str:
     return f"{type(value).__name__} {value!r}"
 
 
+def _optional_inner(expected: Any) -> Any:
+    """``X`` of a field type ``X | None``; None for any other type."""
+    if isinstance(expected, types.UnionType):
+        inner = [member for member in expected.__args__ if member is not type(None)]
+        if len(inner) == 1 and len(expected.__args__) == 2:
+            return inner[0]
+    return None
+
+
+def _section_type(expected: Any) -> type | None:
+    """The dataclass of a section field (``Section`` or ``Section | None``), else None."""
+    candidate = _optional_inner(expected) or expected
+    return candidate if isinstance(candidate, type) and is_dataclass(candidate) else None
+
+
 def _coerce(key: str, expected: Any, value: object) -> object:
-    """``value`` checked against the field type ``expected``; ints become floats."""
+    """``value`` checked against the field type ``expected``; ints become floats; an
+    optional field (``X | None``) takes None or what ``X`` takes."""
+    inner = _optional_inner(expected)
+    if inner is not None:
+        return None if value is None else _coerce(key, inner, value)
     if expected is float:
         if isinstance(value, bool) or not isinstance(value, (int, float)):
             raise ConfigError(key, f"expected a number, got {_describe(value)}")
@@ -465,6 +485,52 @@ def _joint_values(key: str, value: object) -> tuple[tuple[str, float], ...]:
     return tuple(sorted(pairs))
 
 
+@dataclass(frozen=True)
+class AnkleComplianceConfig(_Section):
+    """A passive compliance between each ankle link and its sole, in simulation only.
+
+    The paper's HRP robots have a rubber bush between the ankle and the sole (Sec. II-C,
+    VII-D, Fig. 18), which is why their ZMP follows its reference with λ of 5–20 1/s
+    (Table I). :mod:`sim_bridge.robot_builder` models it per foot as a sole plate of
+    ``plate_mass_kg`` hanging from the ankle on three spring-dampers placed at the sole centre:
+    a roll hinge (about the sole x axis), a pitch hinge (sole y axis) and a vertical slide
+    (sole z axis), each with its own stiffness, damping and armature. The F/T sensor stays
+    between the ankle and the compliance, as on HRP robots. The controller's model knows
+    nothing of it, as on the real robot. ``model.ankle_compliance`` absent: rigid ankles.
+    """
+
+    SECTION: ClassVar[str] = "model.ankle_compliance"
+
+    roll_stiffness_n_m_per_rad: float
+    """K_roll [N·m/rad]: the bush's stiffness about the sole x axis."""
+    pitch_stiffness_n_m_per_rad: float
+    """K_pitch [N·m/rad]: the bush's stiffness about the sole y axis."""
+    vertical_stiffness_n_per_m: float
+    """K_z [N/m]: the bush's stiffness along the sole z axis."""
+    roll_damping_n_m_s_per_rad: float
+    """[N·m·s/rad]: damping about the sole x axis."""
+    pitch_damping_n_m_s_per_rad: float
+    """[N·m·s/rad]: damping about the sole y axis."""
+    vertical_damping_n_s_per_m: float
+    """[N·s/m]: damping along the sole z axis."""
+    plate_mass_kg: float = 0.3
+    """Mass of the sole plate below the bush [kg], taken from the foot body's mass (the
+    robot's total mass is unchanged); the F/T sensor does not weigh it."""
+    hinge_armature_kg_m2: float = 0.01
+    """Armature of the roll and pitch hinges [kg·m²] (keeps the light plate's rotation well
+    conditioned at 1 ms physics)."""
+    vertical_armature_kg: float = 1.0
+    """Armature of the vertical slide [kg]: a lighter effective plate hops on its spring at
+    touchdown."""
+
+    def _validate(self) -> None:
+        self._positive("roll_stiffness_n_m_per_rad", "pitch_stiffness_n_m_per_rad",
+                       "vertical_stiffness_n_per_m", "plate_mass_kg")  # fmt: skip
+        self._non_negative("roll_damping_n_m_s_per_rad", "pitch_damping_n_m_s_per_rad",
+                           "vertical_damping_n_s_per_m", "hinge_armature_kg_m2",
+                           "vertical_armature_kg")  # fmt: skip
+
+
 MODEL_FORMATS = ("urdf", "mjcf")
 """Model file formats the simulation builds from (``model.format``)."""
 
@@ -527,6 +593,8 @@ class ModelConfig(_Section):
     """Overrides of ``servo_kd``, joint → kd [N·m·s/rad]."""
     sole_friction: float = 1.0
     """Coulomb friction coefficient of the sole contacts [-]."""
+    ankle_compliance: AnkleComplianceConfig | None = None
+    """Passive compliance between each ankle and its sole (simulation only); None: rigid."""
 
     _NAMES: ClassVar[tuple[str, ...]] = ("locked_joints",)
     _VECTORS: ClassVar[tuple[str, ...]] = (
@@ -782,9 +850,8 @@ def _build(cls: type, raw: object, prefix: str) -> Any:
             raise ConfigError(dotted(name), f"missing required {kind}")
     values = {}
     for name, value in raw.items():
-        expected = specs[name].type
-        is_section = isinstance(expected, type) and is_dataclass(expected)
-        values[name] = _build(expected, value, dotted(name)) if is_section else value
+        section = _section_type(specs[name].type)
+        values[name] = _build(section, value, dotted(name)) if section else value
     return cls(**values)
 
 
