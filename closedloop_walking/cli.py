@@ -300,7 +300,8 @@ def cmd_identify(args) -> int:
         start = with_parameters(start, ffdc_gain=args.ffdc_gain)
     result, runs = identify(robot, duration_s=args.duration, robot_file=args.robot_file,
                             progress=True, terrain=Terrain.parse(args.terrain), start=start,
-                            max_attempts=args.max_attempts)  # fmt: skip
+                            max_attempts=args.max_attempts,
+                            max_refits=args.max_refits)  # fmt: skip
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     _write_json(out / "identification.json", result)
@@ -309,10 +310,12 @@ def cmd_identify(args) -> int:
         name = "identification.png" if i == len(result["attempts"]) - 1 else f"attempt{i}.png"
         title = f"{robot.name}: step in place on {args.terrain}, K_a={attempt['admittance_gain']:g}"
         fits = attempt["identification_run"]["fits"]
-        plots.append(plot_identification(runs[2 * i], fits, title, out / name))
+        plots.append(plot_identification(runs[i][0], fits, title, out / name))
     print(yaml_snippet(result))
     if not result["accepted"]:
         print("the last attempt still vibrates or falls: see identification.json")
+    elif not result["converged"]:
+        print("step 8 did not converge within --max-refits: see identification.json")
     print(f"wrote {out / 'identification.json'} and {', '.join(str(p) for p in plots)}")
     return 0
 
@@ -716,6 +719,13 @@ def build_parser() -> argparse.ArgumentParser:
         type=int,
         default=3,
         help="step 4: attempts, K_a doubling after each rejected one",
+    )
+    p.add_argument(
+        "--max-refits",
+        type=int,
+        default=3,
+        help="step 8: verification runs refitted and rerun until their values agree within "
+        "10 %% (0: the identification run's values, one verification run)",
     )
     p.add_argument("--out", required=True)
     p.set_defaults(func=cmd_identify)

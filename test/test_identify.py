@@ -9,6 +9,7 @@ import pytest
 
 from closedloop_walking.core.config import load_robot_config
 from closedloop_walking.core.errors import InvalidInputError
+from closedloop_walking.core.walking import Mode
 from closedloop_walking.core.zmp_dynamics import first_order_zmp, zmp_trajectory
 from closedloop_walking.humanoid.first_order_fit import (
     evaluate_first_order,
@@ -18,6 +19,10 @@ from closedloop_walking.humanoid.first_order_fit import (
     segments,
 )
 from closedloop_walking.humanoid.identify import (
+    REFIT_TOLERANCE,
+    StepInPlaceRecord,
+    _verify,
+    agrees,
     fit_record,
     guideline_start,
     record_step_in_place,
@@ -139,3 +144,71 @@ def test_on_soft_ground_the_force_response_is_the_ffdc_loop_on_the_ground_spring
     expected = robot.force_control.ffdc_gain * 0.5 * terrain.stiffness_n_per_m
     assert fits["force_lambda"]["lambda_per_s"] == pytest.approx(expected, rel=0.2)
     assert fits["force_lambda"]["r_squared"] > 0.95
+
+
+def plant_record(lam: float, force_lam: float, cop_lam: float, seed: int = 0) -> StepInPlaceRecord:
+    """A step-in-place record of a plant that follows (19), (55) and (53) with the given
+    rates [1/s] and no delay, whatever the controller models: 12 cycles of 1 s single
+    support on the left sole and 0.2 s double support, references held over Δt."""
+    rng = np.random.default_rng(seed)
+    single, double = round(1.0 / PERIOD_S), round(0.2 / PERIOD_S)
+    n = 12 * (single + double)
+    in_double = (np.arange(n) % (single + double)) >= single
+    hold = round(HOLD_S / PERIOD_S)
+
+    def held(scale, shape):
+        values = rng.normal(0.0, scale, (n // hold + 1, *shape))
+        return np.repeat(values, hold, axis=0)[:n]
+
+    def respond(reference, rate):
+        return first_order_response(reference, reference, rate, 0, PERIOD_S)
+
+    weight = 62.4 * 9.81
+    zmp_command = held(0.03, (2,))
+    force_reference = np.where(in_double[:, None], 0.5 * weight + held(50.0, (2,)), 0.0)
+    force_reference[~in_double, 0] = weight
+    cop_reference = held(0.01, (2, 2)).reshape(n, 4)
+    return StepInPlaceRecord(
+        settings={"mass_kg": 62.4}, period_s=PERIOD_S, t_s=PERIOD_S * np.arange(n),
+        mode=np.full(n, Mode.WALKING.value), zmp_xy_m=respond(zmp_command, lam),
+        zmp_command_xy_m=zmp_command, force_n=respond(force_reference, force_lam),
+        force_reference_n=force_reference,
+        cop_in_sole_xy_m=respond(cop_reference, cop_lam).reshape(n, 2, 2),
+        cop_reference_in_sole_xy_m=cop_reference.reshape(n, 2, 2),
+        planned_contacts=np.where(in_double, 2, 1), fell=False,
+    )  # fmt: skip
+
+
+def test_agreement_is_relative_on_lambda_and_the_force_lambda():
+    values = {"lambda_per_s": 10.0, "force_lambda_per_s": 20.0}
+    inside = 1.0 + 0.99 * REFIT_TOLERANCE
+    assert agrees(values, {"lambda_per_s": 10.0 * inside, "force_lambda_per_s": 20.0 / inside})
+    assert not agrees(values, {"lambda_per_s": 10.0 * (1.0 + 1.01 * REFIT_TOLERANCE),
+                               "force_lambda_per_s": 20.0})  # fmt: skip
+    assert not agrees(values, {"lambda_per_s": 10.0, "force_lambda_per_s": 25.0})
+
+
+def test_step_8_refines_to_the_plant_rates_whatever_the_first_fit():
+    """On a plant that responds with λ = 11, λ_f = 21, λ_c = 12 1/s whatever the values it
+    runs with, a first fit of 40 1/s is refitted to the plant's rates (to 1 %) and the run
+    with those agrees with its refit: two verification runs. With no refit allowed, one run
+    and the first values stay, not converged."""
+    robot = load_robot_config("jvrc1")
+    record = plant_record(11.0, 21.0, 12.0)
+    used = []
+
+    def run(robot_of_run):
+        used.append(robot_of_run.zmp_model.lambda_per_s)
+        return record
+
+    first = {"lambda_per_s": 40.0, "delay_s": 0.0, "force_lambda_per_s": 40.0,
+             "cop_lambda_per_s": 40.0, "admittance_gain": 0.01, "ffdc_gain": 1e-4}  # fmt: skip
+    rounds, runs, values = _verify(robot, first, 3, run)
+    assert len(rounds) == len(runs) == 2 and rounds[-1]["agrees"]
+    assert used[0] == 40.0 and used[1] == pytest.approx(11.0, rel=0.01)
+    for key, rate in (("lambda_per_s", 11.0), ("force_lambda_per_s", 21.0),
+                      ("cop_lambda_per_s", 12.0)):  # fmt: skip
+        assert values[key] == pytest.approx(rate, rel=0.01), key
+    assert values["admittance_gain"] == 0.01 and values["delay_s"] == 0.0
+    rounds, _, values = _verify(robot, first, 0, run)
+    assert len(rounds) == 1 and not rounds[0]["agrees"] and values == first

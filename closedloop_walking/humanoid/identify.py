@@ -19,7 +19,14 @@ measurement comes from the soles' F/T sensors, as on the robot):
 8. instead of stepping forward and backward: a second step-in-place run with the identified
    values (they change the MPC's and the force distribution's models, hence the commands)
    checks that the robot still steps without vibrating, and how well the identified models
-   predict that run (and what a refit of it gives: the closed loop moves the fit).
+   predict that run; then refinement: while the refit of that run (δ_d kept) differs from
+   the values it ran with by more than REFIT_TOLERANCE in λ or λ_f, the refit values run
+   again, up to ``max_refits`` times. The closed loop moves the fit: the first run's MPC
+   models a 40 1/s ZMP, so on a robot whose ZMP is several times slower (flexible ankles,
+   soft ground) the first fit depends on δ_d and λ of that start (jvrc1_flex: λ 12.4, 15.3,
+   16.6 1/s from δ_d 25, 5, 0 ms), while the refit of a run with the robot's own values
+   settles (11.1-11.4 1/s from those three). The values returned are those of the last
+   run: with ``converged``, a run whose own refit agrees with them.
 
 The fits are of closed-loop data: the ZMP command depends on the measured ZMP (the IS-MPC
 starts from it) and the per-foot references on the measured forces (the force distribution
@@ -71,6 +78,8 @@ GUIDELINE_FFDC_GAIN = 1e-4  # K_z, step 1
 LOADED_FRACTION = 0.1  # a sole carrying less than 10 % of m g has no meaningful CoP
 MAX_DELAY_TICKS = 10
 VIBRATION_LIMIT_M = 1e-3  # step 4: support-sole CoP jitter above 1 mm counts as vibrating
+REFIT_TOLERANCE = 0.1
+"""Step 8: a run's values hold when its refit λ and λ_f agree with them within 10 %."""
 
 
 # ---------------------------------------------------------------------------------- runs
@@ -317,6 +326,34 @@ def identified_values(fits: dict, start=None) -> dict:
 
 
 # ------------------------------------------------------------------------- the procedure
+def agrees(values: dict, refit: dict, tolerance: float = REFIT_TOLERANCE) -> bool:
+    """Step 8: the refit λ and λ_f of a run are within ``tolerance`` (relative) of the values
+    the run used."""
+    keys = ("lambda_per_s", "force_lambda_per_s")
+    return all(abs(refit[k] - values[k]) <= tolerance * values[k] for k in keys)
+
+
+def _verify(robot, values: dict, max_refits: int, run) -> tuple[list[dict], list, dict]:
+    """Step 8: verification runs with ``values``, each refit (δ_d kept) replacing them
+    until they agree (:func:`agrees`) or ``max_refits`` refits were run: (rounds as JSON,
+    the runs, the values of the last run)."""
+    rounds, runs = [], []
+    while True:
+        record = run(with_parameters(robot, **values))
+        check = fit_record(record, delay_ticks=round(values["delay_s"] / record.period_s))
+        refit = {**values, **{k: v for k, v in identified_values(check).items()
+                              if k in ("lambda_per_s", "force_lambda_per_s",
+                                       "cop_lambda_per_s")}}  # fmt: skip
+        converged = agrees(values, refit)
+        rounds.append({"settings": record.settings, "fell": record.fell, "values": values,
+                       "prediction": evaluate_record(record, values), "fits": check,
+                       "refit": refit, "agrees": converged})  # fmt: skip
+        runs.append(record)
+        if converged or record.fell or len(rounds) > max_refits:
+            return rounds, runs, values
+        values = refit
+
+
 def identify(
     robot,
     duration_s: float = 20.0,
@@ -325,62 +362,77 @@ def identify(
     max_attempts: int = 3,
     terrain: Terrain | None = None,
     start=None,
-) -> tuple[dict, list[StepInPlaceRecord]]:
+    max_refits: int = 3,
+) -> tuple[dict, list[list[StepInPlaceRecord]]]:
     """Steps 1-8 (module docstring) on ``terrain`` (default flat; the paper re-identified λ
     and K_z for its compliant mattress, Sec. VII-D): the identification result (JSON-ready)
-    and the runs.
+    and, per attempt, its runs (the identification run first, then the verification runs).
 
     Each attempt: a run from the ``start`` robot's Table I values (default: step 1's,
     :func:`guideline_start`; K_a of the attempt, K_z of ``start``), the fits of steps 2-7,
-    then the verification run with the identified values (step 8). Step 4: if either run
-    falls or the support sole vibrates (CoP jitter above VIBRATION_LIMIT_M), K_a doubles
-    and the attempt repeats, up to ``max_attempts``."""
+    then step 8's verification runs, refined up to ``max_refits`` times (0: one
+    verification run, the values of the identification run). Step 4: if a run falls or the
+    support sole vibrates (CoP jitter above VIBRATION_LIMIT_M), K_a doubles and the attempt
+    repeats, up to ``max_attempts``."""
     start = guideline_start(robot) if start is None else start
     gain = start.force_control.admittance_gain
     result: dict = {"robot": robot.name, "terrain": dict((terrain or Terrain()).__dict__),
                     "attempts": []}  # fmt: skip
-    runs: list[StepInPlaceRecord] = []
+    runs: list[list[StepInPlaceRecord]] = []
+
+    def run(robot_of_run) -> StepInPlaceRecord:
+        return record_step_in_place(robot_of_run, duration_s, robot_file=robot_file,
+                                    progress=progress, terrain=terrain)  # fmt: skip
+
     for _ in range(max_attempts):
         first_robot = with_parameters(start, admittance_gain=gain)
-        first = record_step_in_place(first_robot, duration_s, robot_file=robot_file,
-                                     progress=progress, terrain=terrain)  # fmt: skip
+        first = run(first_robot)
         fits = fit_record(first)
-        values = identified_values(fits, first_robot)
-        second = record_step_in_place(with_parameters(robot, **values), duration_s,
-                                      robot_file=robot_file, progress=progress,
-                                      terrain=terrain)  # fmt: skip
-        check = fit_record(second, delay_ticks=round(values["delay_s"] / second.period_s))
-        vibration = max(fits["vibration"]["single_support_cop_jitter_m"],
-                        check["vibration"]["single_support_cop_jitter_m"])  # fmt: skip
-        accepted = not (first.fell or second.fell) and vibration <= VIBRATION_LIMIT_M
+        identified = identified_values(fits, first_robot)
+        rounds, checks, values = _verify(robot, identified, max_refits, run)
+        jitters = [fits["vibration"]["single_support_cop_jitter_m"]]
+        jitters += [r["fits"]["vibration"]["single_support_cop_jitter_m"] for r in rounds]
+        vibration = max(jitters)
+        fell = first.fell or any(r["fell"] for r in rounds)
+        accepted = not fell and vibration <= VIBRATION_LIMIT_M
         result["attempts"].append({
             "admittance_gain": gain, "identified": values, "accepted": accepted,
+            "converged": rounds[-1]["agrees"], "first_fit": identified,
             "identification_run": {"settings": first.settings, "fell": first.fell,
                                    "fits": fits},
-            "verification_run": {"settings": second.settings, "fell": second.fell,
-                                 "prediction": evaluate_record(second, values),
-                                 "fits": check},
+            "verification_runs": rounds, "verification_run": rounds[-1],
         })  # fmt: skip
-        runs += [first, second]
+        runs.append([first, *checks])
         if progress:
             state = "accepted" if accepted else "vibrates or falls: K_a doubles"
-            print(f"  K_a={gain:g}: lambda={values['lambda_per_s']:.1f}/s, delay="
-                  f"{values['delay_s']:.3f} s, CoP jitter {1e3 * vibration:.2f} mm: {state}",
-                  file=sys.stderr)  # fmt: skip
+            print(f"  K_a={gain:g}: lambda={identified['lambda_per_s']:.1f}/s, delay="
+                  f"{values['delay_s']:.3f} s, refined in {len(rounds)} run(s) to lambda="
+                  f"{values['lambda_per_s']:.1f}/s (converged: {rounds[-1]['agrees']}), "
+                  f"CoP jitter {1e3 * vibration:.2f} mm: {state}", file=sys.stderr)  # fmt: skip
         if accepted:
             break
         gain *= 2.0
     last = result["attempts"][-1]
     result["identified"] = last["identified"]
     result["accepted"] = last["accepted"]
+    result["converged"] = last["converged"]
     return result, runs
+
+
+def _source_fits(attempt: dict) -> dict:
+    """The fits the attempt's values come from: the identification run's, or the refit of
+    the verification run before the last (step 8)."""
+    rounds = attempt.get("verification_runs", [])
+    return rounds[-2]["fits"] if len(rounds) > 1 else attempt["identification_run"]["fits"]
 
 
 def yaml_snippet(result: dict) -> str:
     """The identified values as the robot file's sections, with how each was measured."""
     v = result["identified"]
-    fits = result["attempts"][-1]["identification_run"]["fits"]
-    vibration = fits["vibration"]
+    attempt = result["attempts"][-1]
+    fits = _source_fits(attempt)
+    vibration = attempt["identification_run"]["fits"]["vibration"]
+    delay_ticks = attempt["identification_run"]["fits"]["delay"]["delay_ticks"]
 
     def quality(name: str, scale: float, unit: str) -> str:
         f = fits[name]
@@ -391,7 +443,7 @@ def yaml_snippet(result: dict) -> str:
         f"      lambda_per_s: {v['lambda_per_s']:.1f}  # (19) vs the measured ZMP in single "
         f"support ({quality('lambda', 1e3, 'mm')})",
         f"      delay_s: {v['delay_s']:.3f}  # Fig. 13: best delay at the transition into "
-        f"walking, {fits['delay']['delay_ticks']} control periods",
+        f"walking, {delay_ticks} control periods",
         "    force_distribution:",
         f"      force_lambda_per_s: {v['force_lambda_per_s']:.1f}  # (55) vs the measured Fz "
         f"in double support ({quality('force_lambda', 1.0, 'N')})",
