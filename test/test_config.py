@@ -145,6 +145,59 @@ def test_jvrc1_soft_differs_from_jvrc1_only_in_its_ground_identification():
     assert soft.zmp_model.lambda_per_s < rigid.zmp_model.lambda_per_s / 4
 
 
+def test_jvrc1_flex_differs_from_jvrc1_only_in_its_ankles_and_their_identification():
+    """jvrc1_flex.yaml is jvrc1.yaml with model.ankle_compliance and the Table I values
+    identified on it (zmp_model, force_distribution, force_control's K_z and K_a), and its
+    name: any other key that drifts between the two files is a copy left behind."""
+    own = {"name", "zmp_model", "force_distribution"}
+    table_i_gains = {"ffdc_gain", "admittance_gain"}
+
+    def parameters(name):
+        params = raw_parameters(name)
+        params["force_control"] = {
+            k: v for k, v in params["force_control"].items() if k not in table_i_gains
+        }
+        params["model"].pop("ankle_compliance", None)
+        return {k: v for k, v in params.items() if k not in own}
+
+    assert parameters("jvrc1_flex") == parameters("jvrc1")
+    flex, rigid = load_robot_config("jvrc1_flex"), load_robot_config("jvrc1")
+    assert rigid.model.ankle_compliance is None
+    assert flex.model.ankle_compliance is not None
+    assert 5.0 <= flex.zmp_model.lambda_per_s <= 20.0  # Table I's range
+    assert flex.provisional is False
+
+
+# (key under model.ankle_compliance, value, message fragment)
+BAD_ANKLE_COMPLIANCE = [
+    ("roll_stiffness_n_m_per_rad", 0.0, "must be > 0 (got 0)"),
+    ("vertical_stiffness_n_per_m", -1.0, "must be > 0"),
+    ("pitch_damping_n_m_s_per_rad", -0.5, "must be >= 0"),
+    ("plate_mass_kg", 0.0, "must be > 0"),
+    ("vertical_armature_kg", -1.0, "must be >= 0"),
+    ("pitch_stiffness_n_m_per_rad", "stiff", "expected a number, got str 'stiff'"),
+    ("roll_stiffness", 1000.0, "unknown key (did you mean 'roll_stiffness_n_m_per_rad'?)"),
+]
+
+
+@pytest.mark.parametrize(("key", "value", "fragment"), BAD_ANKLE_COMPLIANCE)
+def test_bad_ankle_compliance_names_file_and_key(tmp_path, key, value, fragment):
+    parameters = raw_parameters("jvrc1_flex")
+    parameters["model"]["ankle_compliance"][key] = value
+    error = load_error(write_robot_file(tmp_path, parameters))
+    assert_names(error, f"model.ankle_compliance.{key}", fragment)
+
+
+def test_ankle_compliance_missing_key_or_not_a_mapping(tmp_path):
+    parameters = raw_parameters("jvrc1_flex")
+    del parameters["model"]["ankle_compliance"]["vertical_damping_n_s_per_m"]
+    error = load_error(write_robot_file(tmp_path, parameters))
+    assert_names(error, "model.ankle_compliance.vertical_damping_n_s_per_m", "missing required key")
+    parameters["model"]["ankle_compliance"] = 1000.0
+    error = load_error(write_robot_file(tmp_path, parameters))
+    assert_names(error, "model.ankle_compliance", "expected a mapping, got float 1000.0")
+
+
 @pytest.mark.parametrize("robot", SHIPPED_ROBOTS)
 def test_shipped_robot_binds_to_a_packaged_model(robot):
     model = load_robot_config(robot).model
