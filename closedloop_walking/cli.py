@@ -311,6 +311,9 @@ def cmd_identify(args) -> int:
         title = f"{robot.name}: step in place on {args.terrain}, K_a={attempt['admittance_gain']:g}"
         fits = attempt["identification_run"]["fits"]
         plots.append(plot_identification(runs[i][0], fits, title, out / name))
+    last = result["attempts"][-1]["verification_runs"][-1]
+    title = f"{robot.name}: last verification run (step 8), the values it ran with refitted"
+    plots.append(plot_identification(runs[-1][-1], last["fits"], title, out / "verification.png"))
     print(yaml_snippet(result))
     if not result["accepted"]:
         print("the last attempt still vibrates or falls: see identification.json")
