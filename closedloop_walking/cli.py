@@ -242,7 +242,7 @@ def cmd_sim_check(args) -> int:
     print(
         f"{result['robot']} on {result['terrain']} ground, {result['duration_s']:g} s: mass "
         f"{result['mass_kg']:.2f} kg, sum Fz {result['sum_fz_N']:.1f} N "
-        f"(m g = {result['expected_fz_N']:.1f} N), tilt {result['tilt_deg']:.2f} deg, CoP "
+        f"(expected {result['expected_fz_N']:.1f} N), tilt {result['tilt_deg']:.2f} deg, CoP "
         f"error {result['cop_error_mm']:.2g} mm, {result['physics_steps_per_s']:.0f} physics "
         f"steps/s ({result['real_time_factor']:.1f}x real time), warnings "
         f"{result['warnings'] or 'none'}"
@@ -300,7 +300,8 @@ def cmd_identify(args) -> int:
         start = with_parameters(start, ffdc_gain=args.ffdc_gain)
     result, runs = identify(robot, duration_s=args.duration, robot_file=args.robot_file,
                             progress=True, terrain=Terrain.parse(args.terrain), start=start,
-                            max_attempts=args.max_attempts)  # fmt: skip
+                            max_attempts=args.max_attempts,
+                            max_refits=args.max_refits)  # fmt: skip
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     _write_json(out / "identification.json", result)
@@ -309,10 +310,15 @@ def cmd_identify(args) -> int:
         name = "identification.png" if i == len(result["attempts"]) - 1 else f"attempt{i}.png"
         title = f"{robot.name}: step in place on {args.terrain}, K_a={attempt['admittance_gain']:g}"
         fits = attempt["identification_run"]["fits"]
-        plots.append(plot_identification(runs[2 * i], fits, title, out / name))
+        plots.append(plot_identification(runs[i][0], fits, title, out / name))
+    last = result["attempts"][-1]["verification_runs"][-1]
+    title = f"{robot.name}: last verification run (step 8), the values it ran with refitted"
+    plots.append(plot_identification(runs[-1][-1], last["fits"], title, out / "verification.png"))
     print(yaml_snippet(result))
     if not result["accepted"]:
         print("the last attempt still vibrates or falls: see identification.json")
+    elif not result["converged"]:
+        print("step 8 did not converge within --max-refits: see identification.json")
     print(f"wrote {out / 'identification.json'} and {', '.join(str(p) for p in plots)}")
     return 0
 
@@ -716,6 +722,13 @@ def build_parser() -> argparse.ArgumentParser:
         type=int,
         default=3,
         help="step 4: attempts, K_a doubling after each rejected one",
+    )
+    p.add_argument(
+        "--max-refits",
+        type=int,
+        default=3,
+        help="step 8: verification runs refitted and rerun until their values agree within "
+        "10 %% (0: the identification run's values, one verification run)",
     )
     p.add_argument("--out", required=True)
     p.set_defaults(func=cmd_identify)
