@@ -205,6 +205,7 @@ def test_standing_sensor_reads_its_share_and_the_contacts_cop(flex):
     assert result["warnings"] == {}
 
 
+@pytest.mark.slow
 def test_jvrc1_flex_stands_10_s(flex):
     result = run_simulation(SimulationSpec(robot=flex, duration_s=10.0))
     assert_walk(result.summary)
@@ -212,6 +213,7 @@ def test_jvrc1_flex_stands_10_s(flex):
     assert runs(result.series["mode"]) == ["standing"]
 
 
+@pytest.mark.slow
 def test_jvrc1_flex_walks_forward_at_0_2_mps_for_20_s(flex):
     """0.2 m/s for 20 s (command until 17 s), closed loop, the walking criteria of
     test_humanoid.py. Measured: 3.42 m, final error 0.02 m, max tilt 0.8°, 20 steps."""
@@ -222,6 +224,7 @@ def test_jvrc1_flex_walks_forward_at_0_2_mps_for_20_s(flex):
     assert result.summary["mujoco_warnings"] == {}
 
 
+@pytest.mark.slow
 def test_jvrc1_flex_yaml_holds_what_identify_measures_on_it(flex):
     """Step 8 of Sec. VII-A as ``identify`` checks it: 20 s of stepping in place with
     jvrc1_flex.yaml's own Table I values, refitted (δ_d kept): λ of (19) and λ_f of (55)

@@ -202,6 +202,7 @@ def test_the_open_loop_restart_on_the_pendulum_is_the_previous_solutions_state()
     assert assert_restarts_from_the_previous_prediction(updates, rows=3) > 10
 
 
+@pytest.mark.slow
 def test_the_open_loop_restart_on_the_humanoid_is_the_previous_solutions_state():
     """JVRC-1 in MuJoCo, open-loop stabilizer, 0.15 m/s: at each solved update the
     whole-body CoM reference (its position, what the controller outputs) restarts from the
