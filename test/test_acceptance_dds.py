@@ -32,6 +32,8 @@ from closedloop_walking.core.footstep_planner import VelocityCommand
 from closedloop_walking.humanoid.bag_report import load_bag_run
 from closedloop_walking.nodes import messages as m
 
+pytestmark = pytest.mark.slow  # long simulations or ROS processes: not in `make test-fast`
+
 REPO_ROOT = Path(__file__).resolve().parents[1]
 ROBOT = load_robot_config("jvrc1")
 CLI = Path(sys.executable).with_name("closedloop-walking")

@@ -57,6 +57,8 @@ from closedloop_walking.nodes.walking_controller_node import (
 from closedloop_walking.nodes.wbc_node import FIRST_UPDATE_LINE
 from sim_bridge.simulator import Simulator
 
+pytestmark = pytest.mark.slow  # long simulations or ROS processes: not in `make test-fast`
+
 REPO_ROOT = Path(__file__).resolve().parents[1]
 ROBOT = load_robot_config("jvrc1")
 CLI = Path(sys.executable).with_name("closedloop-walking")
@@ -188,6 +190,30 @@ def test_the_single_node_graph_is_the_in_process_loop_bit_for_bit(dds_env, tmp_p
     spec = SimulationSpec(robot=ROBOT, vx_mps=VX_MPS, duration_s=DURATION_S, stop_s=STOP_S)
     difference = np.array(summary["final_base_xy"]) - run_simulation(spec).summary["final_base_xy"]
     assert np.linalg.norm(difference) < 1e-6
+
+
+@pytest.mark.parametrize("scheme", ["dcm-closed-loop-stabilizer", "open-loop-stabilizer"])
+def test_the_split_graph_runs_a_baseline_as_the_in_process_loop(scheme, dds_env, tmp_path):
+    """A baseline scheme over DDS: each stage runs its part of the same scheme object
+    (core/control_scheme.py), the DCM stabilizer every δ in wbc_node. 0.15 m/s for 6 s (the
+    open-loop stabilizer does not stand: it falls 3.1 s after a standing start; so no
+    stop): it walks and ends within 5 mm of the in-process walk. Measured: DCM stabilizer
+    0.000 mm, open-loop 2.0 mm (the closed loop: 1.0-1.8 mm; the split graph's MPC, see the
+    single-graph test)."""
+    done = subprocess.run(
+        cli("--scheme", scheme, "--duration", "6", "--stop", "6", "--vx", "0.15",
+            "--out", str(tmp_path)),
+        cwd=REPO_ROOT, env=dds_env, capture_output=True, text=True, timeout=TIMEOUT_S,
+    )  # fmt: skip
+    assert done.returncode == 0, done.stderr[-4000:]
+    summary = json.loads((tmp_path / "summary.json").read_text())
+    assert summary["scheme"] == scheme and not summary["fell"]
+    spec = SimulationSpec(robot=ROBOT, scheme=scheme, vx_mps=0.15, duration_s=6.0, stop_s=6.0)
+    in_process = run_simulation(spec).summary
+    difference = np.array(summary["final_base_xy"]) - np.array(in_process["final_base_xy"])
+    print(f"{scheme}: DDS vs in process {1e3 * np.linalg.norm(difference):.3f} mm")
+    assert not in_process["fell"] and in_process["distance_m"] > 0.6
+    assert np.linalg.norm(difference) < 0.005
 
 
 def _end(process: subprocess.Popen) -> None:
@@ -459,8 +485,9 @@ def test_the_command_goes_to_the_node_that_follows_commands_as_its_script():
         assert "lockstep:=true" in commands[name]
     single = node_commands(dataclasses.replace(spec, graph="single"))
     assert list(single) == ["walking_controller_node", "sim_bridge_node"]
-    with pytest.raises(ValueError, match="closed-loop scheme only"):
-        node_commands(dataclasses.replace(spec, scheme="open-loop-stabilizer"))
+    baseline = node_commands(dataclasses.replace(spec, scheme="open-loop-stabilizer"))
+    for name in PIPELINE_NODES:  # every stage runs its part of the scheme
+        assert "scheme:=open-loop-stabilizer" in baseline[name], name
 
 
 def test_the_summary_scores_the_commands_the_planner_followed():

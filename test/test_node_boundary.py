@@ -90,6 +90,7 @@ def loaded_after_import(module: str) -> dict:
     return json.loads(result.stdout.strip().splitlines()[-1])
 
 
+@pytest.mark.slow  # a fresh interpreter per module
 @pytest.mark.parametrize("module", NODE_MODULES)
 def test_a_node_module_alone_loads_nothing_of_the_simulator(module):
     report = loaded_after_import(module)
@@ -97,6 +98,7 @@ def test_a_node_module_alone_loads_nothing_of_the_simulator(module):
     assert report["modules"] > 50  # the module did import (numpy, rclpy, the core, ...)
 
 
+@pytest.mark.slow
 def test_the_probe_sees_the_simulator_when_it_is_loaded():
     """The same probe on a module that does load MuJoCo (the check can fail)."""
     loaded = loaded_after_import("closedloop_walking.humanoid.simulate")["loaded"]
@@ -138,6 +140,7 @@ def running_nodes(tmp_path_factory):
         next(launcher, None)
 
 
+@pytest.mark.slow  # ROS processes
 def test_no_controller_node_subscribes_ground_truth_or_any_simulator_topic(running_nodes):
     processes, client = running_nodes
     subscribed: dict[str, set[str]] = {}

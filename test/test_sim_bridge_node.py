@@ -42,6 +42,8 @@ from sim_bridge.sim_bridge_node import (
 )
 from sim_bridge.simulator import Simulator
 
+pytestmark = pytest.mark.slow  # long simulations or ROS processes: not in `make test-fast`
+
 REPO_ROOT = Path(__file__).resolve().parents[1]
 ROBOT_FILE = robot_config_path("jvrc1")
 ROBOT = load_robot_config("jvrc1")
