@@ -9,7 +9,9 @@ says); its x axis is the base's heading. The estimator anchors there
 (:meth:`~closedloop_walking.core.estimation.StateEstimator.reset`), so that everything the
 controller estimates afterwards follows from its own sensors. The simulator builds its
 robot in the same frame (sole centres' midpoint at the origin on z = 0, base heading along
-x), so that in simulation the estimate and the ground truth share their origin.
+x), so that in simulation the estimate and the ground truth share their origin (to 3e-16 m
+for JVRC-1, Talos, G1, H1; with ``model.ankle_compliance`` the simulated sole sites start
+1.0 mm lower, the bushes' standing deflection, which the controller's rigid model lacks).
 """
 
 from __future__ import annotations
