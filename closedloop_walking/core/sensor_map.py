@@ -19,8 +19,8 @@ from closedloop_walking.core.force_control import SoleWrench
 from closedloop_walking.core.robot_io import SensorReadings
 
 SECONDS_PER_NS = 1e-9
-"""Time [s] of a stamp [ns] is ``stamp_ns * SECONDS_PER_NS`` (as the in-process loop always
-did; the node graph uses this map too, so both see the same bits)."""
+"""The controller's time [s] of a stamp [ns] is ``stamp_ns * SECONDS_PER_NS``: the in-process
+loop and the node graph both convert through this map, so both see the same bits."""
 
 
 def rotation_of_wxyz(quat_wxyz) -> np.ndarray:
