@@ -15,7 +15,6 @@ interpreter, so MuJoCo and proxsuite are loaded per process, not shared).
 
 from __future__ import annotations
 
-import multiprocessing
 import sys
 from dataclasses import dataclass
 
@@ -24,6 +23,7 @@ import numpy as np
 from closedloop_walking.core.errors import InvalidInputError
 from closedloop_walking.core.schemes import SCHEMES
 from closedloop_walking.humanoid.simulate import SimulationSpec, run_simulation
+from closedloop_walking.parallel import run_tasks
 from sim_bridge.terrain import SEEDED_KINDS, Terrain
 
 DEFAULT_HEIGHTS_M = (0.005, 0.01, 0.015, 0.02, 0.03)
@@ -112,24 +112,13 @@ def sweep_terrain(
     setup: TerrainSweepSetup, jobs: int = 1, progress: bool = False
 ) -> list[TerrainRun]:
     """Every (height, seed) of ``setup``, in that order; ``jobs`` processes (module doc)."""
-    if jobs < 1:
-        raise InvalidInputError(f"terrain sweep: jobs must be >= 1, got {jobs}")
     tasks = [(setup, h, s) for h in setup.heights_m for s in setup.seeds]
-    runs: list[TerrainRun] = []
 
-    def report(run: TerrainRun) -> None:
-        runs.append(run)
+    def report(_: int, run: TerrainRun, done: int) -> None:
         if progress:
-            print(f"  [{len(runs)}/{len(tasks)}] {run.line()}", file=sys.stderr, flush=True)
+            print(f"  [{done}/{len(tasks)}] {run.line()}", file=sys.stderr, flush=True)
 
-    if jobs == 1:
-        for task in tasks:
-            report(_run_floor(task))
-        return runs
-    with multiprocessing.get_context("spawn").Pool(min(jobs, len(tasks))) as pool:
-        for run in pool.imap(_run_floor, tasks):
-            report(run)
-    return runs
+    return run_tasks(_run_floor, tasks, jobs, report)
 
 
 def sweep_table(runs: list[TerrainRun]) -> dict:
