@@ -154,31 +154,48 @@ def cmd_lipm(args) -> int:
 
 # --------------------------------------------------------------------------- lipm-sweep
 def cmd_sweep(args) -> int:
+    from closedloop_walking.core.errors import InvalidInputError
     from closedloop_walking.pendulum.sweep import SweepSetup, sweep
-    from closedloop_walking.plots import plot_sweep
+    from closedloop_walking.push_phases import WALKING_DIRECTIONS
 
     robot = _with_model(_robot(args), args.model_lambda, args.model_delay)
-    setup = SweepSetup(
-        robot=robot,
-        direction=args.direction,
-        plant_lambda_per_s=args.plant_lambda,
-        plant_delay_s=args.plant_delay,
-        iterations=args.iterations,
-        adapt=args.adapt,
-    )
-    results = sweep(setup, progress=True)
-    out = Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
-    _write_json(out / "sweep.json", results)
+    try:
+        setup = SweepSetup(robot=robot, vx_mps=args.vx, plant_lambda_per_s=args.plant_lambda,
+                           plant_delay_s=args.plant_delay, iterations=args.iterations,
+                           max_impulse_ns=args.max_impulse, adapt=args.adapt,
+                           scan_step_ns=args.scan_step or None)  # fmt: skip
+        directions = _directions(args.direction, WALKING_DIRECTIONS)
+        schemes = SCHEMES if args.scheme == "all" else (args.scheme,)
+        table = sweep(setup, schemes, directions, args.phases, args.jobs, progress=True)
+    except InvalidInputError as error:
+        print(f"closedloop-walking lipm-sweep: {error}", file=sys.stderr)
+        return 2
     lam = args.plant_lambda or robot.zmp_model.lambda_per_s
     delay = robot.zmp_model.delay_s if args.plant_delay is None else args.plant_delay
-    title = f"{robot.name}: {args.direction} 0.1 s push, plant λ={lam:g}/s δ={1e3 * delay:g} ms"
-    plot_sweep(results, title, out / "sweep.png")
-    print(f"\n{title}\n{'scheme':28s} largest survived impulse")
-    for scheme, impulse in results.items():
-        print(f"{scheme:28s} {impulse:6.2f} N s")
-    print(f"wrote {out / 'sweep.json'} and {out / 'sweep.png'}")
+    title = (f"{robot.name} pendulum, {args.vx:g} m/s, plant λ={lam:g}/s δ={1e3 * delay:g} ms: "
+             f"0.1 s push at {args.phases} phases")  # fmt: skip
+    _write_threshold_table(table, title, Path(args.out))
     return 0
+
+
+def _directions(text: str, allowed: tuple[str, ...]) -> tuple[str, ...]:
+    """``all`` or a comma-separated list of push directions (checked by the sweep)."""
+    return allowed if text == "all" else tuple(d.strip() for d in text.split(","))
+
+
+def _write_threshold_table(table: dict, title: str, out: Path) -> None:
+    """``sweep.json`` and ``sweep.png`` of a phase sweep under ``out``, and its table."""
+    from closedloop_walking.plots import plot_push_phases
+
+    out.mkdir(parents=True, exist_ok=True)
+    _write_json(out / "sweep.json", table)
+    plot_push_phases(table, title, out / "sweep.png")
+    print(f"\n{title}\n{'direction':15s} {'scheme':28s} median   minimum (largest survived)")
+    for direction, rows in table.items():
+        for scheme, row in rows.items():
+            print(f"{direction:15s} {scheme:28s} {row['median_Ns']:6.2f}   {row['min_Ns']:6.2f} "
+                  f"N s over {len(row['per_phase'])} phases")  # fmt: skip
+    print(f"wrote {out / 'sweep.json'} and {out / 'sweep.png'}")
 
 
 # ---------------------------------------------------------------------- feasibility-plot
@@ -319,28 +336,26 @@ def cmd_identify(args) -> int:
 
 # --------------------------------------------------------------------------- push-sweep
 def cmd_push_sweep(args) -> int:
-    """Largest survived 0.1 s push per scheme, humanoid in MuJoCo; sweep.json and a plot."""
-    from closedloop_walking.humanoid.sweep import PushSweepSetup, sweep_details, sweep_scheme
-    from closedloop_walking.plots import plot_sweep
+    """Largest survived 0.1 s push per scheme, direction and gait phase, humanoid in MuJoCo;
+    sweep.json and a plot."""
+    from closedloop_walking.core.errors import InvalidInputError
+    from closedloop_walking.humanoid.sweep import PushSweepSetup, sweep
 
     robot = _robot(args)
-    setup = PushSweepSetup(robot=robot, direction=args.direction, phase=args.phase,
-                           max_impulse_ns=args.max_impulse, iterations=args.iterations,
-                           robot_file=args.robot_file)  # fmt: skip
     schemes = SCHEMES if args.scheme == "all" else (args.scheme,)
-    results = [sweep_scheme(setup, scheme, progress=True) for scheme in schemes]
-    impulses = {r.scheme: r.bisection.survived_ns for r in results}
-    out = Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
-    _write_json(out / "sweep.json", impulses)
-    _write_json(out / "sweep_details.json", sweep_details(results))
-    title = f"{robot.name} in MuJoCo: {args.direction} 0.1 s push, {args.phase}"
-    plot_sweep(impulses, title, out / "sweep.png")
-    print(f"\n{title}\n{'scheme':28s} largest survived impulse (first failed)")
-    for r in results:
-        failed = "-" if r.bisection.failed_ns is None else f"{r.bisection.failed_ns:.2f}"
-        print(f"{r.scheme:28s} {r.bisection.survived_ns:6.2f} N s ({failed})")
-    print(f"wrote {out / 'sweep.json'}, {out / 'sweep_details.json'} and {out / 'sweep.png'}")
+    try:
+        setup = PushSweepSetup(robot=robot, mode=args.mode, phases=args.phases, vx_mps=args.vx,
+                               max_impulse_ns=args.max_impulse, iterations=args.iterations,
+                               scan_step_ns=args.scan_step or None,
+                               robot_file=args.robot_file)  # fmt: skip
+        directions = _directions(args.direction, setup.directions)
+        table = sweep(setup, schemes, directions, jobs=args.jobs, progress=True)
+    except InvalidInputError as error:
+        print(f"closedloop-walking push-sweep: {error}", file=sys.stderr)
+        return 2
+    where = f"{args.phases} phases, {args.vx:g} m/s" if setup.walking else "at 2 s"
+    title = f"{robot.name} in MuJoCo, {args.mode}: 0.1 s push ({where})"
+    _write_threshold_table(table, title, Path(args.out))
     return 0
 
 
@@ -487,7 +502,7 @@ def cmd_demo(args) -> int:
     print(f"== Sec. III-A toy example -> {out / 'toy'}")
     cmd_toy(argparse.Namespace(out=str(out / "toy")))
     robot = load_robot_config(args.robot)
-    setup = SweepSetup(robot=robot, direction="lateral")
+    setup = SweepSetup(robot=robot, direction="lateral-swing")
     print(
         f"\n== Sec. VI-B: {robot.name} pendulum walking at {setup.vx_mps} m/s, plant λ="
         f"{robot.zmp_model.lambda_per_s:g}/s δ={1e3 * robot.zmp_model.delay_s:g} ms, lateral "
@@ -608,6 +623,20 @@ def _add_adapt(p: argparse.ArgumentParser) -> None:
     )
 
 
+def _add_push_sweep(p: argparse.ArgumentParser, default: str, names: str) -> None:
+    """The options the pendulum and the humanoid push sweeps share."""
+    p.add_argument("--direction", default=default,
+                   help=f"all, or comma-separated push directions ({names})")  # fmt: skip
+    p.add_argument("--phases", type=int, default=8,
+                   help="push phases spread over one gait cycle (walking)")  # fmt: skip
+    p.add_argument("--iterations", type=int, default=5, help="bisection steps")
+    p.add_argument("--max-impulse", type=float, default=60.0, help="upper bound [N s]")
+    p.add_argument("--scan-step", type=float, default=5.0,
+                   help="find the first failure from below in these steps [N s] (0: bisect "
+                   "[0, max] at once, which assumes survival monotone in the impulse)")  # fmt: skip
+    p.add_argument("--jobs", type=int, default=2, help="processes")
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="closedloop-walking", description=__doc__)
     sub = parser.add_subparsers(dest="command", required=True)
@@ -646,13 +675,14 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", required=True)
     p.set_defaults(func=cmd_lipm)
 
-    p = sub.add_parser("lipm-sweep", help="largest survived push impulse per scheme")
+    p = sub.add_parser("lipm-sweep", help="pendulum: largest survived push per scheme and phase")
     _add_robot(p)
+    p.add_argument("--scheme", choices=(*SCHEMES, "all"), default="all")
     _add_model(p)
-    p.add_argument("--direction", choices=("lateral", "forward"), default="lateral")
+    p.add_argument("--vx", type=float, default=0.15, help="forward velocity [m/s]")
     p.add_argument("--plant-lambda", type=float)
     p.add_argument("--plant-delay", type=float)
-    p.add_argument("--iterations", type=int, default=10, help="bisection steps")
+    _add_push_sweep(p, "all", "lateral-swing, lateral-stance, forward")
     _add_adapt(p)
     p.add_argument("--out", required=True)
     p.set_defaults(func=cmd_sweep)
@@ -720,14 +750,15 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", required=True)
     p.set_defaults(func=cmd_identify)
 
-    p = sub.add_parser("push-sweep", help="humanoid: largest survived push impulse per scheme")
+    p = sub.add_parser("push-sweep", help="humanoid: largest survived push per scheme and phase")
     _add_robot(p)
     _add_robot_file(p)
     p.add_argument("--scheme", choices=(*SCHEMES, "all"), default="all")
-    p.add_argument("--direction", choices=("lateral", "forward"), default="lateral")
-    p.add_argument("--phase", choices=("walking", "standing"), default="walking")
-    p.add_argument("--iterations", type=int, default=8, help="bisection steps")
-    p.add_argument("--max-impulse", type=float, default=60.0, help="upper bound [N s]")
+    p.add_argument("--mode", "--phase", dest="mode", choices=("walking", "standing"),
+                   default="walking", help="push while walking or standing")  # fmt: skip
+    p.add_argument("--vx", type=float, default=0.15, help="forward velocity walking [m/s]")
+    _add_push_sweep(p, "all", "walking: lateral-swing, lateral-stance, forward; standing: "
+                    "forward, backward, left, right")  # fmt: skip
     p.add_argument("--out", required=True)
     p.set_defaults(func=cmd_push_sweep)
 

@@ -118,17 +118,42 @@ def plot_terrain_sweep(table: dict, title: str, path: Path) -> Path:
     return path
 
 
-def plot_sweep(results: dict[str, float], title: str, path: Path) -> Path:
-    """Bar chart of the largest survived impulse per scheme [N s]."""
-    fig = Figure(figsize=(7, 4), layout="constrained")
-    ax = fig.subplots()
-    names = list(results)
-    values = [results[n] for n in names]
-    bars = ax.bar(names, values, color=["tab:green", "tab:orange", "tab:red"][: len(names)])
-    for bar, v in zip(bars, values, strict=True):
-        ax.annotate(f"{v:.1f}", (bar.get_x() + bar.get_width() / 2, v), ha="center", va="bottom")
-    ax.set_ylabel("largest survived impulse [N s]")
-    ax.set_title(title)
-    ax.grid(axis="y", alpha=0.3)
+_SCHEME_COLOURS = ("tab:green", "tab:orange", "tab:red")
+"""Colours of the schemes in sweep plots, in the order of ``core.schemes.SCHEMES``."""
+
+
+def plot_push_phases(table: dict, title: str, path: Path) -> Path:
+    """The largest survived impulse [N s] per push phase, one panel per direction and one
+    curve per scheme, its median dashed (``{direction: {scheme: threshold_summary}}`` of
+    :mod:`closedloop_walking.push_phases`); a direction pushed at one instant (standing) is
+    a bar per scheme."""
+    directions = list(table)
+    fig = Figure(figsize=(4.2 * len(directions), 4), layout="constrained")
+    axes = np.atleast_1d(fig.subplots(1, len(directions), sharey=True, squeeze=False)[0])
+    for ax, direction in zip(axes, directions, strict=True):
+        rows = table[direction]
+        for i, (scheme, row) in enumerate(rows.items()):
+            colour = _SCHEME_COLOURS[i % len(_SCHEME_COLOURS)]
+            phases = [p["phase"] for p in row["per_phase"]]
+            impulses = [p["impulse_Ns"] for p in row["per_phase"]]
+            label = f"{scheme} (median {row['median_Ns']:.1f}, min {row['min_Ns']:.1f})"
+            if phases and phases[0] is not None:
+                ax.plot(phases, impulses, "o-", color=colour, label=label)
+                ax.axhline(row["median_Ns"], color=colour, ls="--", lw=0.8)
+            else:
+                ax.bar(i, row["median_Ns"], 0.6, color=colour, label=label)
+        standing = all(not r["per_phase"] or r["per_phase"][0]["phase"] is None
+                       for r in rows.values())  # fmt: skip
+        if standing:
+            ax.set_xticks(range(len(rows)), [""] * len(rows))
+        else:
+            ax.set_xlim(-0.02, 1.0)
+            ax.set_xlabel("push phase (fraction of the gait cycle)")
+        ax.set_title(direction)
+        ax.grid(alpha=0.3)
+        ax.legend(loc="lower left", fontsize=7)
+    axes[0].set_ylabel("largest survived impulse [N s]")
+    axes[0].set_ylim(bottom=0.0)
+    fig.suptitle(title)
     fig.savefig(path, dpi=110)
     return path

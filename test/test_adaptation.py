@@ -30,7 +30,7 @@ def _robot():
     return load_robot_config("jvrc1")
 
 
-@pytest.mark.parametrize("direction", ["lateral", "forward"])
+@pytest.mark.parametrize("direction", ["lateral-swing", "forward"])
 def test_adaptation_survives_one_and_a_half_times_the_push(direction):
     plain = SweepSetup(robot=_robot(), direction=direction, vx_mps=VX_MPS, iterations=5)
     without = largest_survived_impulse(plain, "closed-loop")

@@ -94,7 +94,7 @@ def test_the_papers_claim_closed_loop_survives_a_strictly_larger_lateral_push():
     IS-MPC survives a strictly larger lateral impulse than both stabilizer schemes."""
     robot = load_robot_config("rhps1")
     assert robot.zmp_model.lambda_per_s == 8.0 and robot.zmp_model.delay_s == 0.025
-    setup = SweepSetup(robot=robot, direction="lateral", iterations=4)
+    setup = SweepSetup(robot=robot, direction="lateral-swing", iterations=4)
     ours = largest_survived_impulse(setup, "closed-loop")
     for baseline in ("dcm-closed-loop-stabilizer", "open-loop-stabilizer"):
         assert ours > largest_survived_impulse(setup, baseline)

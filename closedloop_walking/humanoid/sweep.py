@@ -1,38 +1,64 @@
-"""Push robustness of the humanoid in MuJoCo: per scheme, the largest survived push (Sec. VI-B).
+"""Push robustness of the humanoid in MuJoCo over the phases of its gait (Sec. VI-B): per
+scheme and push direction, the largest survived push at each phase, its median and minimum.
 
-A push of 0.1 s on the base body, by bisection on its impulse [N s] between 0 and
-``max_impulse_ns``:
+A push of 0.1 s on the base body, by bisection on its impulse [N s] up to ``max_impulse_ns``
+(:func:`~closedloop_walking.push_phases.bisect_impulse`), its bracket found from below in
+steps of ``scan_step_ns`` (survival is not monotone in the impulse on the humanoid: the
+result is the edge below the first failure):
 
-- ``walking``: walking forward at 0.15 m/s, the push starts in the middle of the third
-  single support of the scheme's own unpushed run (so every scheme is pushed at the same
-  phase of its gait); a lateral push points to the side of the swinging foot (the next
-  step can catch it: from the support foot towards the CoM), a forward push along +x
-  (world; the robot starts facing +x and walks straight). Survived: did not fall and ends
-  within 0.5 m of where the velocity command leads;
-- ``standing``: standing still (recovery steps allowed, Sec. IV-E), the push starts at 2 s,
-  lateral along +y, forward along +x. Survived: did not fall (base above 60 % of its start
-  height and tilted less than 30° throughout, so upright at the end).
+- ``walking``: walking forward at ``vx_mps`` (0.15 m/s) for ``walking_duration_s`` (the
+  command holds until 3 s before the end). The push starts at ``phases`` phases spread evenly
+  over one gait cycle of the scheme's *own* unpushed walk (two steps, from the middle of its
+  third single support; :mod:`closedloop_walking.push_phases`), so every scheme is pushed at
+  the same phases of its gait. Directions ``lateral-swing`` (towards the swing foot's side),
+  ``lateral-stance`` and ``forward``. Survived: did not fall and ends within
+  ``final_error_limit_m`` (0.5 m) of where the velocity command leads;
+- ``standing``: standing still for ``standing_duration_s`` (recovery steps allowed, Sec.
+  IV-E), one push at 2 s (standing has no phase), ``forward``, ``backward``, ``left``,
+  ``right``. Survived: did not fall (base above 60 % of its start height and tilted less
+  than 30° throughout, so upright at the end).
 
-Bisection: the unpushed run must survive (otherwise 0), then each step halves the bracket
-[survived, failed]; the result is the largest impulse that was survived.
+The single supports of the unpushed walk are the ticks where the whole-body controller
+holds one sole; its swing foot is the one on the CoM's side of the measured ZMP at the
+single support's middle (the ZMP lies on the support sole, the CoM between the feet).
+
+Each (scheme, direction, phase) bisection is an independent task; ``jobs`` > 1 runs them in
+that many processes (:mod:`closedloop_walking.parallel`).
 """
 
 from __future__ import annotations
 
 import sys
-from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 
 from closedloop_walking.core.errors import InvalidInputError
+from closedloop_walking.core.footsteps import Foot
 from closedloop_walking.humanoid.simulate import SimPush, SimulationSpec, run_simulation
+from closedloop_walking.parallel import run_tasks
+from closedloop_walking.push_phases import (
+    PUSH_DURATION_S,
+    STANDING_DIRECTIONS,
+    WALKING_DIRECTIONS,
+    PhaseThreshold,
+    PushInstant,
+    SingleSupport,
+    bisect_impulse,
+    check_direction,
+    gait_cycle,
+    phase_fractions,
+    phase_time,
+    standing_direction_xy,
+    swing_foot_at,
+    threshold_table,
+    walking_direction_xy,
+)
 
-PUSH_DURATION_S = 0.1
-PUSHED_SINGLE_SUPPORT = 3  # the third single support of the walk
 STANDING_PUSH_S = 2.0
-DIRECTIONS = ("lateral", "forward")
-PHASES = ("walking", "standing")
+MODES = ("walking", "standing")
+UNPUSHED_KEYS = ("fell", "duration_s", "final_error_m", "steps_completed", "max_base_tilt_deg")
+"""The unpushed run's summary entries that ``sweep.json`` repeats per scheme."""
 
 
 @dataclass(frozen=True)
@@ -40,163 +66,167 @@ class PushSweepSetup:
     """What is held fixed while the impulse varies."""
 
     robot: object  # RobotConfig
-    direction: str = "lateral"
-    phase: str = "walking"
+    mode: str = "walking"
+    """``walking`` or ``standing`` (module docstring)."""
+    phases: int = 8
+    """Push phases over one gait cycle (walking; standing has one push instant)."""
     vx_mps: float = 0.15
     walking_duration_s: float = 10.0  # the command holds until 3 s before the end
     standing_duration_s: float = 6.0
     max_impulse_ns: float = 60.0
-    iterations: int = 8
+    iterations: int = 5
+    scan_step_ns: float | None = 5.0
+    """The bracket is found from below in steps of this [N s] (None: from [0, max]);
+    :func:`~closedloop_walking.push_phases.bisect_impulse`."""
     final_error_limit_m: float = 0.5
     robot_file: str | None = None
 
     def __post_init__(self) -> None:
-        if self.direction not in DIRECTIONS or self.phase not in PHASES:
-            raise InvalidInputError(
-                f"direction must be one of {DIRECTIONS} and phase one of {PHASES} "
-                f"(got {self.direction!r}, {self.phase!r})"
-            )
+        if self.mode not in MODES:
+            raise InvalidInputError(f"push sweep mode must be one of {MODES}, got {self.mode!r}")
         if not (self.max_impulse_ns > 0.0 and self.iterations >= 0):
-            raise InvalidInputError("max_impulse_ns must be > 0 and iterations >= 0")
+            raise InvalidInputError("push sweep: max_impulse_ns must be > 0 and iterations >= 0")
+        phase_fractions(self.phases)  # InvalidInputError unless an integer >= 1
+
+    @property
+    def walking(self) -> bool:
+        return self.mode == "walking"
+
+    @property
+    def directions(self) -> tuple[str, ...]:
+        """Every push direction of the mode (module docstring)."""
+        return WALKING_DIRECTIONS if self.walking else STANDING_DIRECTIONS
 
     def spec(self, scheme: str, pushes: tuple[SimPush, ...] = ()) -> SimulationSpec:
-        walking = self.phase == "walking"
         return SimulationSpec(
-            robot=self.robot, scheme=scheme, vx_mps=self.vx_mps if walking else 0.0,
-            duration_s=self.walking_duration_s if walking else self.standing_duration_s,
+            robot=self.robot, scheme=scheme, vx_mps=self.vx_mps if self.walking else 0.0,
+            duration_s=self.walking_duration_s if self.walking else self.standing_duration_s,
             pushes=pushes, robot_file=self.robot_file,
         )  # fmt: skip
 
 
-@dataclass(frozen=True)
-class PushTiming:
-    """When the push starts [s] and the unit direction of its force (world, horizontal)."""
-
-    start_s: float
-    direction_xy: tuple[float, float]
-
-    def push(self, impulse_ns: float) -> SimPush:
-        force = impulse_ns / PUSH_DURATION_S
-        fx, fy = (force * v for v in self.direction_xy)
-        return SimPush(self.start_s, (fx, fy, 0.0), PUSH_DURATION_S)
-
-
-@dataclass(frozen=True)
-class Bisection:
-    """The largest survived impulse, the smallest failed one (None: the upper bound was
-    survived) [N s], and every trial (impulse, survived) in order."""
-
-    survived_ns: float
-    failed_ns: float | None
-    trials: tuple[tuple[float, bool], ...] = field(default=())
-
-
-def bisect_impulse(
-    survives: Callable[[float], bool],
-    max_impulse_ns: float,
-    iterations: int,
-    report: Callable[[float, bool], None] | None = None,
-) -> Bisection:
-    """Bisection of a survival test that is monotone in the impulse (module docstring)."""
-    trials: list[tuple[float, bool]] = []
-
-    def trial(impulse: float) -> bool:
-        ok = bool(survives(impulse))
-        trials.append((impulse, ok))
-        if report is not None:
-            report(impulse, ok)
-        return ok
-
-    if not trial(0.0):
-        return Bisection(0.0, 0.0, tuple(trials))
-    if trial(max_impulse_ns):
-        return Bisection(max_impulse_ns, None, tuple(trials))
-    lo, hi = 0.0, max_impulse_ns
-    for _ in range(iterations):
-        mid = 0.5 * (lo + hi)
-        lo, hi = (mid, hi) if trial(mid) else (lo, mid)
-    return Bisection(lo, hi, tuple(trials))
+def sim_push(instant: PushInstant, impulse_ns: float) -> SimPush:
+    """The simulator's push of ``impulse_ns`` [N s] at ``instant``, on the base body."""
+    return SimPush(instant.start_s, (*instant.force_xy_n(impulse_ns), 0.0), PUSH_DURATION_S)
 
 
 def survived(setup: PushSweepSetup, summary: dict) -> bool:
     """The survival criterion of the module docstring on a run's summary."""
     if summary["fell"]:
         return False
-    return setup.phase == "standing" or summary["final_error_m"] < setup.final_error_limit_m
+    return not setup.walking or summary["final_error_m"] < setup.final_error_limit_m
 
 
-def push_timing(setup: PushSweepSetup, series: dict[str, np.ndarray]) -> PushTiming:
-    """The push instant and direction from the unpushed run's series (module docstring);
-    InvalidInputError if a walk has fewer than three single supports."""
-    if setup.phase == "standing":
-        return PushTiming(
-            STANDING_PUSH_S, (0.0, 1.0) if setup.direction == "lateral" else (1.0, 0.0)
-        )
+def single_supports(series: dict[str, np.ndarray]) -> list[SingleSupport]:
+    """The single supports of a run's series (``t_s``, ``support``, ``com_xy_m``,
+    ``zmp_xy_m``) and their swing feet (module docstring)."""
     single = np.concatenate(([False], series["support"] == 1, [False]))
     edges = np.flatnonzero(np.diff(single.astype(np.int8)))
-    starts, ends = edges[::2], edges[1::2]
-    if len(starts) < PUSHED_SINGLE_SUPPORT:
-        raise InvalidInputError(f"the unpushed walk has {len(starts)} single supports, fewer "
-                                f"than {PUSHED_SINGLE_SUPPORT}")  # fmt: skip
-    first, last = starts[PUSHED_SINGLE_SUPPORT - 1], ends[PUSHED_SINGLE_SUPPORT - 1] - 1
-    middle = (first + last) // 2
-    start_s = round(float(series["t_s"][middle]), 3)  # a whole number of physics steps (1 ms)
-    if setup.direction == "forward":
-        return PushTiming(start_s, (1.0, 0.0))
-    # the ZMP is on the support foot: the swing foot is on the CoM's side of it
-    side = np.sign(series["com_xy_m"][middle, 1] - series["zmp_xy_m"][middle, 1])
-    return PushTiming(start_s, (0.0, float(side) or 1.0))
+    t = series["t_s"]
+    supports = []
+    for first, end in zip(edges[::2], edges[1::2], strict=True):
+        middle = (first + end - 1) // 2
+        side = series["com_xy_m"][middle, 1] - series["zmp_xy_m"][middle, 1]
+        swing = Foot.RIGHT if side < 0.0 else Foot.LEFT
+        end_s = t[end] if end < len(t) else t[-1]  # the first tick after it
+        supports.append(SingleSupport(float(t[first]), float(end_s), swing))
+    return supports
 
 
-@dataclass(frozen=True)
-class SchemeSweep:
-    scheme: str
-    timing: PushTiming | None
-    bisection: Bisection
-    unpushed: dict  # the unpushed run's summary
+def push_instants(
+    setup: PushSweepSetup, series: dict[str, np.ndarray], direction: str
+) -> list[PushInstant]:
+    """The push instants and directions of ``direction`` from the unpushed run's series:
+    one per phase walking, one at STANDING_PUSH_S standing. InvalidInputError for a walk
+    with fewer single supports than its gait cycle needs, or an unknown direction."""
+    if not setup.walking:
+        return [PushInstant(None, STANDING_PUSH_S, standing_direction_xy(direction))]
+    return [push_instant_at(series, direction, p) for p in phase_fractions(setup.phases)]
 
 
-def sweep_scheme(setup: PushSweepSetup, scheme: str, progress: bool = False) -> SchemeSweep:
-    """The bisection for one scheme; the unpushed run is also the reference of the timing."""
-    reference = run_simulation(setup.spec(scheme))
-    if not survived(setup, reference.summary):
-        if progress:
-            print(f"  {scheme}: fails unpushed ({_outcome(reference.summary)})", file=sys.stderr)
-        return SchemeSweep(scheme, None, Bisection(0.0, 0.0, ((0.0, False),)), reference.summary)
-    timing = push_timing(setup, reference.series)
+def push_instant_at(series: dict[str, np.ndarray], direction: str, phase: float) -> PushInstant:
+    """The walking push of ``direction`` at ``phase`` of the gait cycle of a run's series
+    (module docstring); InvalidInputError as :func:`push_instants`."""
+    check_direction(direction, walking=True)
+    supports = single_supports(series)
+    start = phase_time(gait_cycle(supports), phase)
+    swing = swing_foot_at(supports, start)
+    return PushInstant(phase, start, walking_direction_xy(direction, swing))
+
+
+def bisect_phase(task: tuple[PushSweepSetup, str, str, PushInstant, bool]) -> PhaseThreshold:
+    """The bisection of one push instant (a process pool's task: module level, picklable)."""
+    setup, scheme, direction, instant, progress = task
 
     def survives(impulse: float) -> bool:
         if impulse == 0.0:
-            return True
-        return survived(setup, run_simulation(setup.spec(scheme, (timing.push(impulse),))).summary)
+            return True  # the unpushed reference run survived
+        pushes = (sim_push(instant, impulse),)
+        return survived(setup, run_simulation(setup.spec(scheme, pushes)).summary)
 
     def report(impulse: float, ok: bool) -> None:
-        if progress:
-            print(f"  {scheme}: {impulse:6.2f} N s at t={timing.start_s:.2f} s: "
-                  f"{'survived' if ok else 'failed'}", file=sys.stderr)  # fmt: skip
+        if progress and impulse > 0.0:
+            print(f"    {scheme} {direction} {instant.label}: {impulse:6.2f} N s "
+                  f"{'survived' if ok else 'failed'}", file=sys.stderr, flush=True)  # fmt: skip
 
-    bisection = bisect_impulse(survives, setup.max_impulse_ns, setup.iterations, report)
-    return SchemeSweep(scheme, timing, bisection, reference.summary)
+    bisection = bisect_impulse(
+        survives, setup.max_impulse_ns, setup.iterations, report, setup.scan_step_ns
+    )
+    return PhaseThreshold(instant, bisection)
+
+
+def reference_run(task: tuple[PushSweepSetup, str]) -> tuple[dict, dict | None]:
+    """The unpushed run of a scheme: its summary and, if it survived, its series (the
+    instants' reference); a process pool's task."""
+    setup, scheme = task
+    result = run_simulation(setup.spec(scheme))
+    return result.summary, result.series if survived(setup, result.summary) else None
+
+
+def sweep(
+    setup: PushSweepSetup,
+    schemes: tuple[str, ...],
+    directions: tuple[str, ...] | None = None,
+    jobs: int = 1,
+    progress: bool = False,
+) -> dict:
+    """JSON-ready ``{direction: {scheme: {"median_Ns", "min_Ns", "per_phase", "unpushed",
+    "cycle_s"}}}`` (``threshold_table``; ``cycle_s``: the gait cycle pushed [s], None
+    standing): first every scheme's unpushed run, then every (scheme, direction, phase)
+    bisection, in ``jobs`` processes. A scheme that fails unpushed has no phase and
+    thresholds 0."""
+    directions = setup.directions if directions is None else directions
+    for direction in directions:
+        check_direction(direction, setup.walking)
+    references = run_tasks(reference_run, [(setup, s) for s in schemes], jobs)
+    tasks, extra = [], {}
+    for scheme, (summary, series) in zip(schemes, references, strict=True):
+        _say(progress, f"  {scheme} unpushed: {_outcome(summary)}")
+        cycle = None if series is None or not setup.walking else gait_cycle(single_supports(series))
+        extra[scheme] = {"unpushed": {key: summary[key] for key in UNPUSHED_KEYS},
+                         "cycle_s": None if cycle is None else list(cycle)}  # fmt: skip
+        for direction in directions if series is not None else ():
+            tasks += [(setup, scheme, direction, instant, progress)
+                      for instant in push_instants(setup, series, direction)]  # fmt: skip
+
+    def report(index: int, threshold: PhaseThreshold, done: int) -> None:
+        _, scheme, direction, instant, _ = tasks[index]
+        b = threshold.bisection
+        failed = "-" if b.failed_ns is None else f"{b.failed_ns:.2f}"
+        _say(progress, f"  [{done}/{len(tasks)}] {scheme} {direction} {instant.label}: "
+                       f"survived {b.survived_ns:.2f} N s (failed {failed})")  # fmt: skip
+
+    thresholds = run_tasks(bisect_phase, tasks, jobs, report)
+    entries = [(task[1], task[2], t) for task, t in zip(tasks, thresholds, strict=True)]
+    table = threshold_table(entries, schemes, directions)
+    return {d: {s: row | extra[s] for s, row in rows.items()} for d, rows in table.items()}
+
+
+def _say(progress: bool, line: str) -> None:
+    if progress:
+        print(line, file=sys.stderr, flush=True)
 
 
 def _outcome(summary: dict) -> str:
-    return (f"fell={summary['fell']}, final error {summary['final_error_m']:.2f} m, "
-            f"{summary['steps_completed']} steps")  # fmt: skip
-
-
-def sweep_details(results: list[SchemeSweep]) -> dict:
-    """JSON-ready: per scheme the push, every trial and the unpushed run's outcome."""
-    return {
-        r.scheme: {
-            "impulse_ns": r.bisection.survived_ns,
-            "failed_ns": r.bisection.failed_ns,
-            "push_start_s": None if r.timing is None else r.timing.start_s,
-            "push_direction_xy": None if r.timing is None else list(r.timing.direction_xy),
-            "trials": [{"impulse_ns": i, "survived": ok} for i, ok in r.bisection.trials],
-            "unpushed": {
-                key: r.unpushed[key]
-                for key in ("fell", "final_error_m", "steps_completed", "max_base_tilt_deg")
-            },
-        }  # fmt: skip
-        for r in results
-    }
+    return (f"fell={summary['fell']} at {summary['duration_s']:.2f} s, final error "
+            f"{summary['final_error_m']:.2f} m, {summary['steps_completed']} steps")  # fmt: skip
