@@ -359,6 +359,52 @@ def cmd_push_sweep(args) -> int:
     return 0
 
 
+# ------------------------------------------------------------------------ cadence-sweep
+def cmd_cadence_sweep(args) -> int:
+    """Sec. VI-B: steps shortened rung by rung until each scheme falls; cadence.json and the
+    Fig. 11-style plots at the shortest steps every scheme walks."""
+    from closedloop_walking.core.errors import InvalidInputError
+    from closedloop_walking.humanoid.cadence import (
+        CadenceSetup,
+        cadence_table,
+        last_common_rung,
+        sweep_cadence,
+    )
+    from closedloop_walking.plots import plot_dcm_zmp_columns
+
+    robot = _robot(args)
+    schemes = SCHEMES if args.scheme == "all" else (args.scheme,)
+    try:
+        setup = CadenceSetup(robot=robot, vx_mps=args.vx, duration_s=args.duration,
+                             ratio=args.ratio, min_factor=args.min_factor,
+                             robot_file=args.robot_file)  # fmt: skip
+        ladders = sweep_cadence(setup, schemes, jobs=args.jobs, progress=True)
+    except InvalidInputError as error:
+        print(f"closedloop-walking cadence-sweep: {error}", file=sys.stderr)
+        return 2
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    table = cadence_table(ladders)
+    _write_json(out / "cadence.json", table)
+    print(f"\n{robot.name} in MuJoCo, flat, no adaptation, {args.vx:g} m/s for {args.duration:g} s")
+    for scheme, row in table.items():
+        shortest, failed = (("-" if v is None else f"{v:.3f} s") for v in
+                            (row["shortest_step_s"], row["failed_step_s"]))  # fmt: skip
+        print(f"{scheme:28s} shortest step walked {shortest:>8s}, failed at {failed}")
+    written = [out / "cadence.json"]
+    common = last_common_rung(ladders)
+    if common is None:
+        print("no cadence that every scheme walks: no Fig. 11 plot")
+    else:
+        rung = next(iter(common.values()))
+        title = (f"{robot.name}: steps of {rung.step_s:.3f} s (double support "
+                 f"{rung.double_support_s:.3f} s), the shortest every scheme walks")  # fmt: skip
+        runs = {scheme: r.series for scheme, r in common.items()}
+        written.append(plot_dcm_zmp_columns(runs, title, out / "cadence_dcm_zmp.png"))
+    print(f"wrote {', '.join(str(p) for p in written)}")
+    return 0
+
+
 # ------------------------------------------------------------------------ terrain-sweep
 def cmd_terrain_sweep(args) -> int:
     """Seeded uneven floors walked per obstacle height; terrain_sweep.json and a plot."""
@@ -761,6 +807,20 @@ def build_parser() -> argparse.ArgumentParser:
                     "forward, backward, left, right")  # fmt: skip
     p.add_argument("--out", required=True)
     p.set_defaults(func=cmd_push_sweep)
+
+    p = sub.add_parser("cadence-sweep", help="humanoid: shorter and shorter steps (Sec. VI-B)")
+    _add_robot(p)
+    _add_robot_file(p)
+    p.add_argument("--scheme", choices=(*SCHEMES, "all"), default="all")
+    p.add_argument("--vx", type=float, default=0.15, help="forward velocity [m/s]")
+    p.add_argument("--duration", type=float, default=10.0, help="walk length of each rung [s]")
+    p.add_argument("--ratio", type=float, default=0.9,
+                   help="each rung scales the nominal steps by this")  # fmt: skip
+    p.add_argument("--min-factor", type=float,
+                   help="lowest scale (default: while the double support >= Δt)")  # fmt: skip
+    p.add_argument("--jobs", type=int, default=2, help="processes (one scheme each)")
+    p.add_argument("--out", required=True)
+    p.set_defaults(func=cmd_cadence_sweep)
 
     p = sub.add_parser("terrain-sweep", help="humanoid: seeded uneven floors walked per height")
     _add_robot(p)

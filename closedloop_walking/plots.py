@@ -32,17 +32,26 @@ def plot_dcm_zmp(series: dict[str, np.ndarray], title: str, path: Path) -> Path:
     """Fig. 11 style: x and y of the measured DCM, measured ZMP, the ZMP reference sent and
     the MPC's reference, with the ZMP rectangle's bounds along each world axis. A curve
     whose series is absent (a run recorded without it) is left out."""
-    t = series["t_s"]
-    fig = Figure(figsize=(10, 6.5), layout="constrained")
-    axes = fig.subplots(2, 1, sharex=True)
-    for a, (ax, name) in enumerate(zip(axes, ("x", "y"), strict=True)):
-        for key, style in _DCM_ZMP_CURVES:
-            if key in series:
-                ax.plot(t, series[key][:, a], **style)
-        ax.set_ylabel(f"{name} [m]")
-        ax.grid(alpha=0.3)
-    axes[0].legend(loc="upper left", fontsize=8, ncols=2)
-    axes[-1].set_xlabel("time [s]")
+    return plot_dcm_zmp_columns({"": series}, title, path)
+
+
+def plot_dcm_zmp_columns(runs: dict[str, dict[str, np.ndarray]], title: str, path: Path) -> Path:
+    """:func:`plot_dcm_zmp` of several runs side by side (one column each, titled by its
+    key), as Fig. 11 (a) and (b) compare two schemes; the axes are shared."""
+    fig = Figure(figsize=(10 if len(runs) == 1 else 6 * len(runs), 6.5), layout="constrained")
+    axes = fig.subplots(2, len(runs), sharex=True, sharey="row", squeeze=False)
+    for column, (name, series) in enumerate(runs.items()):
+        t = series["t_s"]
+        for a, (ax, axis) in enumerate(zip(axes[:, column], ("x", "y"), strict=True)):
+            for key, style in _DCM_ZMP_CURVES:
+                if key in series:
+                    ax.plot(t, series[key][:, a], **style)
+            ax.grid(alpha=0.3)
+            if column == 0:
+                ax.set_ylabel(f"{axis} [m]")
+        axes[0, column].set_title(name)
+        axes[-1, column].set_xlabel("time [s]")
+    axes[0, 0].legend(loc="upper left", fontsize=8, ncols=2)
     fig.suptitle(title)
     fig.savefig(path, dpi=110)
     return path
