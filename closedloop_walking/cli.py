@@ -405,6 +405,56 @@ def cmd_cadence_sweep(args) -> int:
     return 0
 
 
+# ---------------------------------------------------------------------- tune-stabilizer
+def cmd_tune_stabilizer(args) -> int:
+    """The DCM stabilizer's gains by coordinate search (humanoid.tune); tune.json and a
+    ready-to-paste stabilizer.yaml with its provenance."""
+    import datetime
+    import time
+
+    from closedloop_walking.core.errors import InvalidInputError
+    from closedloop_walking.humanoid.tune import GAIN_GRID, TuneSetup, describe, tune, yaml_block
+
+    robot = _robot(args)
+    wall_start = time.perf_counter()
+    try:
+        setup = TuneSetup(robot=robot, scheme=args.scheme, vx_mps=args.vx,
+                          duration_s=args.duration, push_impulse_ns=args.push_impulse,
+                          push_direction=args.push_direction, push_phase=args.push_phase,
+                          robot_file=args.robot_file)  # fmt: skip
+        result, records = tune(setup, budget=args.budget, jobs=args.jobs, progress=True)
+    except InvalidInputError as error:
+        print(f"closedloop-walking tune-stabilizer: {error}", file=sys.stderr)
+        return 2
+    wall_s = time.perf_counter() - wall_start
+    best = next(r for r in records if r["gains"] == result.best)
+    command = "closedloop-walking " + " ".join(getattr(args, "argv", None) or sys.argv[1:])
+    provenance = {
+        "command": command,
+        "date": datetime.date.today().isoformat(),
+        "search": f"coordinate search, {len(records)} evaluations in {result.passes} passes, "
+        f"{'converged' if result.converged else 'budget spent before converging'}, "
+        f"{wall_s:.0f} s",
+        "score": describe(best),
+    }
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    _write_json(out / "tune.json", {
+        "robot": robot.name, "scheme": args.scheme, "grid": GAIN_GRID,
+        "start": records[0]["gains"], "best": best, "passes": result.passes,
+        "converged": result.converged, "wall_time_s": wall_s, "provenance": provenance,
+        "setup": {"vx_mps": args.vx, "duration_s": args.duration,
+                  "push_impulse_ns": args.push_impulse, "push_direction": args.push_direction,
+                  "push_phase": args.push_phase},
+        "evaluations": records,
+    })  # fmt: skip
+    block = yaml_block(result, robot, provenance)
+    (out / "stabilizer.yaml").write_text(block)
+    print(f"\nbest of {len(records)} evaluations ({wall_s:.0f} s): {describe(best)}\n{block}")
+    print(f"wrote {out / 'tune.json'} and {out / 'stabilizer.yaml'}")
+    return 0
+
+
 # ------------------------------------------------------------------------ terrain-sweep
 def cmd_terrain_sweep(args) -> int:
     """Seeded uneven floors walked per obstacle height; terrain_sweep.json and a plot."""
@@ -822,6 +872,23 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", required=True)
     p.set_defaults(func=cmd_cadence_sweep)
 
+    p = sub.add_parser("tune-stabilizer", help="humanoid: search the DCM stabilizer's gains")
+    _add_robot(p)
+    _add_robot_file(p)
+    p.add_argument("--scheme", default="dcm-closed-loop-stabilizer",
+                   help="dcm-closed-loop-stabilizer or open-loop-stabilizer")  # fmt: skip
+    p.add_argument("--budget", type=int, default=20, help="evaluations (two walks each)")
+    p.add_argument("--vx", type=float, default=0.15, help="forward velocity [m/s]")
+    p.add_argument("--duration", type=float, default=10.0, help="length of each walk [s]")
+    p.add_argument("--push-impulse", type=float, default=8.0, help="the moderate push [N s]")
+    p.add_argument("--push-direction", default="lateral-swing",
+                   help="lateral-swing, lateral-stance or forward")  # fmt: skip
+    p.add_argument("--push-phase", type=float, default=0.0,
+                   help="phase of the push in the gait cycle, [0, 1)")  # fmt: skip
+    p.add_argument("--jobs", type=int, default=2, help="processes (one evaluation each)")
+    p.add_argument("--out", required=True)
+    p.set_defaults(func=cmd_tune_stabilizer)
+
     p = sub.add_parser("terrain-sweep", help="humanoid: seeded uneven floors walked per height")
     _add_robot(p)
     _add_robot_file(p)
@@ -884,6 +951,7 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
+    args.argv = list(sys.argv[1:] if argv is None else argv)  # the provenance of results
     try:
         return args.func(args)
     except ConfigError as exc:
