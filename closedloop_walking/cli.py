@@ -1,13 +1,15 @@
 """The ``closedloop-walking`` command line: pendulum experiments and benchmarks.
 
 Subcommands: ``toy`` (Sec. III-A), ``lipm`` (one pendulum walk), ``lipm-sweep`` (largest
-survived push per scheme), ``feasibility-plot`` (Fig. 6), ``bench`` (component timings),
-``sim-check`` (a MuJoCo humanoid standing under PD), ``simulate`` (the humanoid closed loop),
-``identify`` (Sec. VII-A in simulation), ``push-sweep`` (the humanoid's largest survived
-push per scheme), ``terrain-sweep`` (how many seeded uneven floors it walks, per obstacle
-height), ``bringup`` (the node graph as processes over DDS), ``plot`` and
-``summary`` (the plots and the summary of ``simulate`` from a recorded bag), ``demo`` (what
-``make run`` runs).
+survived push per scheme, direction and gait phase), ``feasibility-plot`` (Fig. 6), ``bench``
+(component timings), ``sim-check`` (a MuJoCo humanoid standing under PD), ``simulate`` (the
+humanoid closed loop), ``identify`` (Sec. VII-A in simulation), ``push-sweep`` (the
+humanoid's largest survived push per scheme, direction and gait phase), ``cadence-sweep``
+(Sec. VI-B: shorter and shorter steps until each scheme falls), ``tune-stabilizer`` (the
+baselines' stabilizer gains by coordinate search), ``terrain-sweep`` (how many seeded uneven
+floors it walks, per obstacle height), ``bringup`` (the node graph as processes over DDS),
+``plot`` and ``summary`` (the plots and the summary of ``simulate`` from a recorded bag),
+``demo`` (what ``make run`` runs).
 """
 
 from __future__ import annotations
@@ -49,6 +51,18 @@ def _noise(text: str) -> SensorNoise:
     if len(values) == 3:
         return SensorNoise(com_m=values[0], com_velocity_mps=values[1], zmp_m=values[2])
     raise argparse.ArgumentTypeError(f"noise {text!r}: give ZMP or COM,COM_VEL,ZMP")
+
+
+SCHEMES_HELP = f"all (default), or comma-separated schemes of {', '.join(SCHEMES)}"
+
+
+def _schemes(text: str) -> tuple[str, ...]:
+    """``all`` or comma-separated names of SCHEMES."""
+    names = SCHEMES if text == "all" else tuple(n.strip() for n in text.split(","))
+    unknown = [n for n in names if n not in SCHEMES]
+    if unknown or not names:
+        raise argparse.ArgumentTypeError(f"unknown schemes {unknown}: expected {SCHEMES}")
+    return names
 
 
 def _robot(args):
@@ -165,7 +179,7 @@ def cmd_sweep(args) -> int:
                            max_impulse_ns=args.max_impulse, adapt=args.adapt,
                            scan_step_ns=args.scan_step or None)  # fmt: skip
         directions = _directions(args.direction, WALKING_DIRECTIONS)
-        schemes = SCHEMES if args.scheme == "all" else (args.scheme,)
+        schemes = args.scheme
         table = sweep(setup, schemes, directions, args.phases, args.jobs, progress=True)
     except InvalidInputError as error:
         print(f"closedloop-walking lipm-sweep: {error}", file=sys.stderr)
@@ -342,7 +356,7 @@ def cmd_push_sweep(args) -> int:
     from closedloop_walking.humanoid.sweep import PushSweepSetup, sweep
 
     robot = _robot(args)
-    schemes = SCHEMES if args.scheme == "all" else (args.scheme,)
+    schemes = args.scheme
     try:
         setup = PushSweepSetup(robot=robot, mode=args.mode, phases=args.phases, vx_mps=args.vx,
                                max_impulse_ns=args.max_impulse, iterations=args.iterations,
@@ -373,7 +387,7 @@ def cmd_cadence_sweep(args) -> int:
     from closedloop_walking.plots import plot_dcm_zmp_columns
 
     robot = _robot(args)
-    schemes = SCHEMES if args.scheme == "all" else (args.scheme,)
+    schemes = args.scheme
     try:
         setup = CadenceSetup(robot=robot, vx_mps=args.vx, duration_s=args.duration,
                              ratio=args.ratio, min_factor=args.min_factor,
@@ -773,7 +787,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("lipm-sweep", help="pendulum: largest survived push per scheme and phase")
     _add_robot(p)
-    p.add_argument("--scheme", choices=(*SCHEMES, "all"), default="all")
+    p.add_argument("--scheme", type=_schemes, default=SCHEMES, help=SCHEMES_HELP)
     _add_model(p)
     p.add_argument("--vx", type=float, default=0.15, help="forward velocity [m/s]")
     p.add_argument("--plant-lambda", type=float)
@@ -849,7 +863,7 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("push-sweep", help="humanoid: largest survived push per scheme and phase")
     _add_robot(p)
     _add_robot_file(p)
-    p.add_argument("--scheme", choices=(*SCHEMES, "all"), default="all")
+    p.add_argument("--scheme", type=_schemes, default=SCHEMES, help=SCHEMES_HELP)
     p.add_argument("--mode", "--phase", dest="mode", choices=("walking", "standing"),
                    default="walking", help="push while walking or standing")  # fmt: skip
     p.add_argument("--vx", type=float, default=0.15, help="forward velocity walking [m/s]")
@@ -861,7 +875,7 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("cadence-sweep", help="humanoid: shorter and shorter steps (Sec. VI-B)")
     _add_robot(p)
     _add_robot_file(p)
-    p.add_argument("--scheme", choices=(*SCHEMES, "all"), default="all")
+    p.add_argument("--scheme", type=_schemes, default=SCHEMES, help=SCHEMES_HELP)
     p.add_argument("--vx", type=float, default=0.15, help="forward velocity [m/s]")
     p.add_argument("--duration", type=float, default=10.0, help="walk length of each rung [s]")
     p.add_argument("--ratio", type=float, default=0.9,

@@ -132,3 +132,15 @@ def test_the_command_refuses_bad_arguments_before_running(tmp_path, capsys, argv
     assert main(["push-sweep", "--scheme", "closed-loop", *argv, "--out", str(out)]) == 2
     assert message in capsys.readouterr().err
     assert not out.exists()
+
+
+def test_schemes_are_all_or_a_list_of_known_names(tmp_path, capsys):
+    from closedloop_walking.cli import _schemes, main
+    from closedloop_walking.core.schemes import SCHEMES
+
+    assert _schemes("all") == SCHEMES
+    assert _schemes("closed-loop, open-loop-stabilizer") == ("closed-loop", "open-loop-stabilizer")
+    with pytest.raises(SystemExit) as exit_info:
+        main(["push-sweep", "--scheme", "closed-loop,open-loop", "--out", str(tmp_path / "o")])
+    assert exit_info.value.code == 2
+    assert "unknown schemes ['open-loop']" in capsys.readouterr().err
