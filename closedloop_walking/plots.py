@@ -10,6 +10,7 @@ from matplotlib.figure import Figure
 from matplotlib.patches import Polygon
 
 from closedloop_walking.core.footsteps import FootstepPlan
+from closedloop_walking.core.schemes import SCHEMES
 from closedloop_walking.core.support_polygon import rectangle_corners
 
 _DCM_ZMP_CURVES = (
@@ -127,42 +128,58 @@ def plot_terrain_sweep(table: dict, title: str, path: Path) -> Path:
     return path
 
 
-_SCHEME_COLOURS = ("tab:green", "tab:orange", "tab:red")
-"""Colours of the schemes in sweep plots, in the order of ``core.schemes.SCHEMES``."""
+_SCHEME_COLOURS = dict(zip(SCHEMES, ("tab:green", "tab:orange", "tab:red"), strict=True))
+"""The colour of each scheme in sweep plots."""
 
 
 def plot_push_phases(table: dict, title: str, path: Path) -> Path:
     """The largest survived impulse [N s] per push phase, one panel per direction and one
     curve per scheme, its median dashed (``{direction: {scheme: threshold_summary}}`` of
-    :mod:`closedloop_walking.push_phases`); a direction pushed at one instant (standing) is
-    a bar per scheme."""
+    :mod:`closedloop_walking.push_phases`); pushes at one instant each (standing) are
+    grouped bars, one group per direction."""
+    rows = [row for schemes in table.values() for row in schemes.values()]
+    if all(p["phase"] is None for row in rows for p in row["per_phase"]):
+        return _plot_push_bars(table, title, path)
     directions = list(table)
     fig = Figure(figsize=(4.2 * len(directions), 4), layout="constrained")
-    axes = np.atleast_1d(fig.subplots(1, len(directions), sharey=True, squeeze=False)[0])
+    axes = fig.subplots(1, len(directions), sharey=True, squeeze=False)[0]
     for ax, direction in zip(axes, directions, strict=True):
-        rows = table[direction]
-        for i, (scheme, row) in enumerate(rows.items()):
-            colour = _SCHEME_COLOURS[i % len(_SCHEME_COLOURS)]
+        for scheme, row in table[direction].items():
+            colour = _SCHEME_COLOURS.get(scheme, "0.4")
             phases = [p["phase"] for p in row["per_phase"]]
             impulses = [p["impulse_Ns"] for p in row["per_phase"]]
             label = f"{scheme} (median {row['median_Ns']:.1f}, min {row['min_Ns']:.1f})"
-            if phases and phases[0] is not None:
-                ax.plot(phases, impulses, "o-", color=colour, label=label)
-                ax.axhline(row["median_Ns"], color=colour, ls="--", lw=0.8)
-            else:
-                ax.bar(i, row["median_Ns"], 0.6, color=colour, label=label)
-        standing = all(not r["per_phase"] or r["per_phase"][0]["phase"] is None
-                       for r in rows.values())  # fmt: skip
-        if standing:
-            ax.set_xticks(range(len(rows)), [""] * len(rows))
-        else:
-            ax.set_xlim(-0.02, 1.0)
-            ax.set_xlabel("push phase (fraction of the gait cycle)")
+            ax.plot(phases, impulses, "o-", color=colour, label=label)
+            ax.axhline(row["median_Ns"], color=colour, ls="--", lw=0.8)
+        ax.set_xlim(-0.02, 1.0)
+        ax.set_xlabel("push phase (fraction of the gait cycle)")
         ax.set_title(direction)
         ax.grid(alpha=0.3)
         ax.legend(loc="lower left", fontsize=7)
     axes[0].set_ylabel("largest survived impulse [N s]")
     axes[0].set_ylim(bottom=0.0)
     fig.suptitle(title)
+    fig.savefig(path, dpi=110)
+    return path
+
+
+def _plot_push_bars(table: dict, title: str, path: Path) -> Path:
+    """One group of bars per direction, one bar per scheme, labelled with its impulse."""
+    schemes = list(dict.fromkeys(s for rows in table.values() for s in rows))
+    fig = Figure(figsize=(2 + 1.6 * len(table), 4), layout="constrained")
+    ax = fig.subplots()
+    width = 0.8 / len(schemes)
+    for i, scheme in enumerate(schemes):
+        x = [k + (i - (len(schemes) - 1) / 2) * width for k in range(len(table))]
+        values = [rows.get(scheme, {"median_Ns": 0.0})["median_Ns"] for rows in table.values()]
+        bars = ax.bar(x, values, width, color=_SCHEME_COLOURS.get(scheme, "0.4"), label=scheme)
+        for bar, v in zip(bars, values, strict=True):
+            ax.annotate(f"{v:.1f}", (bar.get_x() + bar.get_width() / 2, v), ha="center",
+                        va="bottom", fontsize=8)  # fmt: skip
+    ax.set_xticks(range(len(table)), list(table))
+    ax.set_ylabel("largest survived impulse [N s]")
+    ax.set_title(title)
+    ax.grid(axis="y", alpha=0.3)
+    ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.1), ncols=len(schemes), fontsize=8)
     fig.savefig(path, dpi=110)
     return path
