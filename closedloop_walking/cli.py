@@ -360,7 +360,7 @@ def cmd_push_sweep(args) -> int:
     try:
         setup = PushSweepSetup(robot=robot, mode=args.mode, phases=args.phases, vx_mps=args.vx,
                                max_impulse_ns=args.max_impulse, iterations=args.iterations,
-                               scan_step_ns=args.scan_step or None,
+                               scan_step_ns=args.scan_step or None, adapt=args.adapt,
                                robot_file=args.robot_file)  # fmt: skip
         directions = _directions(args.direction, setup.directions)
         table = sweep(setup, schemes, directions, jobs=args.jobs, progress=True)
@@ -869,6 +869,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--vx", type=float, default=0.15, help="forward velocity walking [m/s]")
     _add_push_sweep(p, "all", "walking: lateral-swing, lateral-stance, forward; standing: "
                     "forward, backward, left, right")  # fmt: skip
+    p.add_argument("--adapt", action=argparse.BooleanOptionalAction, default=True,
+                   help="step adaptation (Sec. IV; off by default on lipm-sweep)")  # fmt: skip
     p.add_argument("--out", required=True)
     p.set_defaults(func=cmd_push_sweep)
 

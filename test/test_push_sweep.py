@@ -144,3 +144,8 @@ def test_schemes_are_all_or_a_list_of_known_names(tmp_path, capsys):
         main(["push-sweep", "--scheme", "closed-loop,open-loop", "--out", str(tmp_path / "o")])
     assert exit_info.value.code == 2
     assert "unknown schemes ['open-loop']" in capsys.readouterr().err
+
+
+def test_adaptation_is_the_controllers_default_and_can_be_switched_off(robot):
+    assert PushSweepSetup(robot).spec("closed-loop").options.adapt
+    assert not PushSweepSetup(robot, adapt=False).spec("closed-loop").options.adapt

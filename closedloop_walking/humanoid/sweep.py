@@ -35,6 +35,7 @@ import numpy as np
 
 from closedloop_walking.core.errors import InvalidInputError
 from closedloop_walking.core.footsteps import Foot
+from closedloop_walking.core.walking_controller import ControllerOptions
 from closedloop_walking.humanoid.simulate import SimPush, SimulationSpec, run_simulation
 from closedloop_walking.parallel import run_tasks
 from closedloop_walking.push_phases import (
@@ -79,6 +80,9 @@ class PushSweepSetup:
     """The bracket is found from below in steps of this [N s] (None: from [0, max]);
     :func:`~closedloop_walking.push_phases.bisect_impulse`."""
     final_error_limit_m: float = 0.5
+    adapt: bool = True
+    """Step position and timing adaptation (Sec. IV), as the controller's default; the
+    pendulum sweep's default is without (compare both with the same setting)."""
     robot_file: str | None = None
 
     def __post_init__(self) -> None:
@@ -101,7 +105,7 @@ class PushSweepSetup:
         return SimulationSpec(
             robot=self.robot, scheme=scheme, vx_mps=self.vx_mps if self.walking else 0.0,
             duration_s=self.walking_duration_s if self.walking else self.standing_duration_s,
-            pushes=pushes, robot_file=self.robot_file,
+            pushes=pushes, options=ControllerOptions(adapt=self.adapt), robot_file=self.robot_file,
         )  # fmt: skip
 
 
