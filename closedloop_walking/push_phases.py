@@ -95,6 +95,12 @@ class PhaseThreshold:
     instant: PushInstant
     bisection: Bisection
 
+    def line(self) -> str:
+        """``φ=0.250 t=3.100 s: survived 12.50 N s (failed 13.75)``, for progress lines."""
+        b = self.bisection
+        failed = "-" if b.failed_ns is None else f"{b.failed_ns:.2f}"
+        return f"{self.instant.label}: survived {b.survived_ns:.2f} N s (failed {failed})"
+
     def as_dict(self) -> dict:
         b, at = self.bisection, self.instant
         return {

@@ -179,3 +179,12 @@ def test_tasks_in_two_processes_come_back_in_task_order():
     for bad in (0, 1.5, True):
         with pytest.raises(InvalidInputError, match="jobs"):
             run_tasks(_square, [1], jobs=bad)
+
+
+def test_a_thresholds_progress_line():
+    instant = PushInstant(0.25, 3.1, (0.0, 1.0))
+    found = PhaseThreshold(instant, bisect_impulse(lambda j: j <= 12.6, 20.0, 2, scan_step_ns=5.0))
+    assert found.line() == "φ=0.250 t=3.100 s: survived 12.50 N s (failed 13.75)"
+    upright = bisect_impulse(lambda j: True, 8.0, 2)
+    standing = PhaseThreshold(PushInstant(None, 2.0, (1.0, 0.0)), upright)
+    assert standing.line() == "t=2.000 s: survived 8.00 N s (failed -)"

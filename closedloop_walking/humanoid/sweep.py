@@ -214,11 +214,8 @@ def sweep(
                       for instant in push_instants(setup, series, direction)]  # fmt: skip
 
     def report(index: int, threshold: PhaseThreshold, done: int) -> None:
-        _, scheme, direction, instant, _ = tasks[index]
-        b = threshold.bisection
-        failed = "-" if b.failed_ns is None else f"{b.failed_ns:.2f}"
-        _say(progress, f"  [{done}/{len(tasks)}] {scheme} {direction} {instant.label}: "
-                       f"survived {b.survived_ns:.2f} N s (failed {failed})")  # fmt: skip
+        _, scheme, direction, _, _ = tasks[index]
+        _say(progress, f"  [{done}/{len(tasks)}] {scheme} {direction} {threshold.line()}")
 
     thresholds = run_tasks(bisect_phase, tasks, jobs, report)
     entries = [(task[1], task[2], t) for task, t in zip(tasks, thresholds, strict=True)]

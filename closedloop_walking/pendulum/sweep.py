@@ -154,8 +154,7 @@ def sweep(
     def report(index: int, threshold: PhaseThreshold, done: int) -> None:
         if progress:
             task_setup, scheme, _ = tasks[index]
-            print(f"  [{done}/{len(tasks)}] {scheme} {task_setup.direction} "
-                  f"{threshold.instant.label}: survived {threshold.bisection.survived_ns:.2f} N s",
+            print(f"  [{done}/{len(tasks)}] {scheme} {task_setup.direction} {threshold.line()}",
                   file=sys.stderr, flush=True)  # fmt: skip
 
     thresholds = run_tasks(_phase_task, tasks, jobs, report)
