@@ -427,7 +427,14 @@ def cmd_tune_stabilizer(args) -> int:
     import time
 
     from closedloop_walking.core.errors import InvalidInputError
-    from closedloop_walking.humanoid.tune import GAIN_GRID, TuneSetup, describe, tune, yaml_block
+    from closedloop_walking.humanoid.tune import (
+        GAIN_GRID,
+        TuneSetup,
+        describe,
+        grid_edges,
+        tune,
+        yaml_block,
+    )
 
     robot = _robot(args)
     wall_start = time.perf_counter()
@@ -446,9 +453,9 @@ def cmd_tune_stabilizer(args) -> int:
     provenance = {
         "command": command,
         "date": datetime.date.today().isoformat(),
-        "search": f"coordinate search, {len(records)} evaluations in {result.passes} passes, "
+        "search": f"coordinate search, {len(records)} evaluations, passes: {result.passes}, "
         f"{'converged' if result.converged else 'budget spent before converging'}, "
-        f"{wall_s:.0f} s",
+        f"{wall_s:.0f} s; at the grid's edge: {', '.join(grid_edges(result.best)) or 'none'}",
         "score": describe(best),
     }
     out = Path(args.out)
@@ -456,7 +463,8 @@ def cmd_tune_stabilizer(args) -> int:
     _write_json(out / "tune.json", {
         "robot": robot.name, "scheme": args.scheme, "grid": GAIN_GRID,
         "start": records[0]["gains"], "best": best, "passes": result.passes,
-        "converged": result.converged, "wall_time_s": wall_s, "provenance": provenance,
+        "converged": result.converged, "at_grid_edge": grid_edges(result.best),
+        "wall_time_s": wall_s, "provenance": provenance,
         "setup": {"vx_mps": args.vx, "duration_s": args.duration,
                   "push_impulse_ns": args.push_impulse, "push_direction": args.push_direction,
                   "push_phase": args.push_phase},

@@ -16,6 +16,7 @@ from closedloop_walking.humanoid.tune import (
     SearchResult,
     TuneSetup,
     coordinate_search,
+    grid_edges,
     tracking_errors,
     yaml_block,
 )
@@ -163,3 +164,10 @@ def test_the_command_refuses_a_scheme_without_stabilizer(tmp_path, capsys):
     assert main(["tune-stabilizer", "--scheme", "closed-loop", "--out", str(out)]) == 2
     assert "no stabilizer" in capsys.readouterr().err
     assert not out.exists()
+
+
+def test_gains_at_the_edge_of_their_grid_are_named():
+    assert grid_edges(START) == ["dcm_deriv_gain_s"]  # K_d = 0 is its grid's lowest
+    inside = START | {"dcm_deriv_gain_s": 0.02}
+    assert grid_edges(inside) == []
+    assert grid_edges(inside | {"dcm_prop_gain": 8.0}) == ["dcm_prop_gain"]

@@ -25,6 +25,11 @@ Score (lower is better), from two walks of ``duration_s`` at ``vx_mps`` on flat 
   100 + the time it lost if it does not walk, else its tracking as above.
 
 So walking beats falling, surviving the push beats not, and tracking decides among those.
+Measured on JVRC-1 (DCM stabilizer, 8 evaluations around the defaults): DCM 3-5 mm and ZMP
+46-83 mm RMS (the ZMP reference of these schemes jumps between the soles in double support,
+where the measured ZMP follows at λ), so the ZMP term decides among walks that survive; every
+gain set that walked also survived 8 N s at phase 0, where the default gains' threshold is
+13.75 N s. A ``push_impulse_ns`` near the baseline's threshold lets the push decide.
 ċ_r is the central difference of the recorded CoM reference over ticks where its model runs
 freely: the reference restarts at every MPC update (every Δt, the first tick of each), so the
 difference is taken only on ticks whose neighbours belong to the same update.
@@ -254,6 +259,12 @@ def describe(record: dict) -> str:
 
     return (f"{gains}: score {record['score']:.4f}; nominal {walk(record['nominal'])}; "
             f"pushed {walk(record['pushed'])}")  # fmt: skip
+
+
+def grid_edges(gains: Mapping[str, float], grid: Mapping[str, tuple] = GAIN_GRID) -> list[str]:
+    """The gains whose value is the lowest or the highest of their grid: an optimum there may
+    lie beyond it (extend the grid)."""
+    return [name for name, values in grid.items() if gains[name] in (min(values), max(values))]
 
 
 def yaml_block(result: SearchResult, robot, provenance: Mapping[str, str]) -> str:
