@@ -29,7 +29,10 @@ from rosgraph_msgs.msg import Clock
 
 from closedloop_walking.core.config import load_robot_config
 from closedloop_walking.core.footstep_planner import VelocityCommand
+from closedloop_walking.humanoid.bag_report import load_bag_run
 from closedloop_walking.nodes import messages as m
+
+pytestmark = pytest.mark.slow  # long simulations or ROS processes: not in `make test-fast`
 
 REPO_ROOT = Path(__file__).resolve().parents[1]
 ROBOT = load_robot_config("jvrc1")
@@ -94,8 +97,8 @@ def run(tmp_path_factory):
         base = [str(CLI)] if CLI.exists() else [sys.executable, "-m", "closedloop_walking.cli"]
         try:
             done = subprocess.run(
-                [*base, "bringup", "--robot", "jvrc1", "--external-cmd-vel",
-                 "--duration", str(DURATION_S), "--stop", str(STOP_S), "--vx", str(VX_MPS),
+                [*base, "bringup", "--robot", "jvrc1", "--external-cmd-vel",  # no --vx: the
+                 "--duration", str(DURATION_S),  # walk follows this process's /cmd_vel only
                  "--record", str(out / "bag"), "--out", str(out)],
                 cwd=REPO_ROOT, env=dict(os.environ), capture_output=True, text=True,
                 timeout=TIMEOUT_S,
@@ -107,7 +110,7 @@ def run(tmp_path_factory):
 
 
 def read_bag(bag: Path) -> tuple[dict[str, list[int]], dict[str, list]]:
-    return bag_messages(bag, {m.ODOM_TOPIC, *m.FOOT_WRENCH_TOPICS})
+    return bag_messages(bag, {m.ODOM_TOPIC, *m.FOOT_WRENCH_TOPICS, m.JOINT_COMMANDS_TOPIC})
 
 
 def test_the_teleoperated_robot_walks_1_5_m_and_stops_standing(run):
@@ -132,6 +135,23 @@ def test_the_teleoperated_robot_walks_1_5_m_and_stops_standing(run):
     assert planner["mode"] == "standing"
 
 
+def test_the_summary_scores_the_command_the_planner_followed_as_summary_bag_does(run):
+    """The commanded final position is where the /cmd_vel the planner followed leads, as
+    ``summary BAG`` finds it (before: bringup's --vx, here its default 0, was scored: 2 m of
+    final error for a walk that did what it was told)."""
+    summary, bag, _, _ = run
+    _, report = load_bag_run(bag, until_s=DURATION_S)
+    np.testing.assert_allclose(
+        summary["commanded_final_xy"], report.summary["commanded_final_xy"], atol=1e-4
+    )
+    followed = summary["command"]["followed"]
+    assert summary["command"]["source"] == m.CMD_VEL_TOPIC
+    assert max(s["vx_mps"] for s in followed) == VX_MPS and followed[-1]["vx_mps"] == 0.0
+    assert STOP_S - 0.1 <= followed[-1]["from_s"] <= STOP_S + 0.1
+    print(f"commanded {summary['commanded_final_xy']}, final error {summary['final_error_m']} m")
+    assert summary["final_error_m"] < 0.3
+
+
 def _exit_counts(stderr: str) -> dict[str, int]:
     """Each pipeline node's own count of answers (ticks for the whole-body node)."""
     counts = {}
@@ -142,13 +162,16 @@ def _exit_counts(stderr: str) -> dict[str, int]:
 
 def test_the_bag_holds_every_message_of_the_graph_from_the_first_tick_on(run):
     _, bag, stderr, _ = run
-    stamps, _ = read_bag(bag)
+    stamps, messages = read_bag(bag)
     ticks = stamps[m.CLOCK_TOPIC]
     assert ticks[0] == 0  # the bridge publishes tick 0 once every reader matched
     for topic in BRIDGE_TOPICS:  # one per tick, none missing (the last tick may be cut)
         assert stamps[topic] == list(range(0, stamps[topic][-1] + 1, TICK_NS)), topic
         assert stamps[topic][-1] >= ticks[-1] - TICK_NS, topic
-    answers = [stamp for stamp in stamps[m.JOINT_COMMANDS_TOPIC] if stamp != -1]  # -1: release
+    commands = messages[m.JOINT_COMMANDS_TOPIC]
+    stamped = zip(stamps[m.JOINT_COMMANDS_TOPIC], commands, strict=True)
+    answers = [t for t, msg in stamped if msg.name]
+    assert len(answers) < len(commands)  # bringup's release of tick 0: no joints, stamp 0
     assert answers == ticks[: len(answers)] and len(answers) >= len(ticks) - 1
     updates = stamps[m.PENDULUM_STATE_TOPIC]
     assert updates == list(range(0, updates[-1] + 1, UPDATE_NS))

@@ -8,7 +8,7 @@ planner's command at its start and stop), and
 the final base position against the in-process ``run_simulation`` of the same scenario.
 Faults: a child killed mid-run (bringup exits non-zero, names it, leaves no process);
 Ctrl-C (every child stopped, the bag finalized). Plain parts without DDS: the tick assembly,
-the first-tick anchoring against the simulator's sole poses, the scripted command, settings.
+the scripted command, settings.
 Isolation as in the other node tests: this run's ROS domain, UDP-only Fast DDS.
 """
 
@@ -18,25 +18,30 @@ import os
 import signal
 import subprocess
 import sys
+import threading
 import time
 from pathlib import Path
+from types import SimpleNamespace
 
 import numpy as np
 import pytest
 from bag_reading import bag_messages
 from dds_isolation import dds_settings
+from node_graph import GraphClient
+from rosgraph_msgs.msg import Clock
 
-from closedloop_walking.bringup import PIPELINE_NODES, BringupSpec, node_commands
+from closedloop_walking.bringup import (
+    GRAPHS,
+    PIPELINE_NODES,
+    BringupSpec,
+    build_summary,
+    node_commands,
+)
 from closedloop_walking.core.config import ConfigError, load_robot_config, robot_config_path
 from closedloop_walking.core.footstep_planner import VelocityCommand
 from closedloop_walking.core.footsteps import Foot
-from closedloop_walking.core.robot_model import RobotModel, model_spec
-from closedloop_walking.humanoid.simulate import (
-    SimulationSpec,
-    _feet,
-    _sole_pose,
-    run_simulation,
-)
+from closedloop_walking.core.robot_io import BaseState
+from closedloop_walking.humanoid.simulate import SimulationSpec, run_simulation
 from closedloop_walking.nodes import messages as m
 from closedloop_walking.nodes.command_filter import (
     SCRIPT_PARAMETERS,
@@ -48,10 +53,11 @@ from closedloop_walking.nodes.walking_controller_node import (
     NODE_PARAMETERS,
     WalkingControllerNode,
     settings_from_parameters,
-    sole_poses_at,
 )
 from closedloop_walking.nodes.wbc_node import FIRST_UPDATE_LINE
 from sim_bridge.simulator import Simulator
+
+pytestmark = pytest.mark.slow  # long simulations or ROS processes: not in `make test-fast`
 
 REPO_ROOT = Path(__file__).resolve().parents[1]
 ROBOT = load_robot_config("jvrc1")
@@ -125,17 +131,22 @@ def test_jvrc1_walks_forward_over_dds_in_lockstep(walk):
 
 def test_the_bag_has_one_message_per_tick_on_every_topic(walk):
     _, summary, bag = walk
-    stamps = bag_stamps(bag)
+    stamps, messages = bag_messages(bag, {m.JOINT_COMMANDS_TOPIC})
     ticks = list(range(0, round(DURATION_S * 1e9) + 1, TICK_NS))  # from tick 0 (released)
     for topic in BRIDGE_TOPICS:  # the run goes on for END_MARGIN_S after the end
         assert stamps[topic][: len(ticks)] == ticks, topic
         assert np.all(np.diff(stamps[topic]) == TICK_NS), topic
-    # the controller's answer to each tick, and bringup's release of tick 0 (stamped 1 ns,
+    # no stamp before t = 0 on any topic (rclpy's Time.from_msg refuses one), and every
+    # node's /diagnostics in sim time, as the node's clock (use_sim_time) is
+    assert min(min(topic_stamps) for topic_stamps in stamps.values()) >= 0
+    assert max(stamps[m.DIAGNOSTICS_TOPIC]) <= stamps[m.CLOCK_TOPIC][-1]
+    # the controller's answer to each tick, after bringup's release of tick 0 (no joints,
     # repeated until the first /clock; sent while the recorder may still be matching)
-    commands = stamps[m.JOINT_COMMANDS_TOPIC]
-    answers = [stamp for stamp in commands if stamp != -1]
+    releases = [not msg.name for msg in messages[m.JOINT_COMMANDS_TOPIC]]
+    stamped = zip(stamps[m.JOINT_COMMANDS_TOPIC], releases, strict=True)
+    answers = [t for t, release in stamped if not release]
     assert answers[: len(ticks)] == ticks
-    assert all(stamp == -1 for stamp in commands[: len(commands) - len(answers)])
+    assert releases == sorted(releases, reverse=True)  # the releases, then only answers
     counts = summary["bag"]["message_counts"]
     assert counts[m.JOINT_STATES_TOPIC] == len(stamps[m.JOINT_STATES_TOPIC]) >= len(ticks)
     # no /cmd_vel: the planner follows bringup's script, and says so when the command changes
@@ -179,6 +190,30 @@ def test_the_single_node_graph_is_the_in_process_loop_bit_for_bit(dds_env, tmp_p
     spec = SimulationSpec(robot=ROBOT, vx_mps=VX_MPS, duration_s=DURATION_S, stop_s=STOP_S)
     difference = np.array(summary["final_base_xy"]) - run_simulation(spec).summary["final_base_xy"]
     assert np.linalg.norm(difference) < 1e-6
+
+
+@pytest.mark.parametrize("scheme", ["dcm-closed-loop-stabilizer", "open-loop-stabilizer"])
+def test_the_split_graph_runs_a_baseline_as_the_in_process_loop(scheme, dds_env, tmp_path):
+    """A baseline scheme over DDS: each stage runs its part of the same scheme object
+    (core/control_scheme.py), the DCM stabilizer every δ in wbc_node. 0.15 m/s for 6 s (the
+    open-loop stabilizer does not stand: it falls 3.1 s after a standing start; so no
+    stop): it walks and ends within 5 mm of the in-process walk. Measured: DCM stabilizer
+    0.000 mm, open-loop 2.0 mm (the closed loop: 1.0-1.8 mm; the split graph's MPC, see the
+    single-graph test)."""
+    done = subprocess.run(
+        cli("--scheme", scheme, "--duration", "6", "--stop", "6", "--vx", "0.15",
+            "--out", str(tmp_path)),
+        cwd=REPO_ROOT, env=dds_env, capture_output=True, text=True, timeout=TIMEOUT_S,
+    )  # fmt: skip
+    assert done.returncode == 0, done.stderr[-4000:]
+    summary = json.loads((tmp_path / "summary.json").read_text())
+    assert summary["scheme"] == scheme and not summary["fell"]
+    spec = SimulationSpec(robot=ROBOT, scheme=scheme, vx_mps=0.15, duration_s=6.0, stop_s=6.0)
+    in_process = run_simulation(spec).summary
+    difference = np.array(summary["final_base_xy"]) - np.array(in_process["final_base_xy"])
+    print(f"{scheme}: DDS vs in process {1e3 * np.linalg.norm(difference):.3f} mm")
+    assert not in_process["fell"] and in_process["distance_m"] > 0.6
+    assert np.linalg.norm(difference) < 0.005
 
 
 def _end(process: subprocess.Popen) -> None:
@@ -270,6 +305,35 @@ def test_a_child_killed_mid_run_makes_bringup_exit_nonzero_and_name_it(running):
     assert not any(_alive(pid) for pid in pids.values())
 
 
+KILL_AT_NS = 1_000_000_000
+"""Sim time from which the respawn test kills mpc_node (mid-walk)."""
+
+
+def _drain(process: subprocess.Popen, lines: list[str]) -> threading.Thread:
+    """A thread that reads the rest of ``process``'s stderr into ``lines`` (so that a
+    child's output never fills the pipe while the test waits for something else)."""
+    thread = threading.Thread(target=lambda: lines.extend(process.stderr), daemon=True)
+    thread.start()
+    return thread
+
+
+def _wait_for_sim_time(dds_env: dict[str, str], t_ns: int) -> None:
+    """Until the graph's /clock reaches ``t_ns`` (a reader of /clock in this process)."""
+    with pytest.MonkeyPatch.context() as patch:
+        for key, value in dds_env.items():
+            patch.setenv(key, value)
+        client = GraphClient("bringup_test_clock", TIMEOUT_S)
+    latest = [0]
+    client.node.create_subscription(
+        Clock, m.CLOCK_TOPIC, lambda msg: latest.__setitem__(0, m.clock_from_msg(msg)),
+        m.OUTPUT_QOS,
+    )  # fmt: skip
+    try:
+        client.spin_until(lambda: latest[0] >= t_ns, f"sim time {t_ns / 1e9:g} s")
+    finally:
+        client.close()
+
+
 def test_the_mpc_node_killed_mid_walk_and_respawned_the_walk_goes_on(dds_env, tmp_path):
     """Item 7: the IS-MPC node SIGKILLed while walking, restarted by bringup (--respawn).
     In lockstep sim time waits for the pipeline (the whole-body node re-sends the state it
@@ -284,9 +348,12 @@ def test_the_mpc_node_killed_mid_walk_and_respawned_the_walk_goes_on(dds_env, tm
     try:
         lines: list[str] = []
         _wait_for_line(process, FIRST_UPDATE_LINE, lines)  # the stages are warm
-        time.sleep(3.0)  # walking by now (about 1 s of sim time)
+        rest = _drain(process, lines)
+        _wait_for_sim_time(dds_env, KILL_AT_NS)  # walking by then, whatever the machine's load
         os.kill(_pids(lines)["mpc_node"], signal.SIGKILL)
-        _, stderr = process.communicate(timeout=TIMEOUT_S)
+        process.wait(timeout=TIMEOUT_S)
+        rest.join(timeout=10.0)
+        stderr = "".join(lines)
     finally:
         _end(process)
     assert process.returncode == 0, stderr[-3000:]
@@ -295,7 +362,7 @@ def test_the_mpc_node_killed_mid_walk_and_respawned_the_walk_goes_on(dds_env, tm
     assert "a restarted stage is back; sending the state again" in stderr, stderr[-3000:]
     summary = json.loads((tmp_path / "summary.json").read_text())
     (respawn,) = summary["respawned"]
-    assert respawn["node"] == "mpc_node" and respawn["sim_time_s"] > 0.5
+    assert respawn["node"] == "mpc_node" and respawn["sim_time_s"] >= KILL_AT_NS / 1e9
     assert not summary["fell"] and summary["max_base_tilt_deg"] < 5.0
     spec = SimulationSpec(robot=ROBOT, vx_mps=VX_MPS, duration_s=DURATION_S, stop_s=STOP_S)
     uninterrupted = np.array(run_simulation(spec).summary["final_base_xy"])
@@ -327,8 +394,10 @@ def test_sensor_messages_that_stop_make_the_wbc_hold_its_command_and_say_so(dds_
     warnings = [line for line in stderr.splitlines() if "no sensor tick for 1 s" in line]
     assert len(warnings) == 1 and warnings[0].startswith("[wbc_node]"), warnings
     assert "holding the last command" in warnings[0]
-    commands = bag_stamps(tmp_path / "bag")[m.JOINT_COMMANDS_TOPIC]
-    repeated = {stamp for stamp in commands if commands.count(stamp) > 1 and stamp != -1}
+    stamps, messages = bag_messages(tmp_path / "bag", {m.JOINT_COMMANDS_TOPIC})
+    stamped = zip(stamps[m.JOINT_COMMANDS_TOPIC], messages[m.JOINT_COMMANDS_TOPIC], strict=True)
+    commands = [stamp for stamp, msg in stamped if msg.name]  # not the releases
+    repeated = {stamp for stamp in commands if commands.count(stamp) > 1}
     assert len(repeated) == 1  # the held command, re-sent during the outage
     assert commands.count(repeated.pop()) >= 3  # the answer + one re-send per second (3 s)
     summary = json.loads((tmp_path / "bag" / "summary.json").read_text())
@@ -361,35 +430,21 @@ def test_the_newest_complete_tick_is_taken_and_older_ones_counted_as_gaps():
         assembler.add("joints", t, f"joints {t}")
         for stream in (Foot.LEFT, Foot.RIGHT):
             assembler.add(stream, t, f"{stream} {t}")
-    assert assembler.pop_ready(need_odom=False) is None  # no IMU yet
+    assert assembler.pop_ready() is None  # no IMU yet
     assembler.add("imu", 10, "imu 10")
     assembler.add("imu", 15, BAD)
-    stamp, sample, skipped = assembler.pop_ready(need_odom=False)
+    stamp, sample, skipped = assembler.pop_ready()
     assert (stamp, sample, skipped) == (15, None, 2)  # the bad tick 15 overtakes 5 and 10
-    assert assembler.pop_ready(need_odom=False) is None
+    assert assembler.pop_ready() is None
     assert all(not kept for kept in assembler.streams.values())
     assembler.add("joints", 20, "j")
     assembler.add("imu", 20, "i")
-    for stream in (Foot.LEFT, Foot.RIGHT):
-        assembler.add(stream, 20, "w")
-    assert assembler.pop_ready(need_odom=True) is None  # the first tick waits for the odometry
-    assembler.add("odom", 20, "o")
-    stamp, sample, skipped = assembler.pop_ready(need_odom=True)
-    assert (stamp, sample.odom, sample.imu, skipped) == (20, "o", "i", 0)
-
-
-def test_the_anchoring_finds_the_simulators_sole_poses_from_the_base_pose():
-    sim = Simulator(ROBOT)
-    for _ in range(40):  # away from the initial posture: the base has moved and tilted
-        obs = sim.step(sim.half_sitting + 0.05 * np.sin(np.arange(len(sim.joint_names))))
-    model = RobotModel(model_spec(ROBOT))
-    index = [sim.joint_names.index(name) for name in model.joint_names]
-    soles = sole_poses_at(model, obs.joint_positions_rad[index], obs.base)
-    for foot, state in _feet(obs).items():
-        truth = _sole_pose(state)
-        assert np.allclose(soles[foot].translation, truth.translation, atol=1e-9)
-        assert np.allclose(soles[foot].rotation, truth.rotation, atol=1e-9)
-    sim.close()
+    assembler.add(Foot.LEFT, 20, "l")
+    assert assembler.pop_ready() is None  # the right wrench is missing
+    assembler.add(Foot.RIGHT, 20, "r")
+    stamp, sample, skipped = assembler.pop_ready()
+    assert (stamp, sample.stamp_ns, sample.joints, sample.imu, skipped) == (20, 20, "j", "i", 0)
+    assert sample.wrenches == {Foot.LEFT: "l", Foot.RIGHT: "r"}
 
 
 def _script_of(command_line: list[str]) -> ScriptedCommand | None:
@@ -422,14 +477,41 @@ def test_the_command_goes_to_the_node_that_follows_commands_as_its_script():
     assert list(commands) == [*PIPELINE_NODES, "sim_bridge_node"]
     for name in commands:
         assert str(robot_config_path("jvrc1")) in commands[name]
-    for name in ("wbc_node", "sim_bridge_node"):  # the stages run on their inputs' stamps
-        assert "use_sim_time:=true" in commands[name]
+    for graph in GRAPHS:  # every node on sim time, as the README says (/diagnostics too)
+        for name, command in node_commands(dataclasses.replace(spec, graph=graph)).items():
+            assert "use_sim_time:=true" in command, name
+            assert "use_sim_time:=false" not in command, name
     for name in ("footstep_planner_node", "mpc_node"):  # both run as pipeline stages
         assert "lockstep:=true" in commands[name]
     single = node_commands(dataclasses.replace(spec, graph="single"))
     assert list(single) == ["walking_controller_node", "sim_bridge_node"]
-    with pytest.raises(ValueError, match="closed-loop scheme only"):
-        node_commands(dataclasses.replace(spec, scheme="open-loop-stabilizer"))
+    baseline = node_commands(dataclasses.replace(spec, scheme="open-loop-stabilizer"))
+    for name in PIPELINE_NODES:  # every stage runs its part of the scheme
+        assert "scheme:=open-loop-stabilizer" in baseline[name], name
+
+
+def test_the_summary_scores_the_commands_the_planner_followed():
+    """``/footsteps/command`` as bringup received it decides the commanded final position,
+    not bringup's --vx (here 0, its default, as with --external-cmd-vel and a teleop)."""
+    spec = BringupSpec(ROBOT, robot_config_path("jvrc1"), 4.0, external_command=True)
+    upright = np.array([1.0, 0.0, 0.0, 0.0])
+    start = BaseState(np.array([0.0, 0.0, 0.8]), upright, np.zeros(3), np.zeros(3))
+    final = BaseState(np.array([0.39, 0.01, 0.8]), upright, np.zeros(3), np.zeros(3))
+    walk, stand = VelocityCommand(0.2), VelocityCommand()
+    followed = [(0, stand), (50_000_000, walk), (100_000_000, walk), (2_050_000_000, stand)]
+    observer = SimpleNamespace(
+        fell_at_s=None, start_base=start, final=(4_000_000_000, final), followed=followed,
+        max_tilt_deg=1.0, first_clock=(0, 0.0), end_wall_s=8.0, duration_ns=4_000_000_000,
+        diagnostics={},
+    )  # fmt: skip
+    summary = build_summary(spec, observer, {}, [], 8.0)
+    np.testing.assert_allclose(summary["commanded_final_xy"], [0.4, 0.0], atol=1e-12)  # 2 s
+    assert summary["final_error_m"] == pytest.approx(np.hypot(0.01, 0.01), abs=1e-12)
+    assert [s["vx_mps"] for s in summary["command"]["followed"]] == [0.0, 0.2, 0.0]
+    assert summary["command"]["source"] == "/cmd_vel"
+    observer.followed = []  # none received (the run ended before the first update)
+    np.testing.assert_allclose(build_summary(spec, observer, {}, [], 8.0)["commanded_final_xy"],
+                               [0.0, 0.0])  # fmt: skip
 
 
 def test_node_settings_are_validated_naming_the_key():
@@ -475,12 +557,11 @@ def node_here(dds_env):
             "left": m.wrench_to_msg(obs.left_foot.force_n, obs.left_foot.torque_nm, t, "l"),
             "right": m.wrench_to_msg(obs.right_foot.force_n, obs.right_foot.torque_nm, t, "r"),
             "imu": m.imu_to_msg(obs.imu, t, imu_frame),
-            "odom": m.odometry_to_msg(obs.base, t),
-            "joints": m.joint_state_to_msg(obs, sim.joint_names),
+            "joints": m.joint_state_to_msg(t, sim.readings(obs).joints),
         } | replace
         callbacks = {
             "left": node._wrench_receiver(Foot.LEFT), "right": node._wrench_receiver(Foot.RIGHT),
-            "imu": node._on_imu, "odom": node._on_odom, "joints": node._on_joint_states,
+            "imu": node._on_imu, "joints": node._on_joint_states,
         }  # fmt: skip
         for key, msg in messages.items():
             if msg is not None:
@@ -506,7 +587,7 @@ def test_bad_sensor_messages_hold_the_last_command_and_are_counted(node_here):
     assert node.counters["ticks"] == 10 and node.started
     good = sent[-1]
 
-    malformed = m.joint_state_to_msg(obs, sim.joint_names)
+    malformed = m.joint_state_to_msg(obs.time_ns, sim.readings(obs).joints)
     malformed.position = malformed.position[:-1]  # one position short
     tick(obs, joints=malformed)
     assert node.counters["bad_ticks"] == 1 and node.bad_kinds == {"joints": 1}

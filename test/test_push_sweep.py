@@ -21,6 +21,8 @@ from closedloop_walking.humanoid.sweep import (
 )
 from closedloop_walking.push_phases import PushInstant
 
+pytestmark = pytest.mark.slow  # long simulations or ROS processes: not in `make test-fast`
+
 
 @pytest.fixture(scope="module")
 def robot():
