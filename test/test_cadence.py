@@ -108,6 +108,7 @@ def test_the_table_and_the_last_rung_every_scheme_walks():
     assert last_common_rung(fell_at_once) is None
 
 
+@pytest.mark.slow  # a MuJoCo or pendulum run: not in `make test-fast`
 def test_two_real_rungs_through_the_command(robot, tmp_path):
     """JVRC-1, closed loop, 6 s walks: the nominal steps (0.9 s) and 0.9x (0.81 s), both
     walked (the floor set at 0.9): cadence.json and the Fig. 11-style plot."""

@@ -66,6 +66,7 @@ def test_the_command_refuses_a_bad_direction(tmp_path, capsys):
     assert not out.exists()
 
 
+@pytest.mark.slow  # a MuJoCo or pendulum run: not in `make test-fast`
 def test_a_tiny_real_sweep_through_the_command(tmp_path):
     """Two phases of a forward push on the JVRC-1 pendulum (no halving: the unpushed walk
     and 40 N s, far above the 27 N s it survives at φ = 0.5 without adaptation): sweep.json

@@ -21,8 +21,6 @@ from closedloop_walking.humanoid.sweep import (
 )
 from closedloop_walking.push_phases import PushInstant
 
-pytestmark = pytest.mark.slow  # long simulations or ROS processes: not in `make test-fast`
-
 
 @pytest.fixture(scope="module")
 def robot():
@@ -99,6 +97,7 @@ def test_a_direction_of_the_other_mode_is_refused_before_any_run(robot):
         sweep(PushSweepSetup(robot, mode="standing"), ("closed-loop",), ("lateral-swing",))
 
 
+@pytest.mark.slow  # a MuJoCo or pendulum run: not in `make test-fast`
 def test_a_short_real_bisection_on_jvrc1(robot):
     """Standing JVRC-1 pushed forward at 2 s (4 s runs), bisection over [0, 40] N s in two
     halvings (no scan from below, to keep it short), through the sweep: the result is a

@@ -131,6 +131,7 @@ def test_bad_setups_are_refused(robot, kwargs):
         TuneSetup(robot, **kwargs)
 
 
+@pytest.mark.slow  # a MuJoCo or pendulum run: not in `make test-fast`
 def test_a_real_budget_of_two_evaluations_through_the_command(tmp_path):
     """JVRC-1, DCM stabilizer, 8 s walks, budget 2: the YAML's gains then K_p 2 (its nearest
     grid neighbour). Each evaluation walked the nominal run (or its score says it did not);
