@@ -397,6 +397,7 @@ def cmd_cadence_sweep(args) -> int:
     try:
         setup = CadenceSetup(robot=robot, vx_mps=args.vx, duration_s=args.duration,
                              ratio=args.ratio, min_factor=args.min_factor,
+                             start_factor=args.start_factor,
                              robot_file=args.robot_file)  # fmt: skip
         ladders = sweep_cadence(setup, schemes, jobs=args.jobs, progress=True)
     except InvalidInputError as error:
@@ -905,6 +906,8 @@ def build_parser() -> argparse.ArgumentParser:
                    help="each rung scales the nominal steps by this")  # fmt: skip
     p.add_argument("--min-factor", type=float,
                    help="lowest scale (default: while the double support >= Δt)")  # fmt: skip
+    p.add_argument("--start-factor", type=float, default=1.0,
+                   help="first scale of the nominal steps (to refine near an edge)")  # fmt: skip
     p.add_argument("--jobs", type=int, default=2, help="processes (one scheme each)")
     p.add_argument("--out", required=True)
     p.set_defaults(func=cmd_cadence_sweep)

@@ -35,6 +35,8 @@ def test_the_ladder_is_geometric_down_to_a_double_support_of_one_mpc_period(robo
     )
     assert CadenceSetup(robot, ratio=0.5).factors() == pytest.approx([1.0, 0.5, 0.25])
     assert CadenceSetup(robot, min_factor=1.0).factors() == (1.0,)
+    refined = CadenceSetup(robot, start_factor=0.43, ratio=0.97, min_factor=0.34).factors()
+    assert refined == pytest.approx([0.43 * 0.97**k for k in range(8)])  # 0.3334 < 0.34
 
 
 def test_scaled_steps_keep_the_double_support_share_and_admit_the_nominal_steps(robot):
@@ -68,7 +70,7 @@ def test_a_rungs_walk_is_flat_unadapted_and_commanded_throughout(robot):
 @pytest.mark.parametrize(
     "kwargs",
     [{"ratio": 1.0}, {"ratio": 0.0}, {"min_factor": 0.0}, {"min_factor": 1.5},
-     {"duration_s": 0.0}],
+     {"start_factor": 0.0}, {"start_factor": 1.2}, {"duration_s": 0.0}],
 )  # fmt: skip
 def test_bad_setups_are_refused(robot, kwargs):
     with pytest.raises(InvalidInputError):

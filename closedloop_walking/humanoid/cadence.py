@@ -17,7 +17,8 @@ adaptation: the bounds only have to admit the nominal plan). The ladder ends at 
 before the double support would be shorter than the IS-MPC's Δt (``mpc.dt_s``, 0.05 s: its
 ZMP reference is piecewise constant over Δt, (22)), or at ``min_factor``.
 
-Each scheme climbs the ladder from the nominal steps until its first failed rung: a run
+Each scheme climbs the ladder from the nominal steps (or ``start_factor`` of them, to
+refine near an edge) until its first failed rung: a run
 *walks* when it did not fall and ends within ``final_error_limit_m`` (0.5 m) of where the
 velocity command leads. ``shortest_step_s`` is the step duration (double plus single
 support) of the last rung walked before that (None: it failed the nominal steps).
@@ -62,6 +63,9 @@ class CadenceSetup:
     ratio: float = DEFAULT_RATIO
     min_factor: float | None = None
     """The ladder's last factor at most this low; None: until the double support < Δt."""
+    start_factor: float = 1.0
+    """The first rung (1: the nominal steps; lower, to refine near an edge found before with
+    a finer ``ratio`` and fewer rungs)."""
     final_error_limit_m: float = 0.5
     robot_file: str | None = None
 
@@ -70,17 +74,22 @@ class CadenceSetup:
             raise InvalidInputError(f"cadence ladder ratio must lie in (0, 1), got {self.ratio}")
         if self.min_factor is not None and not 0.0 < self.min_factor <= 1.0:
             raise InvalidInputError(f"cadence min_factor must lie in (0, 1], got {self.min_factor}")
+        if not 0.0 < self.start_factor <= 1.0:
+            raise InvalidInputError(
+                f"cadence start_factor must lie in (0, 1], got {self.start_factor}"
+            )
         if not self.duration_s > 0.0:
             raise InvalidInputError(f"cadence duration must be > 0, got {self.duration_s}")
 
     def factors(self) -> tuple[float, ...]:
-        """1, r, r², … down to the floor of the module docstring (the nominal steps first)."""
+        """s, s r, s r², … (s = ``start_factor``, 1: the nominal steps first) down to the
+        floor of the module docstring."""
         steps, dt_s = self.robot.steps, self.robot.mpc.dt_s
         floor = dt_s / steps.nominal_double_support_s
         if self.min_factor is not None:
             floor = max(floor, self.min_factor)
-        count = math.floor(math.log(floor) / math.log(self.ratio) + 1e-9) + 1
-        return tuple(self.ratio**k for k in range(max(count, 1)))
+        count = math.floor(math.log(floor / self.start_factor) / math.log(self.ratio) + 1e-9) + 1
+        return tuple(self.start_factor * self.ratio**k for k in range(max(count, 1)))
 
     def spec(self, scheme: str, factor: float) -> SimulationSpec:
         robot = dataclasses.replace(self.robot, steps=scaled_steps(self.robot.steps, factor))
