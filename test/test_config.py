@@ -14,6 +14,7 @@ from closedloop_walking.core.config import (
     ConfigError,
     MpcConfig,
     RobotConfig,
+    StabilizerConfig,
     available_robots,
     config_dir,
     config_from_dict,
@@ -22,6 +23,8 @@ from closedloop_walking.core.config import (
 )
 
 REPO_ROOT = Path(__file__).resolve().parents[1]
+STABILIZER_GAINS = ("dcm_prop_gain", "dcm_integral_gain_per_s", "dcm_deriv_gain_s",
+                    "integral_leak_per_s")  # fmt: skip
 SHIPPED_ROBOTS = ("hrp2kai", "hrp4", "hrp4cr", "hrp5p", "rhps1", "jvrc1", "talos", "g1", "h1")
 
 # Table I: lambda [1/s], delta_d [s], lambda_f [1/s], lambda_c [1/s], K_z, K_a, delta [s].
@@ -288,6 +291,69 @@ def test_mpc_and_stabilizer_sections_override_any_subset(tmp_path):
     assert robot_cfg.mpc.control_samples == 20
     assert robot_cfg.stabilizer.dcm_prop_gain == 2.0
     assert robot_cfg.stabilizer.dcm_integral_gain_per_s == 5.0
+
+
+def test_a_baselines_own_stabilizer_gains_apply_to_that_scheme_only(tmp_path):
+    parameters = raw_parameters()
+    parameters["stabilizer"] = {
+        "dcm_prop_gain": 2.0,
+        "open_loop_stabilizer": {"dcm_prop_gain": 4.0, "dcm_deriv_gain_s": 0.02},
+        "dcm_closed_loop_stabilizer": {"integral_leak_per_s": 1.0},
+    }
+    stabilizer = load_robot_config(write_robot_file(tmp_path, parameters, "own.yaml")).stabilizer
+    shared = StabilizerConfig(dcm_prop_gain=2.0)
+    assert stabilizer.for_scheme("open-loop-stabilizer") == dataclasses.replace(
+        shared, dcm_prop_gain=4.0, dcm_deriv_gain_s=0.02
+    )
+    assert stabilizer.for_scheme("dcm-closed-loop-stabilizer") == dataclasses.replace(
+        shared, integral_leak_per_s=1.0
+    )
+    with pytest.raises(ConfigError, match=r"stabilizer.closed_loop: no such scheme \(known: "
+                       r"dcm_closed_loop_stabilizer, open_loop_stabilizer\)"):  # fmt: skip
+        stabilizer.for_scheme("closed-loop")
+
+
+@pytest.mark.parametrize("robot", available_robots())
+def test_without_own_gains_both_baselines_take_the_shared_ones(robot):
+    stabilizer = load_robot_config(robot).stabilizer
+    plain = StabilizerConfig(**{k: getattr(stabilizer, k) for k in STABILIZER_GAINS})
+    if stabilizer.open_loop_stabilizer is None:
+        assert stabilizer.for_scheme("open-loop-stabilizer") == plain
+    if stabilizer.dcm_closed_loop_stabilizer is None:
+        assert stabilizer.for_scheme("dcm-closed-loop-stabilizer") == plain
+    assert StabilizerConfig().for_scheme("open-loop-stabilizer") == StabilizerConfig()
+
+
+def test_own_gains_are_set_for_one_scheme_keeping_its_other_keys():
+    start = StabilizerConfig().with_scheme_gains("open-loop-stabilizer", dcm_deriv_gain_s=0.01)
+    tuned = start.with_scheme_gains("open-loop-stabilizer", dcm_prop_gain=6.0)
+    assert tuned.for_scheme("open-loop-stabilizer") == StabilizerConfig(
+        dcm_prop_gain=6.0, dcm_deriv_gain_s=0.01
+    )
+    assert tuned.for_scheme("dcm-closed-loop-stabilizer") == StabilizerConfig()
+    with pytest.raises(ConfigError, match="open_loop_stabilizer.dcm_prop_gain: must be >= 0"):
+        tuned.with_scheme_gains("open-loop-stabilizer", dcm_prop_gain=-1.0)
+
+
+@pytest.mark.parametrize(
+    ("own", "dotted", "fragment"),
+    [
+        ({"open_loop_stabilizer": {"dcm_prop_gain": -1.0}},
+         "stabilizer.open_loop_stabilizer.dcm_prop_gain", "must be >= 0 (got -1)"),
+        ({"dcm_closed_loop_stabilizer": {"dcm_prop": 4.0}},
+         "stabilizer.dcm_closed_loop_stabilizer.dcm_prop", "did you mean 'dcm_prop_gain'?"),
+        ({"open_loop_stabilizer": {"dcm_deriv_gain_s": "0.1"}},
+         "stabilizer.open_loop_stabilizer.dcm_deriv_gain_s", "expected a number, got str"),
+        ({"open_loop_stabilizer": 4.0}, "stabilizer.open_loop_stabilizer",
+         "expected a mapping, got float 4.0"),
+        ({"open_loop": {"dcm_prop_gain": 4.0}}, "stabilizer.open_loop",
+         "unknown key (did you mean 'open_loop_stabilizer'?)"),
+    ],
+)  # fmt: skip
+def test_bad_own_stabilizer_gains_name_file_and_key(tmp_path, own, dotted, fragment):
+    parameters = raw_parameters()
+    parameters["stabilizer"] = own
+    assert_names(load_error(write_robot_file(tmp_path, parameters)), dotted, fragment)
 
 
 def test_integer_accepted_for_float_field(tmp_path):

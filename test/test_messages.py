@@ -510,6 +510,22 @@ def test_parameters_read_by_rclpy_give_back_the_robot_file(robot, ros_args_node)
     assert config_from_dict(nested, path) == load_robot_config(robot)
 
 
+def test_a_baselines_own_stabilizer_gains_reach_a_node_through_rclpy(ros_args_node, tmp_path):
+    """``stabilizer.<scheme>`` subsections are valid in a ROS parameter file: rclpy reads
+    them as ``stabilizer.open_loop_stabilizer.dcm_prop_gain``, and they nest back."""
+    document = yaml.safe_load(robot_config_path("jvrc1").read_text(encoding="utf-8"))
+    own = {"dcm_prop_gain": 6.0, "dcm_deriv_gain_s": 0.01}
+    document["/**"]["ros__parameters"]["stabilizer"] = {"open_loop_stabilizer": own}
+    path = tmp_path / "own.yaml"
+    path.write_text(yaml.safe_dump(document), encoding="utf-8")
+    node = ros_args_node(["--ros-args", "--params-file", str(path)])
+    flat = {name: p.value for name, p in node.get_parameters_by_prefix("").items()}
+    assert flat["stabilizer.open_loop_stabilizer.dcm_prop_gain"] == 6.0
+    robot = m.robot_config_from_parameters(flat, str(path))
+    assert robot == load_robot_config(path)
+    assert robot.stabilizer.for_scheme("open-loop-stabilizer").dcm_prop_gain == 6.0
+
+
 def test_robot_config_from_parameters_leaves_out_the_node_parameters(ros_args_node):
     path = str(robot_config_path("jvrc1"))
     node = ros_args_node(["--ros-args", "--params-file", path, "-p", "seed:=3", "-p", "x.y:=1.0"])

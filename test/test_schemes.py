@@ -131,15 +131,17 @@ def test_the_closed_loop_holds_its_reference_between_updates():
 
 @pytest.mark.parametrize("name", SCHEMES[1:])
 def test_the_baselines_stabilizer_law_against_its_closed_form(name):
-    """K_p only: x_z^* = x_z,r + K_p (x_u − x_u,r) with x_u,r = x_z,r + (x_u(t⁰) − x_z,r)
-    e^{ω (t − t⁰)}, (3) with the ZMP held, e^{ω Δt} past Δt (a failed update); inside the
-    standing polygon it is not clamped, outside it is projected onto its edge."""
+    """K_p only (the scheme's own): x_z^* = x_z,r + K_p (x_u − x_u,r) with x_u,r = x_z,r +
+    (x_u(t⁰) − x_z,r) e^{ω (t − t⁰)}, (3) with the ZMP held, e^{ω Δt} past Δt (a failed
+    update); inside the standing polygon it is not clamped, outside it is projected onto its
+    edge."""
     from dataclasses import replace
 
     r = robot()
     gains = replace(r.stabilizer, dcm_integral_gain_per_s=0.0, dcm_deriv_gain_s=0.0)
-    r = replace(r, stabilizer=gains)
-    kp, omega, dt = r.stabilizer.dcm_prop_gain, r.omega_per_s, r.mpc.dt_s
+    kp = 1.5 * gains.dcm_prop_gain  # the scheme's own K_p, not the shared one
+    r = replace(r, stabilizer=gains.with_scheme_gains(name, dcm_prop_gain=kp))
+    omega, dt = r.omega_per_s, r.mpc.dt_s
     plan = FootstepPlan.standing(stance_at(0.0, 0.0, 0.0, r.steps.lateral_offset_m))
     update = UpdateReference(0.3, np.array([0.01, 0.0]), np.array([0.012, 0.001]))
     for t_s, elapsed in ((0.3, 0.0), (0.32, 0.02), (0.5, dt)):
@@ -153,6 +155,19 @@ def test_the_baselines_stabilizer_law_against_its_closed_form(name):
     far = PendulumMeasurement(0.3, np.array([0.0, 0.0]), np.array([3.0, 0.0]), np.zeros(2))
     edge = make_scheme(name, r, DT).command(far, update, plan, np.zeros(2))
     assert edge[0] == pytest.approx(0.5 * r.feet.sole_length_m)
+
+
+def test_each_baseline_takes_its_own_gains_and_the_shared_ones_otherwise():
+    from dataclasses import replace
+
+    from closedloop_walking.core.config import StabilizerConfig
+
+    shared = StabilizerConfig(dcm_prop_gain=2.5, dcm_integral_gain_per_s=4.0)
+    own = shared.with_scheme_gains("open-loop-stabilizer", dcm_prop_gain=6.0)
+    r = replace(robot(), stabilizer=own)
+    assert make_scheme("open-loop-stabilizer", r, DT).gains == replace(shared, dcm_prop_gain=6.0)
+    assert make_scheme("dcm-closed-loop-stabilizer", r, DT).gains == shared
+    assert make_scheme("open-loop-stabilizer", r, DT).stabilizer.kp == 6.0
 
 
 # ---------------------------------------------------------------------------- restart

@@ -17,7 +17,8 @@ Robot files use the ROS 2 parameter-file layout, so a node can take the same fil
         ...
 
 The ``mpc`` and ``stabilizer`` sections are optional; any subset of their keys overrides the
-defaults below (Table II, Sec. III-A).
+defaults below (Table II, Sec. III-A); ``stabilizer`` may hold a subsection per baseline
+scheme with its own gains (:class:`StabilizerConfig`).
 """
 
 import difflib
@@ -25,7 +26,7 @@ import math
 import os
 import sys
 import types
-from dataclasses import MISSING, Field, dataclass, field, fields, is_dataclass
+from dataclasses import MISSING, Field, dataclass, field, fields, is_dataclass, replace
 from pathlib import Path
 from typing import Any, ClassVar
 
@@ -77,6 +78,11 @@ def _optional_inner(expected: Any) -> Any:
         if len(inner) == 1 and len(expected.__args__) == 2:
             return inner[0]
     return None
+
+
+def _field_types(cls: Any) -> dict[str, Any]:
+    """``{field name: field type}`` of a dataclass (or an instance of one)."""
+    return {spec.name: spec.type for spec in fields(cls)}
 
 
 def _section_type(expected: Any) -> type | None:
@@ -408,12 +414,62 @@ class ForceControlConfig(_Section):
         self._positive("wbc_period_s")
 
 
+_GAIN_NAMES = ("dcm_prop_gain", "dcm_integral_gain_per_s", "dcm_deriv_gain_s",
+               "integral_leak_per_s")  # fmt: skip
+
+
+@dataclass(frozen=True)
+class StabilizerGains(_Section):
+    """One baseline scheme's own stabilizer gains (``stabilizer.<scheme>`` of a robot file,
+    the scheme's name with underscores): any subset of :class:`StabilizerConfig`'s gains;
+    an absent key (None) keeps the shared value."""
+
+    SECTION: ClassVar[str] = "stabilizer.<scheme>"
+
+    dcm_prop_gain: float | None = None
+    """K_p [-]."""
+    dcm_integral_gain_per_s: float | None = None
+    """K_i [1/s]."""
+    dcm_deriv_gain_s: float | None = None
+    """K_d [s]."""
+    integral_leak_per_s: float | None = None
+    """Leak rate of the integrator [1/s]."""
+
+    def _validate(self) -> None:
+        self._non_negative(*(name for name in _GAIN_NAMES if getattr(self, name) is not None))
+
+    def given(self) -> dict[str, float]:
+        """The gains this section sets, ``{name: value}``."""
+        values = {name: getattr(self, name) for name in _GAIN_NAMES}
+        return {name: value for name, value in values.items() if value is not None}
+
+
+@dataclass(frozen=True)
+class _DcmClosedLoopStabilizerGains(StabilizerGains):
+    SECTION: ClassVar[str] = "stabilizer.dcm_closed_loop_stabilizer"
+
+
+@dataclass(frozen=True)
+class _OpenLoopStabilizerGains(StabilizerGains):
+    SECTION: ClassVar[str] = "stabilizer.open_loop_stabilizer"
+
+
 @dataclass(frozen=True)
 class StabilizerConfig(_Section):
     """DCM feedback stabilizer of the baseline schemes (Sec. III-A, Fig. 3(a); Sec. VI-B).
 
     x_z* = x_z,r + K_p e + K_i ∫e + K_d ė with e = x_u − x_u,r; the integral leaks at
     ``integral_leak_per_s`` so that a constant error does not wind it up forever.
+
+    The four gains are shared by both baselines; a baseline's own subsection
+    (``dcm_closed_loop_stabilizer:``, ``open_loop_stabilizer:``, a
+    :class:`StabilizerGains`) overrides any of them for that scheme only
+    (:meth:`for_scheme`), since gains tuned for one scheme are not the other's::
+
+        stabilizer:
+          dcm_prop_gain: 3.0
+          open_loop_stabilizer:
+            dcm_prop_gain: 4.0
     """
 
     SECTION: ClassVar[str] = "stabilizer"
@@ -426,11 +482,40 @@ class StabilizerConfig(_Section):
     """K_d [s]: derivative gain on the DCM error."""
     integral_leak_per_s: float = 0.5
     """Leak rate of the integrator [1/s]: ∫e obeys ẏ = e − leak · y."""
+    dcm_closed_loop_stabilizer: _DcmClosedLoopStabilizerGains | None = None
+    """The ``dcm-closed-loop-stabilizer`` scheme's own gains (None: the shared ones)."""
+    open_loop_stabilizer: _OpenLoopStabilizerGains | None = None
+    """The ``open-loop-stabilizer`` scheme's own gains (None: the shared ones)."""
 
     def _validate(self) -> None:
-        self._non_negative(
-            "dcm_prop_gain", "dcm_integral_gain_per_s", "dcm_deriv_gain_s", "integral_leak_per_s"
-        )
+        self._non_negative(*_GAIN_NAMES)
+
+    def for_scheme(self, scheme: str) -> "StabilizerConfig":
+        """The gains of the scheme named ``scheme`` (``open-loop-stabilizer``): the shared
+        ones with the scheme's own subsection applied, without subsections. ConfigError
+        naming the known schemes for a name without a subsection field."""
+        section = getattr(self, self.scheme_key(scheme))
+        given = {} if section is None else section.given()
+        shared = {name: getattr(self, name) for name in _GAIN_NAMES}
+        return StabilizerConfig(**(shared | given))
+
+    def with_scheme_gains(self, scheme: str, **gains: float) -> "StabilizerConfig":
+        """This configuration with ``gains`` (StabilizerGains names) set in the subsection
+        of the scheme named ``scheme``, its other keys kept; ConfigError as
+        :meth:`for_scheme`."""
+        key = self.scheme_key(scheme)
+        section = getattr(self, key)
+        given = ({} if section is None else section.given()) | gains
+        return replace(self, **{key: _section_type(_field_types(self)[key])(**given)})
+
+    @classmethod
+    def scheme_key(cls, scheme: str) -> str:
+        """The subsection field of the scheme named ``scheme``."""
+        key = scheme.replace("-", "_")
+        own = sorted(name for name, kind in _field_types(cls).items() if _section_type(kind))
+        if key not in own:
+            raise ConfigError(cls._key(key), f"no such scheme (known: {', '.join(own)})")
+        return key
 
 
 @dataclass(frozen=True)

@@ -23,7 +23,8 @@ scheme                         ZMP model       the IS-MPC is given         CoM r
 - *Every δ* (:meth:`Scheme.command`): the closed loop holds the IS-MPC's reference between
   updates; the baselines correct it with the DCM stabilizer of
   :mod:`~closedloop_walking.core.stabilizer`, x_z^* = x_z,r + PID(x_u − x_u,r), clamped
-  into the support polygon (Fig. 3(a)).
+  into the support polygon (Fig. 3(a)), each baseline with its own gains
+  (``stabilizer.<scheme>`` of the robot file, the shared ``stabilizer`` gains otherwise).
 
 Positions [m], velocities [m/s], times [s]; all in the world frame, columns x, y.
 """
@@ -149,11 +150,13 @@ class ClosedLoop(Scheme):
 
 class _Stabilized(Scheme):
     """A baseline: the IS-MPC with the instantaneous ZMP (x_z = x_z,r) and the DCM
-    stabilizer on its reference every δ."""
+    stabilizer on its reference every δ, with the scheme's own gains
+    (:meth:`~closedloop_walking.core.config.StabilizerConfig.for_scheme`)."""
 
     def __init__(self, robot, period_s: float):
         super().__init__(robot, period_s)
-        self.stabilizer = DcmStabilizer(robot.stabilizer, period_s)
+        self.gains = robot.stabilizer.for_scheme(self.name)
+        self.stabilizer = DcmStabilizer(self.gains, period_s)
 
     def _zmp_model(self) -> ZmpModel:
         return ZmpModel.instantaneous()
@@ -215,6 +218,10 @@ _REGISTRY: dict[str, type[Scheme]] = {
 }
 SCHEMES: tuple[str, ...] = tuple(_REGISTRY)
 """The scheme names, the closed loop first."""
+STABILIZED_SCHEMES: tuple[str, ...] = tuple(
+    name for name, cls in _REGISTRY.items() if issubclass(cls, _Stabilized)
+)
+"""The baselines: the schemes with a DCM stabilizer (and gains of their own)."""
 
 
 def make_scheme(name: str, robot, period_s: float) -> Scheme:
