@@ -53,6 +53,23 @@ def _noise(text: str) -> SensorNoise:
     raise argparse.ArgumentTypeError(f"noise {text!r}: give ZMP or COM,COM_VEL,ZMP")
 
 
+def _tune_push(text: str) -> tuple[str, float]:
+    """``DIRECTION:IMPULSE`` → (walking push direction, impulse [N s])."""
+    direction, _, impulse = text.rpartition(":")
+    try:
+        return direction, float(impulse)
+    except ValueError as exc:
+        raise argparse.ArgumentTypeError(f"push {text!r}: expected DIRECTION:IMPULSE") from exc
+
+
+def _phases(text: str) -> tuple[float, ...]:
+    """``0,0.25`` → (0.0, 0.25): gait-cycle phases."""
+    try:
+        return tuple(float(v) for v in text.split(","))
+    except ValueError as exc:
+        raise argparse.ArgumentTypeError(f"phases {text!r}: expected numbers") from exc
+
+
 SCHEMES_HELP = f"all (default), or comma-separated schemes of {', '.join(SCHEMES)}"
 
 
@@ -435,6 +452,7 @@ def cmd_tune_stabilizer(args) -> int:
 
     from closedloop_walking.core.errors import InvalidInputError
     from closedloop_walking.humanoid.tune import (
+        DEFAULT_PUSHES,
         GAIN_GRID,
         TuneSetup,
         describe,
@@ -447,8 +465,8 @@ def cmd_tune_stabilizer(args) -> int:
     wall_start = time.perf_counter()
     try:
         setup = TuneSetup(robot=robot, scheme=args.scheme, vx_mps=args.vx,
-                          duration_s=args.duration, push_impulse_ns=args.push_impulse,
-                          push_direction=args.push_direction, push_phase=args.push_phase,
+                          duration_s=args.duration, pushes=tuple(args.push or DEFAULT_PUSHES),
+                          phases=args.push_phases, max_dcm_rms_m=args.max_dcm_rms,
                           robot_file=args.robot_file)  # fmt: skip
         result, records = tune(setup, budget=args.budget, jobs=args.jobs, progress=True)
     except InvalidInputError as error:
@@ -472,12 +490,12 @@ def cmd_tune_stabilizer(args) -> int:
         "start": records[0]["gains"], "best": best, "passes": result.passes,
         "converged": result.converged, "at_grid_edge": grid_edges(result.best),
         "wall_time_s": wall_s, "provenance": provenance,
-        "setup": {"vx_mps": args.vx, "duration_s": args.duration,
-                  "push_impulse_ns": args.push_impulse, "push_direction": args.push_direction,
-                  "push_phase": args.push_phase},
+        "setup": {"vx_mps": setup.vx_mps, "duration_s": setup.duration_s,
+                  "pushes": [list(p) for p in setup.pushes], "phases": list(setup.phases),
+                  "max_dcm_rms_m": setup.max_dcm_rms_m},
         "evaluations": records,
     })  # fmt: skip
-    block = yaml_block(result, robot, provenance)
+    block = yaml_block(args.scheme, result.best, provenance)
     (out / "stabilizer.yaml").write_text(block)
     print(f"\nbest of {len(records)} evaluations ({wall_s:.0f} s): {describe(best)}\n{block}")
     print(f"wrote {out / 'tune.json'} and {out / 'stabilizer.yaml'}")
@@ -920,11 +938,13 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--budget", type=int, default=20, help="evaluations (two walks each)")
     p.add_argument("--vx", type=float, default=0.15, help="forward velocity [m/s]")
     p.add_argument("--duration", type=float, default=10.0, help="length of each walk [s]")
-    p.add_argument("--push-impulse", type=float, default=8.0, help="the moderate push [N s]")
-    p.add_argument("--push-direction", default="lateral-swing",
-                   help="lateral-swing, lateral-stance or forward")  # fmt: skip
-    p.add_argument("--push-phase", type=float, default=0.0,
-                   help="phase of the push in the gait cycle, [0, 1)")  # fmt: skip
+    p.add_argument("--push", type=_tune_push, action="append",
+                   help="DIRECTION:IMPULSE, a walking push [N s] of the score (repeatable; "
+                   "default lateral-swing:11 and forward:21)")  # fmt: skip
+    p.add_argument("--push-phases", type=_phases, default=(0.0, 0.25),
+                   help="comma-separated gait-cycle phases in [0, 1) of every push")  # fmt: skip
+    p.add_argument("--max-dcm-rms", type=float, default=0.01,
+                   help="bound on the nominal walk's DCM tracking RMS [m]")  # fmt: skip
     p.add_argument("--jobs", type=int, default=2, help="processes (one evaluation each)")
     p.add_argument("--out", required=True)
     p.set_defaults(func=cmd_tune_stabilizer)

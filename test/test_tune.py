@@ -1,7 +1,9 @@
 """tune-stabilizer (humanoid/tune.py): the coordinate search on score functions with a known
 optimum, its budget, the tracking errors on series with known errors, the YAML block, input
-errors, and one real evaluation budget of JVRC-1 through the command."""
+errors, the score's order on made-up runs, the scheme's own gains, and one real evaluation
+budget of JVRC-1 through the command."""
 
+import dataclasses
 import json
 import math
 
@@ -9,14 +11,14 @@ import numpy as np
 import pytest
 import yaml
 
-from closedloop_walking.core.config import load_robot_config
+from closedloop_walking.core.config import StabilizerConfig, load_robot_config, robot_config_path
 from closedloop_walking.core.errors import InvalidInputError
 from closedloop_walking.humanoid.tune import (
     GAIN_GRID,
-    SearchResult,
     TuneSetup,
     coordinate_search,
     grid_edges,
+    score,
     tracking_errors,
     yaml_block,
 )
@@ -110,21 +112,63 @@ def test_tracking_errors_of_series_with_known_errors(robot):
     assert math.isinf(tracking_errors(unloaded, robot)["zmp_rms_m"])
 
 
-def test_the_yaml_block_pastes_into_a_robot_file(robot):
-    result = SearchResult({**START, "dcm_prop_gain": 4.0}, 0.02, (), 2, True)
+def test_the_yaml_block_pastes_under_a_robot_files_stabilizer_key(robot, tmp_path):
+    """The block is the scheme's own subsection: pasted under ``stabilizer:`` of jvrc1.yaml,
+    that scheme gets the gains and the other baseline keeps its own."""
     command = "closedloop-walking tune-stabilizer --robot jvrc1"
-    block = yaml_block(result, robot, {"command": command, "date": "X"})
-    assert block.splitlines()[0] == f"    # command: {command}"
-    gains = yaml.safe_load(block)["stabilizer"]
-    assert gains == {"dcm_prop_gain": 4.0, "dcm_integral_gain_per_s": 5.0,
-                     "dcm_deriv_gain_s": 0.0, "integral_leak_per_s": 0.5}  # fmt: skip
-    assert all(line.startswith("    ") for line in block.splitlines())
+    gains = {**START, "dcm_prop_gain": 4.0}
+    block = yaml_block("open-loop-stabilizer", gains, {"command": command, "date": "X"})
+    assert block.splitlines()[0] == f"      # command: {command}"
+    assert all(line.startswith("      ") for line in block.splitlines())
+    assert yaml.safe_load("stabilizer:\n" + block) == {
+        "stabilizer": {"open_loop_stabilizer": gains}
+    }
+    document = yaml.safe_load(robot_config_path("jvrc1").read_text())
+    parameters = document["/**"]["ros__parameters"]
+    parameters["stabilizer"] = yaml.safe_load("stabilizer:\n" + block)["stabilizer"]
+    path = tmp_path / "tuned.yaml"
+    path.write_text(yaml.safe_dump(document))
+    tuned = load_robot_config(path).stabilizer
+    own = tuned.for_scheme("open-loop-stabilizer")
+    assert {name: getattr(own, name) for name in gains} == gains
+    assert tuned.for_scheme("dcm-closed-loop-stabilizer") == StabilizerConfig()
+
+
+def record(walked=True, dcm_rms_m=0.004, duration_s=10.0):
+    return {"walked": walked, "dcm_rms_m": dcm_rms_m, "duration_s": duration_s}
+
+
+def test_the_score_ranks_walking_then_tracking_then_pushes_then_tracking(robot):
+    """A nominal fall scores 1000 + the time lost, a nominal walk beyond the DCM bound 500
+    + RMS / bound; then each failed push counts 1 and the DCM RMS / bound (< 1) orders gains
+    that fail as many pushes."""
+    setup = TuneSetup(robot, max_dcm_rms_m=0.01)
+    four = [record(), record(False), record(), record()]
+    assert score(setup, record(False, duration_s=4.0), None) == pytest.approx(1006.0)
+    assert score(setup, record(dcm_rms_m=0.02), None) == pytest.approx(502.0)
+    assert score(setup, record(), four) == pytest.approx(1.4)
+    assert score(setup, record(dcm_rms_m=0.009), four) == pytest.approx(1.9)
+    assert score(setup, record(dcm_rms_m=0.0099), [record()] * 4) < score(setup, record(), four)
+    assert score(setup, record(), [record(False)] * 4) == pytest.approx(4.4)
+    with pytest.raises(InvalidInputError, match="needs its pushes"):
+        score(setup, record(), None)
+
+
+def test_the_search_starts_from_and_writes_the_schemes_own_gains(robot):
+    own = StabilizerConfig().with_scheme_gains("open-loop-stabilizer", dcm_prop_gain=6.0)
+    setup = TuneSetup(dataclasses.replace(robot, stabilizer=own), "open-loop-stabilizer")
+    assert setup.start() == {**START, "dcm_prop_gain": 6.0}
+    walked = setup.walk({"dcm_integral_gain_per_s": 10.0}).robot.stabilizer
+    assert walked.for_scheme("open-loop-stabilizer") == StabilizerConfig(
+        dcm_prop_gain=6.0, dcm_integral_gain_per_s=10.0
+    )
+    assert walked.for_scheme("dcm-closed-loop-stabilizer") == StabilizerConfig()
 
 
 @pytest.mark.parametrize(
     "kwargs",
-    [{"scheme": "closed-loop"}, {"push_direction": "left"}, {"push_phase": 1.0},
-     {"push_impulse_ns": -1.0}, {"duration_s": 3.0}],
+    [{"scheme": "closed-loop"}, {"pushes": (("left", 10.0),)}, {"pushes": (("forward", 0.0),)},
+     {"phases": (1.0,)}, {"max_dcm_rms_m": 0.0}, {"duration_s": 3.0}],
 )  # fmt: skip
 def test_bad_setups_are_refused(robot, kwargs):
     with pytest.raises(InvalidInputError):
@@ -133,29 +177,34 @@ def test_bad_setups_are_refused(robot, kwargs):
 
 @pytest.mark.slow  # a MuJoCo or pendulum run: not in `make test-fast`
 def test_a_real_budget_of_two_evaluations_through_the_command(tmp_path):
-    """JVRC-1, DCM stabilizer, 8 s walks, budget 2: the YAML's gains then K_p 2 (its nearest
-    grid neighbour). Each evaluation walked the nominal run (or its score says it did not);
+    """JVRC-1, DCM stabilizer, 8 s walks, one push of the score, budget 2: the YAML's gains
+    then K_p 2 (its nearest grid neighbour). An evaluation whose nominal walk walked and
+    tracked has its push run, and a score below the tracking gate that counts its failure;
     tune.json holds both, stabilizer.yaml the best with its provenance."""
     from closedloop_walking.cli import main
 
     argv = ["tune-stabilizer", "--robot", "jvrc1", "--scheme", "dcm-closed-loop-stabilizer",
-            "--duration", "8", "--budget", "2", "--jobs", "1", "--out", str(tmp_path)]  # fmt: skip
+            "--duration", "8", "--budget", "2", "--push", "lateral-swing:11",
+            "--push-phases", "0", "--jobs", "1", "--out", str(tmp_path)]  # fmt: skip
     assert main(argv) == 0
     result = json.loads((tmp_path / "tune.json").read_text())
     evaluations = result["evaluations"]
     assert [e["gains"]["dcm_prop_gain"] for e in evaluations] == [3.0, 2.0]
     for e in evaluations:
-        walked = e["nominal"]["walked"]
-        assert (e["score"] < 1000.0) == walked
-        assert (e["pushed"] is not None) == walked
+        tracked = e["nominal"]["walked"] and e["nominal"]["dcm_rms_m"] < 0.01
+        assert (e["score"] < 500.0) == tracked
+        assert (e["pushed"] is not None) == tracked
+        if tracked:
+            [push] = e["pushed"]
+            assert (push["direction"], push["impulse_Ns"], push["phase"]) == (
+                "lateral-swing", 11.0, 0.0)  # fmt: skip
+            assert int(e["score"]) == (not push["walked"])
     assert result["best"]["score"] == min(e["score"] for e in evaluations)
     assert result["converged"] is False
     block = (tmp_path / "stabilizer.yaml").read_text()
     assert "tune-stabilizer" in block and "score" in block
-    assert (
-        yaml.safe_load(block)["stabilizer"]["dcm_prop_gain"]
-        == result["best"]["gains"]["dcm_prop_gain"]
-    )
+    own = yaml.safe_load("stabilizer:\n" + block)["stabilizer"]["dcm_closed_loop_stabilizer"]
+    assert own["dcm_prop_gain"] == result["best"]["gains"]["dcm_prop_gain"]
 
 
 def test_the_command_refuses_a_scheme_without_stabilizer(tmp_path, capsys):

@@ -6,30 +6,46 @@ Search: a coordinate search over the grid :data:`GAIN_GRID` (K_p, K_i, K_d; the 
 leak is kept). From the YAML's gains, each pass takes the gains in turn and tries every grid
 value of one while holding the others, nearest values first, and moves to the best; passes
 repeat until one moves nothing, or the evaluation budget is spent. Why not a full grid:
-every evaluation is two MuJoCo walks (~30-60 s here), so the 6 x 5 x 4 = 120-point grid
-costs hours, while a pass costs at most 5 + 4 + 3 = 12 evaluations; the score is
-discontinuous (a walk falls or not), which rules out gradient steps, and a coordinate
-search needs nothing but comparisons. It finds a coordinate-wise optimum on the grid, not
-necessarily the global one: the result says how many passes ran and whether the last
-moved nothing.
+every evaluation is 1 + (pushes x phases) MuJoCo walks (20-60 s each here), so the
+6 x 5 x 4 = 120-point grid costs days, while a pass costs at most 5 + 4 + 3 = 12
+evaluations; the score is discontinuous (a walk falls or not), which rules out gradient
+steps, and a coordinate search needs nothing but comparisons. It finds a coordinate-wise
+optimum on the grid, not necessarily the global one: the result says how many passes ran
+and whether the last moved nothing.
 
-Score (lower is better), from two walks of ``duration_s`` at ``vx_mps`` on flat ground:
+Score (lower is better): how robust the baseline is, tracking deciding only among equally
+robust gains. From walks of ``duration_s`` at ``vx_mps`` on flat ground, step adaptation on
+(the controller's default, as in ``push-sweep``):
 
 - the nominal walk, unpushed: if it does not walk (falls, or ends farther than 0.5 m from
-  where the command leads), 1000 + the time it lost [s], and the pushed walk is skipped;
-- otherwise its tracking: the RMS over the run of the measured DCM's distance to the
-  DCM of the CoM reference the whole-body controller tracks, c_r + ċ_r / ω (2) [m], plus
-  the RMS of the measured ZMP's distance to the ZMP reference sent [m];
-- plus the pushed walk: a ``push_impulse_ns`` push of 0.1 s towards ``push_direction`` at
-  ``push_phase`` of the nominal walk's gait cycle (:mod:`closedloop_walking.push_phases`):
-  100 + the time it lost if it does not walk, else its tracking as above.
+  where the command leads), :data:`NOMINAL_FALL_SCORE` + the time it lost [s]; if it walks
+  with a measured DCM farther than ``max_dcm_rms_m`` (RMS) from the DCM of the CoM
+  reference the whole-body controller tracks, c_r + ċ_r / ω (2), :data:`TRACKING_SCORE` +
+  that RMS / ``max_dcm_rms_m``: such gains walk by luck, not by tracking. Either way the
+  pushes are skipped;
+- otherwise the pushes: each (direction, impulse) of ``pushes`` at each of ``phases`` of
+  the nominal walk's gait cycle (:mod:`closedloop_walking.push_phases`), a 0.1 s push on
+  the base, one walk each; the score is the number of those walks that do not walk, plus
+  the nominal DCM RMS / ``max_dcm_rms_m`` (< 1: it orders gains that survive the same
+  number of pushes, never outweighs one).
 
-So walking beats falling, surviving the push beats not, and tracking decides among those.
-Measured on JVRC-1 (DCM stabilizer, 8 evaluations around the defaults): DCM 3-5 mm and ZMP
-46-83 mm RMS (the ZMP reference of these schemes jumps between the soles in double support,
-where the measured ZMP follows at λ), so the ZMP term decides among walks that survive; every
-gain set that walked also survived 8 N s at phase 0, where the default gains' threshold is
-13.75 N s. A ``push_impulse_ns`` near the baseline's threshold lets the push decide.
+Why this score. Tracking alone does not measure robustness: summed DCM and ZMP tracking RMS
+(of a nominal and an 8 N s pushed walk, measured on JVRC-1 with the DCM stabilizer, 8
+evaluations around the defaults) are decided by the ZMP term, 46-83 mm against 3-5 mm for
+the DCM (the baselines' ZMP reference jumps between the soles in double support, where the
+measured ZMP follows at λ), so they pick the softest K_p, whose reference is easiest to
+track; and every gain set survived that push (the default gains' threshold there is 13.75
+N s). The comparison these gains serve is one of push thresholds over the gait phases and
+of the shortest step; the score is therefore a small phase push sweep: pushes near the
+baseline's threshold (choose ``pushes`` from a ``push-sweep`` of the start gains: about its
+median per direction), at a single-support and a double-support phase (0 and 0.25 by
+default: on JVRC-1 the DCM stabilizer's weakest phases are its double supports, the closed
+loop's its single supports). A count of pushes survived rather than a bisected threshold
+per phase: 1 + 4 walks an evaluation instead of about 6 per phase, and survival is not
+monotone in the impulse on the humanoid, so a short bisection's threshold is itself
+ragged; a count at a fixed impulse near the median threshold estimates the share of the
+cycle in which the baseline survives that push.
+
 ċ_r is the central difference of the recorded CoM reference over ticks where its model runs
 freely: the reference restarts at every MPC update (every Δt, the first tick of each), so the
 difference is taken only on ticks whose neighbours belong to the same update.
@@ -45,8 +61,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from closedloop_walking.core.config import StabilizerConfig
+from closedloop_walking.core.control_scheme import STABILIZED_SCHEMES
 from closedloop_walking.core.errors import InvalidInputError
-from closedloop_walking.core.schemes import SCHEMES
 from closedloop_walking.humanoid.simulate import run_simulation
 from closedloop_walking.humanoid.sweep import PushSweepSetup, push_instant_at, sim_push, survived
 from closedloop_walking.parallel import run_tasks
@@ -60,8 +77,11 @@ GAIN_GRID: dict[str, tuple[float, ...]] = {
 """K_p [-] (1 + k/ω, a DCM error decay rate k from 1.7 to 24 1/s on JVRC-1), K_i [1/s] and
 K_d [s] of StabilizerConfig; roughly doubling steps around the defaults (3, 5, 0)."""
 NOMINAL_FALL_SCORE = 1000.0
-PUSHED_FALL_SCORE = 100.0
-STABILIZED_SCHEMES = tuple(s for s in SCHEMES if s != "closed-loop")
+TRACKING_SCORE = 500.0
+DEFAULT_PUSHES: tuple[tuple[str, float], ...] = (("lateral-swing", 11.0), ("forward", 21.0))
+"""(direction, impulse [N s]): about the median thresholds of JVRC-1's DCM stabilizer with
+the default gains (docs/sec-vi-b-sweeps.md: 11.25 lateral-swing, 21.25 forward)."""
+DEFAULT_PHASES = (0.0, 0.25)
 
 Gains = dict[str, float]
 
@@ -143,9 +163,12 @@ class TuneSetup:
     scheme: str = "dcm-closed-loop-stabilizer"
     vx_mps: float = 0.15
     duration_s: float = 10.0
-    push_impulse_ns: float = 8.0
-    push_direction: str = "lateral-swing"
-    push_phase: float = 0.0
+    pushes: tuple[tuple[str, float], ...] = DEFAULT_PUSHES
+    """(walking push direction, impulse [N s]) pairs."""
+    phases: tuple[float, ...] = DEFAULT_PHASES
+    """Gait-cycle phases in [0, 1) at which each of ``pushes`` is applied."""
+    max_dcm_rms_m: float = 0.01
+    """Bound on the nominal walk's DCM tracking RMS [m] (module docstring)."""
     robot_file: str | None = None
 
     def __post_init__(self) -> None:
@@ -154,15 +177,25 @@ class TuneSetup:
                 f"stabilizer tuning: scheme {self.scheme!r} has no stabilizer; expected one of "
                 f"{STABILIZED_SCHEMES}"
             )
-        check_direction(self.push_direction, walking=True)
-        phase_time((0.0, 1.0), self.push_phase)
-        if not (self.push_impulse_ns >= 0.0 and self.duration_s > 3.0):
-            raise InvalidInputError("stabilizer tuning: the push impulse must be >= 0 and the "
+        for direction, impulse in self.pushes:
+            check_direction(direction, walking=True)
+            if not impulse > 0.0:
+                raise InvalidInputError(f"stabilizer tuning: push {direction} impulse must be "
+                                        f"> 0 N s, got {impulse}")  # fmt: skip
+        for phase in self.phases:
+            phase_time((0.0, 1.0), phase)
+        if not (self.max_dcm_rms_m > 0.0 and self.duration_s > 3.0):
+            raise InvalidInputError("stabilizer tuning: the DCM bound must be > 0 and the "
                                     "walk longer than its 3 s stop")  # fmt: skip
 
+    def start(self, grid: Mapping[str, tuple[float, ...]] = GAIN_GRID) -> Gains:
+        """The scheme's gains in the robot file (its own, or the shared ones)."""
+        gains = self.robot.stabilizer.for_scheme(self.scheme)
+        return {name: getattr(gains, name) for name in grid}
+
     def walk(self, gains: Mapping[str, float]) -> PushSweepSetup:
-        """The walks with ``gains`` in the robot's ``stabilizer`` section."""
-        stabilizer = dataclasses.replace(self.robot.stabilizer, **gains)
+        """The walks with ``gains`` as the scheme's own stabilizer gains."""
+        stabilizer = self.robot.stabilizer.with_scheme_gains(self.scheme, **gains)
         robot = dataclasses.replace(self.robot, stabilizer=stabilizer)
         return PushSweepSetup(robot, vx_mps=self.vx_mps, walking_duration_s=self.duration_s,
                               robot_file=self.robot_file)  # fmt: skip
@@ -196,29 +229,39 @@ def run_record(walk: PushSweepSetup, result) -> dict:
             **tracking_errors(result.series, walk.robot)}  # fmt: skip
 
 
+def score(setup: TuneSetup, nominal: dict, pushed: list[dict] | None) -> float:
+    """The score of the module docstring from the run records (:func:`run_record`) of the
+    nominal walk and of the pushed ones (None: not run)."""
+    if not nominal["walked"]:
+        return NOMINAL_FALL_SCORE + setup.duration_s - nominal["duration_s"]
+    tracking = nominal["dcm_rms_m"] / setup.max_dcm_rms_m
+    if not tracking < 1.0:
+        return TRACKING_SCORE + tracking
+    if pushed is None:
+        raise InvalidInputError("stabilizer tuning: a nominal walk that tracks needs its pushes")
+    return sum(not run["walked"] for run in pushed) + tracking
+
+
 def evaluate(task: tuple[TuneSetup, Gains]) -> dict:
-    """Both walks of one gain set and their score (a process pool's task)."""
+    """The walks of one gain set and their score (module docstring; a process pool's
+    task): the pushes run only if the nominal walk walks and tracks."""
     setup, gains = task
     walk = setup.walk(gains)
     nominal_result = run_simulation(walk.spec(setup.scheme))
     nominal = run_record(walk, nominal_result)
     record = {"gains": dict(gains), "nominal": nominal, "pushed": None}
-    if not nominal["walked"]:
-        return record | {"score": NOMINAL_FALL_SCORE + setup.duration_s - nominal["duration_s"]}
-    instant = push_instant_at(nominal_result.series, setup.push_direction, setup.push_phase)
-    pushed_result = run_simulation(
-        walk.spec(setup.scheme, (sim_push(instant, setup.push_impulse_ns),))
-    )
-    pushed = run_record(walk, pushed_result) | {
-        "push_start_s": instant.start_s,
-        "push_direction_xy": list(instant.direction_xy),
-    }
-    score = nominal["dcm_rms_m"] + nominal["zmp_rms_m"]
-    if pushed["walked"]:
-        score += pushed["dcm_rms_m"] + pushed["zmp_rms_m"]
-    else:
-        score += PUSHED_FALL_SCORE + setup.duration_s - pushed["duration_s"]
-    return record | {"pushed": pushed, "score": score}
+    if score(setup, nominal, []) >= TRACKING_SCORE:
+        return record | {"score": score(setup, nominal, None)}
+    pushed = []
+    for direction, impulse in setup.pushes:
+        for phase in setup.phases:
+            instant = push_instant_at(nominal_result.series, direction, phase)
+            result = run_simulation(walk.spec(setup.scheme, (sim_push(instant, impulse),)))
+            pushed.append(run_record(walk, result) | {
+                "direction": direction, "phase": phase, "impulse_Ns": impulse,
+                "push_start_s": instant.start_s, "push_direction_xy": list(instant.direction_xy),
+            })  # fmt: skip
+    return record | {"pushed": pushed, "score": score(setup, nominal, pushed)}
 
 
 def tune(
@@ -229,7 +272,7 @@ def tune(
     progress: bool = False,
 ) -> tuple[SearchResult, list[dict]]:
     """The search on the humanoid; returns it and every evaluation's record, in order."""
-    start = {name: getattr(setup.robot.stabilizer, name) for name in grid}
+    start = setup.start(grid)
     records: list[dict] = []
 
     def score_many(candidates: list[Gains]) -> list[float]:
@@ -249,16 +292,21 @@ def tune(
 def describe(record: dict) -> str:
     """One line for an evaluation's record."""
     gains = ", ".join(f"{k}={v:g}" for k, v in record["gains"].items())
-
-    def walk(run: dict | None) -> str:
-        if run is None:
-            return "-"
-        if not run["walked"]:
-            return f"did not walk (fell={run['fell']} at {run['duration_s']:.2f} s)"
-        return f"DCM {1e3 * run['dcm_rms_m']:.1f} mm, ZMP {1e3 * run['zmp_rms_m']:.1f} mm RMS"
-
-    return (f"{gains}: score {record['score']:.4f}; nominal {walk(record['nominal'])}; "
-            f"pushed {walk(record['pushed'])}")  # fmt: skip
+    nominal = record["nominal"]
+    if not nominal["walked"]:
+        walk = f"did not walk (fell={nominal['fell']} at {nominal['duration_s']:.2f} s)"
+    else:
+        walk = (f"DCM {1e3 * nominal['dcm_rms_m']:.1f} mm, ZMP {1e3 * nominal['zmp_rms_m']:.1f}"
+                " mm RMS")  # fmt: skip
+    pushed = record["pushed"]
+    if pushed is None:
+        pushes = "pushes skipped"
+    else:
+        failed = [f"{r['direction']} {r['impulse_Ns']:g} N s at {r['phase']:g}"
+                  for r in pushed if not r["walked"]]  # fmt: skip
+        pushes = f"survived {len(pushed) - len(failed)}/{len(pushed)} pushes"
+        pushes += f" (failed: {', '.join(failed)})" if failed else ""
+    return f"{gains}: score {record['score']:.4f}; nominal {walk}; {pushes}"
 
 
 def grid_edges(gains: Mapping[str, float], grid: Mapping[str, tuple] = GAIN_GRID) -> list[str]:
@@ -267,12 +315,12 @@ def grid_edges(gains: Mapping[str, float], grid: Mapping[str, tuple] = GAIN_GRID
     return [name for name, values in grid.items() if gains[name] in (min(values), max(values))]
 
 
-def yaml_block(result: SearchResult, robot, provenance: Mapping[str, str]) -> str:
-    """The ``stabilizer:`` section with the best gains (and the robot's other stabilizer
-    keys), indented for a robot file's ``ros__parameters``, under a comment saying where it
-    comes from (``provenance``: command, date, score, ...)."""
-    values = dataclasses.asdict(robot.stabilizer) | result.best
-    lines = [f"    # {key}: {text}" for key, text in provenance.items()]
-    lines.append("    stabilizer:")
-    lines += [f"      {key}: {float(value)!r}" for key, value in values.items()]
+def yaml_block(scheme: str, gains: Mapping[str, float], provenance: Mapping[str, str]) -> str:
+    """The scheme's own subsection of ``stabilizer:`` (StabilizerConfig) with ``gains``,
+    indented to paste under a robot file's ``stabilizer:`` key, under comments saying where
+    it comes from (``provenance``: command, date, score, ...)."""
+    key = StabilizerConfig.scheme_key(scheme)
+    lines = [f"      # {name}: {text}" for name, text in provenance.items()]
+    lines.append(f"      {key}:")
+    lines += [f"        {name}: {float(value)!r}" for name, value in gains.items()]
     return "\n".join(lines) + "\n"
