@@ -376,7 +376,7 @@ def cmd_push_sweep(args) -> int:
     """Largest survived 0.1 s push per scheme, direction and gait phase, humanoid in MuJoCo;
     sweep.json and a plot."""
     from closedloop_walking.core.errors import InvalidInputError
-    from closedloop_walking.humanoid.sweep import PushSweepSetup, sweep
+    from closedloop_walking.humanoid.sweep import CHECKPOINT_NAME, PushSweepSetup, sweep
 
     robot = _robot(args)
     schemes = args.scheme
@@ -386,7 +386,8 @@ def cmd_push_sweep(args) -> int:
                                scan_step_ns=args.scan_step or None, adapt=args.adapt,
                                robot_file=args.robot_file)  # fmt: skip
         directions = _directions(args.direction, setup.directions)
-        table = sweep(setup, schemes, directions, jobs=args.jobs, progress=True)
+        table = sweep(setup, schemes, directions, jobs=args.jobs, progress=True,
+                      checkpoint=Path(args.out) / CHECKPOINT_NAME, resume=args.resume)  # fmt: skip
     except InvalidInputError as error:
         print(f"closedloop-walking push-sweep: {error}", file=sys.stderr)
         return 2
@@ -911,6 +912,8 @@ def build_parser() -> argparse.ArgumentParser:
                     "forward, backward, left, right")  # fmt: skip
     p.add_argument("--adapt", action=argparse.BooleanOptionalAction, default=True,
                    help="step adaptation (Sec. IV; off by default on lipm-sweep)")  # fmt: skip
+    p.add_argument("--resume", action="store_true",
+                   help="reuse the finished bisections of OUT/bisections.jsonl")  # fmt: skip
     p.add_argument("--out", required=True)
     p.set_defaults(func=cmd_push_sweep)
 

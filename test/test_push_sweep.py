@@ -1,6 +1,8 @@
 """The humanoid push sweep (humanoid/sweep.py): the single supports and push instants read
 from a walk's series, the survival criterion, input errors, and one short real bisection on
-JVRC-1 through the sweep and its JSON form."""
+JVRC-1 through the sweep and its JSON form; the checkpoint of a sweep on made-up runs."""
+
+from types import SimpleNamespace
 
 import numpy as np
 import pytest
@@ -95,6 +97,51 @@ def test_bad_setups_are_refused(robot, kwargs, match):
 def test_a_direction_of_the_other_mode_is_refused_before_any_run(robot):
     with pytest.raises(InvalidInputError, match="standing"):
         sweep(PushSweepSetup(robot, mode="standing"), ("closed-loop",), ("lateral-swing",))
+
+
+class _FakeRuns:
+    """run_simulation's stand-in: a walk with the single supports of ``_walk_series``, that
+    falls when pushed by more than 7 N s; counts the pushed runs."""
+
+    def __init__(self):
+        self.pushed = 0
+
+    def __call__(self, spec):
+        impulse = sum(push.impulse_n_s for push in spec.pushes)
+        self.pushed += bool(spec.pushes)
+        summary = {"fell": impulse > 7.0, "final_error_m": 0.1, "duration_s": 10.0,
+                   "steps_completed": 9, "max_base_tilt_deg": 1.0}  # fmt: skip
+        return SimpleNamespace(summary=summary, series=_walk_series())
+
+
+def test_a_checkpointed_sweep_resumes_with_the_bisections_it_lacks(robot, tmp_path, monkeypatch):
+    """Every finished bisection is one line of the checkpoint; a resumed sweep of the same
+    setup runs only the missing ones and gives the same table; another setup's lines, or a
+    sweep that does not resume, start afresh."""
+    runs = _FakeRuns()
+    monkeypatch.setattr("closedloop_walking.humanoid.sweep.run_simulation", runs)
+    setup = PushSweepSetup(robot, phases=4, iterations=2, max_impulse_ns=20.0)
+    path = tmp_path / "out" / "bisections.jsonl"
+
+    def run(setup=setup, resume=True):
+        runs.pushed = 0
+        table = sweep(setup, ("closed-loop",), ("lateral-swing", "forward"), checkpoint=path,
+                      resume=resume)  # fmt: skip
+        return table, runs.pushed
+
+    first, pushed = run(resume=False)
+    assert first["forward"]["closed-loop"]["median_Ns"] == 6.25  # 5 survives, 10 falls
+    per_bisection = pushed // 8
+    assert pushed == 8 * per_bisection and len(path.read_text().splitlines()) == 8
+    assert run() == (first, 0)
+    lines = path.read_text().splitlines()
+    path.write_text("\n".join(lines[:3]) + "\n")
+    assert run() == (first, 5 * per_bisection)
+    assert len(path.read_text().splitlines()) == 8
+    other = PushSweepSetup(robot, phases=4, iterations=1, max_impulse_ns=20.0)
+    assert run(other)[1] == 8 * (per_bisection - 1)
+    assert run(resume=False) == (first, 8 * per_bisection)
+    assert len(path.read_text().splitlines()) == 8
 
 
 @pytest.mark.slow  # a MuJoCo or pendulum run: not in `make test-fast`

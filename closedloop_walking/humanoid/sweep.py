@@ -23,13 +23,18 @@ holds one sole; its swing foot is the one on the CoM's side of the measured ZMP 
 single support's middle (the ZMP lies on the support sole, the CoM between the feet).
 
 Each (scheme, direction, phase) bisection is an independent task; ``jobs`` > 1 runs them in
-that many processes (:mod:`closedloop_walking.parallel`).
+that many processes (:mod:`closedloop_walking.parallel`). A sweep takes hours: with a
+``checkpoint`` file each finished bisection is appended to it as one JSON line
+(:class:`Checkpoint`), and a sweep resumed from it runs only the bisections it lacks.
 """
 
 from __future__ import annotations
 
+import hashlib
+import json
 import sys
 from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
 
@@ -42,6 +47,7 @@ from closedloop_walking.push_phases import (
     PUSH_DURATION_S,
     STANDING_DIRECTIONS,
     WALKING_DIRECTIONS,
+    Bisection,
     PhaseThreshold,
     PushInstant,
     SingleSupport,
@@ -57,6 +63,8 @@ from closedloop_walking.push_phases import (
 )
 
 STANDING_PUSH_S = 2.0
+CHECKPOINT_NAME = "bisections.jsonl"
+"""The checkpoint file ``push-sweep`` keeps in its output directory."""
 MODES = ("walking", "standing")
 UNPUSHED_KEYS = ("fell", "duration_s", "final_error_m", "steps_completed", "max_base_tilt_deg")
 """The unpushed run's summary entries that ``sweep.json`` repeats per scheme."""
@@ -187,18 +195,60 @@ def reference_run(task: tuple[PushSweepSetup, str]) -> tuple[dict, dict | None]:
     return result.summary, result.series if survived(setup, result.summary) else None
 
 
+class Checkpoint:
+    """The finished bisections of a sweep in a JSON-lines file, one per line: the setup's
+    fingerprint (a hash of its ``repr``, which holds the whole robot configuration), the
+    task's key (scheme, direction, push instant) and the threshold. ``resume``: the lines
+    of this setup are reused, others ignored; otherwise the file starts empty. The code
+    is not in the fingerprint: delete the file after changing it."""
+
+    def __init__(self, path: Path, setup: PushSweepSetup, resume: bool):
+        self.path = Path(path)
+        self.fingerprint = hashlib.sha256(repr(setup).encode()).hexdigest()[:16]
+        self.done: dict[str, PhaseThreshold] = {}
+        if resume and self.path.is_file():
+            for line in self.path.read_text().splitlines():
+                entry = json.loads(line)
+                if entry["setup"] == self.fingerprint:
+                    self.done[entry["key"]] = _threshold_of(entry["threshold"])
+        else:
+            self.path.parent.mkdir(parents=True, exist_ok=True)
+            self.path.write_text("")
+
+    @staticmethod
+    def key(scheme: str, direction: str, instant: PushInstant) -> str:
+        x, y = instant.direction_xy
+        return f"{scheme} {direction} {instant.label} ({x:g}, {y:g})"
+
+    def add(self, key: str, threshold: PhaseThreshold) -> None:
+        self.done[key] = threshold
+        entry = {"setup": self.fingerprint, "key": key, "threshold": threshold.as_dict()}
+        with self.path.open("a") as file:
+            file.write(json.dumps(entry) + "\n")
+
+
+def _threshold_of(row: dict) -> PhaseThreshold:
+    """The PhaseThreshold of its ``as_dict`` form."""
+    instant = PushInstant(row["phase"], row["push_start_s"], tuple(row["direction_xy"]))
+    trials = tuple((t["impulse_Ns"], t["survived"]) for t in row["trials"])
+    return PhaseThreshold(instant, Bisection(row["impulse_Ns"], row["failed_Ns"], trials))
+
+
 def sweep(
     setup: PushSweepSetup,
     schemes: tuple[str, ...],
     directions: tuple[str, ...] | None = None,
     jobs: int = 1,
     progress: bool = False,
+    checkpoint: Path | None = None,
+    resume: bool = False,
 ) -> dict:
     """JSON-ready ``{direction: {scheme: {"median_Ns", "min_Ns", "per_phase", "unpushed",
     "cycle_s"}}}`` (``threshold_table``; ``cycle_s``: the gait cycle pushed [s], None
     standing): first every scheme's unpushed run, then every (scheme, direction, phase)
-    bisection, in ``jobs`` processes. A scheme that fails unpushed has no phase and
-    thresholds 0."""
+    bisection, in ``jobs`` processes, each recorded in ``checkpoint`` (a
+    :class:`Checkpoint`; ``resume``: those it holds are not run again). A scheme that fails
+    unpushed has no phase and thresholds 0."""
     directions = setup.directions if directions is None else directions
     for direction in directions:
         check_direction(direction, setup.walking)
@@ -212,12 +262,22 @@ def sweep(
         for direction in directions if series is not None else ():
             tasks += [(setup, scheme, direction, instant, progress)
                       for instant in push_instants(setup, series, direction)]  # fmt: skip
+    record = None if checkpoint is None else Checkpoint(checkpoint, setup, resume)
+    keys = [Checkpoint.key(task[1], task[2], task[3]) for task in tasks]
+    known = {} if record is None else record.done
+    pending = [i for i, key in enumerate(keys) if key not in known]
+    _say(progress and len(pending) < len(tasks),
+         f"  {len(tasks) - len(pending)} of {len(tasks)} bisections from {checkpoint}")  # fmt: skip
 
     def report(index: int, threshold: PhaseThreshold, done: int) -> None:
-        _, scheme, direction, _, _ = tasks[index]
-        _say(progress, f"  [{done}/{len(tasks)}] {scheme} {direction} {threshold.line()}")
+        task = tasks[pending[index]]
+        if record is not None:
+            record.add(keys[pending[index]], threshold)
+        _say(progress, f"  [{done}/{len(pending)}] {task[1]} {task[2]} {threshold.line()}")
 
-    thresholds = run_tasks(bisect_phase, tasks, jobs, report)
+    fresh = run_tasks(bisect_phase, [tasks[i] for i in pending], jobs, report)
+    thresholds = dict(zip(pending, fresh, strict=True))
+    thresholds = [thresholds[i] if i in thresholds else known[keys[i]] for i in range(len(tasks))]
     entries = [(task[1], task[2], t) for task, t in zip(tasks, thresholds, strict=True)]
     table = threshold_table(entries, schemes, directions)
     return {d: {s: row | extra[s] for s, row in rows.items()} for d, rows in table.items()}
