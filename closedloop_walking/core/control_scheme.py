@@ -215,6 +215,10 @@ _REGISTRY: dict[str, type[Scheme]] = {
 }
 SCHEMES: tuple[str, ...] = tuple(_REGISTRY)
 """The scheme names, the closed loop first."""
+STABILIZED_SCHEMES: tuple[str, ...] = tuple(
+    name for name, cls in _REGISTRY.items() if issubclass(cls, _Stabilized)
+)
+"""The schemes that run a stabilizer (the two baselines of Sec. VI-B)."""
 
 
 def make_scheme(name: str, robot, period_s: float) -> Scheme:

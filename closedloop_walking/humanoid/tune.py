@@ -45,8 +45,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from closedloop_walking.core.control_scheme import STABILIZED_SCHEMES
 from closedloop_walking.core.errors import InvalidInputError
-from closedloop_walking.core.schemes import SCHEMES
 from closedloop_walking.humanoid.simulate import run_simulation
 from closedloop_walking.humanoid.sweep import PushSweepSetup, push_instant_at, sim_push, survived
 from closedloop_walking.parallel import run_tasks
@@ -61,7 +61,6 @@ GAIN_GRID: dict[str, tuple[float, ...]] = {
 K_d [s] of StabilizerConfig; roughly doubling steps around the defaults (3, 5, 0)."""
 NOMINAL_FALL_SCORE = 1000.0
 PUSHED_FALL_SCORE = 100.0
-STABILIZED_SCHEMES = tuple(s for s in SCHEMES if s != "closed-loop")
 
 Gains = dict[str, float]
 
