@@ -221,7 +221,8 @@ SCHEMES: tuple[str, ...] = tuple(_REGISTRY)
 STABILIZED_SCHEMES: tuple[str, ...] = tuple(
     name for name, cls in _REGISTRY.items() if issubclass(cls, _Stabilized)
 )
-"""The baselines: the schemes with a DCM stabilizer (and gains of their own)."""
+"""The schemes that run a stabilizer, each with gains of its own (the two baselines of
+Sec. VI-B)."""
 
 
 def make_scheme(name: str, robot, period_s: float) -> Scheme:
