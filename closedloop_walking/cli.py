@@ -62,6 +62,15 @@ def _tune_push(text: str) -> tuple[str, float]:
         raise argparse.ArgumentTypeError(f"push {text!r}: expected DIRECTION:IMPULSE") from exc
 
 
+def _grid_values(text: str) -> tuple[str, tuple[float, ...]]:
+    """``NAME=V1,V2`` → (gain name, its grid values)."""
+    name, _, values = text.partition("=")
+    try:
+        return name, tuple(float(v) for v in values.split(","))
+    except ValueError as exc:
+        raise argparse.ArgumentTypeError(f"grid {text!r}: expected NAME=V1,V2,...") from exc
+
+
 def _phases(text: str) -> tuple[float, ...]:
     """``0,0.25`` → (0.0, 0.25): gait-cycle phases."""
     try:
@@ -454,10 +463,10 @@ def cmd_tune_stabilizer(args) -> int:
     from closedloop_walking.core.errors import InvalidInputError
     from closedloop_walking.humanoid.tune import (
         DEFAULT_PUSHES,
-        GAIN_GRID,
         TuneSetup,
         describe,
         grid_edges,
+        grid_with,
         tune,
         yaml_block,
     )
@@ -469,7 +478,9 @@ def cmd_tune_stabilizer(args) -> int:
                           duration_s=args.duration, pushes=tuple(args.push or DEFAULT_PUSHES),
                           phases=args.push_phases, max_dcm_rms_m=args.max_dcm_rms,
                           robot_file=args.robot_file)  # fmt: skip
-        result, records = tune(setup, budget=args.budget, jobs=args.jobs, progress=True)
+        grid = grid_with(dict(args.grid or ()))
+        result, records = tune(setup, budget=args.budget, grid=grid, jobs=args.jobs,
+                               progress=True)  # fmt: skip
     except InvalidInputError as error:
         print(f"closedloop-walking tune-stabilizer: {error}", file=sys.stderr)
         return 2
@@ -481,15 +492,15 @@ def cmd_tune_stabilizer(args) -> int:
         "date": datetime.date.today().isoformat(),
         "search": f"coordinate search, {len(records)} evaluations, passes: {result.passes}, "
         f"{'converged' if result.converged else 'budget spent before converging'}, "
-        f"{wall_s:.0f} s; at the grid's edge: {', '.join(grid_edges(result.best)) or 'none'}",
+        f"{wall_s:.0f} s; at the grid's edge: {', '.join(grid_edges(result.best, grid)) or 'none'}",
         "score": describe(best),
     }
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     _write_json(out / "tune.json", {
-        "robot": robot.name, "scheme": args.scheme, "grid": GAIN_GRID,
+        "robot": robot.name, "scheme": args.scheme, "grid": grid,
         "start": records[0]["gains"], "best": best, "passes": result.passes,
-        "converged": result.converged, "at_grid_edge": grid_edges(result.best),
+        "converged": result.converged, "at_grid_edge": grid_edges(result.best, grid),
         "wall_time_s": wall_s, "provenance": provenance,
         "setup": {"vx_mps": setup.vx_mps, "duration_s": setup.duration_s,
                   "pushes": [list(p) for p in setup.pushes], "phases": list(setup.phases),
@@ -948,6 +959,9 @@ def build_parser() -> argparse.ArgumentParser:
                    help="comma-separated gait-cycle phases in [0, 1) of every push")  # fmt: skip
     p.add_argument("--max-dcm-rms", type=float, default=0.01,
                    help="bound on the nominal walk's DCM tracking RMS [m]")  # fmt: skip
+    p.add_argument("--grid", type=_grid_values, action="append",
+                   help="NAME=V1,V2,...: the grid values of one gain (repeatable; one value "
+                   "holds the gain there)")  # fmt: skip
     p.add_argument("--jobs", type=int, default=2, help="processes (one evaluation each)")
     p.add_argument("--out", required=True)
     p.set_defaults(func=cmd_tune_stabilizer)

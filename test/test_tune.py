@@ -18,6 +18,7 @@ from closedloop_walking.humanoid.tune import (
     TuneSetup,
     coordinate_search,
     grid_edges,
+    grid_with,
     score,
     tracking_errors,
     yaml_block,
@@ -221,3 +222,38 @@ def test_gains_at_the_edge_of_their_grid_are_named():
     inside = START | {"dcm_deriv_gain_s": 0.02}
     assert grid_edges(inside) == []
     assert grid_edges(inside | {"dcm_prop_gain": 8.0}) == ["dcm_prop_gain"]
+
+
+def test_a_held_gain_is_never_varied_nor_named_at_its_grid_edge():
+    grid = grid_with({"dcm_prop_gain": (3.0,)})
+    assert grid["dcm_integral_gain_per_s"] == GAIN_GRID["dcm_integral_gain_per_s"]
+    result = coordinate_search(lambda c: [_known(g) for g in c], grid, START, budget=50)
+    assert {g["dcm_prop_gain"] for g, _ in result.evaluations} == {3.0}
+    # the best of the K_i x K_d grid at K_p 3 (the search visits it on this separable score)
+    best_on_grid = min(
+        (START | {"dcm_integral_gain_per_s": ki, "dcm_deriv_gain_s": kd}
+         for ki in grid["dcm_integral_gain_per_s"] for kd in grid["dcm_deriv_gain_s"]),
+        key=_known,
+    )  # fmt: skip
+    assert result.best == best_on_grid
+    assert grid_edges(result.best, grid) == []  # K_p 3 is both ends of its one-value grid
+
+
+@pytest.mark.parametrize(
+    ("overrides", "message"),
+    [({"dcm_gain": (1.0,)}, "unknown gain 'dcm_gain'"),
+     ({"dcm_prop_gain": ()}, "dcm_prop_gain needs"),
+     ({"dcm_deriv_gain_s": (-0.01,)}, "dcm_deriv_gain_s needs")],
+)  # fmt: skip
+def test_bad_grid_overrides_are_refused_naming_the_gain(overrides, message):
+    with pytest.raises(InvalidInputError, match=message):
+        grid_with(overrides)
+
+
+def test_the_command_refuses_an_unknown_grid_gain(tmp_path, capsys):
+    from closedloop_walking.cli import main
+
+    out = tmp_path / "out"
+    assert main(["tune-stabilizer", "--grid", "kp=1,2", "--out", str(out)]) == 2
+    assert "unknown gain 'kp'" in capsys.readouterr().err
+    assert not out.exists()

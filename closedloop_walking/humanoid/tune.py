@@ -11,7 +11,9 @@ every evaluation is 1 + (pushes x phases) MuJoCo walks (20-60 s each here), so t
 evaluations; the score is discontinuous (a walk falls or not), which rules out gradient
 steps, and a coordinate search needs nothing but comparisons. It finds a coordinate-wise
 optimum on the grid, not necessarily the global one: the result says how many passes ran
-and whether the last moved nothing.
+and whether the last moved nothing. :func:`grid_with` replaces a gain's grid values (one
+value holds it: e.g. an axis an earlier run searched, so that a small budget goes to the
+others).
 
 Score (lower is better): how robust the baseline is, tracking deciding only among equally
 robust gains. From walks of ``duration_s`` at ``vx_mps`` on flat ground, step adaptation on
@@ -310,9 +312,25 @@ def describe(record: dict) -> str:
 
 
 def grid_edges(gains: Mapping[str, float], grid: Mapping[str, tuple] = GAIN_GRID) -> list[str]:
-    """The gains whose value is the lowest or the highest of their grid: an optimum there may
-    lie beyond it (extend the grid)."""
-    return [name for name, values in grid.items() if gains[name] in (min(values), max(values))]
+    """The searched gains (more than one grid value) whose value is the lowest or the highest
+    of their grid: an optimum there may lie beyond it (extend the grid)."""
+    return [name for name, values in grid.items()
+            if len(values) > 1 and gains[name] in (min(values), max(values))]  # fmt: skip
+
+
+def grid_with(overrides: Mapping[str, tuple[float, ...]], grid=GAIN_GRID) -> dict:
+    """``grid`` with the values of some gains replaced (one value: that gain is held there,
+    e.g. an axis already searched); InvalidInputError naming an unknown gain or a bad value."""
+    result = dict(grid)
+    for name, values in overrides.items():
+        if name not in grid:
+            raise InvalidInputError(f"stabilizer tuning grid: unknown gain {name!r}; expected "
+                                    f"one of {sorted(grid)}")  # fmt: skip
+        if not values or not all(math.isfinite(v) and v >= 0.0 for v in values):
+            raise InvalidInputError(f"stabilizer tuning grid: {name} needs finite values >= 0, "
+                                    f"got {values}")  # fmt: skip
+        result[name] = tuple(sorted(set(float(v) for v in values)))
+    return result
 
 
 def yaml_block(scheme: str, gains: Mapping[str, float], provenance: Mapping[str, str]) -> str:
