@@ -133,9 +133,10 @@ def test_jvrc1_is_identified_and_bound_to_its_own_model():
 
 def test_jvrc1_soft_differs_from_jvrc1_only_in_its_ground_identification():
     """jvrc1_soft.yaml is jvrc1.yaml with the Table I values identified on soft ground (the
-    zmp_model, force_distribution and force_control sections, and its name): any other key
-    that drifts between the two files is a copy left behind."""
-    ground_sections = {"zmp_model", "force_distribution", "force_control"}
+    zmp_model, force_distribution and force_control sections, its baselines' stabilizer
+    gains, tuned per robot, and its name): any other key that drifts between the two files
+    is a copy left behind."""
+    ground_sections = {"zmp_model", "force_distribution", "force_control", "stabilizer"}
 
     def parameters(name):
         document = yaml.safe_load(robot_config_path(name).read_text())
@@ -150,9 +151,10 @@ def test_jvrc1_soft_differs_from_jvrc1_only_in_its_ground_identification():
 
 def test_jvrc1_flex_differs_from_jvrc1_only_in_its_ankles_and_their_identification():
     """jvrc1_flex.yaml is jvrc1.yaml with model.ankle_compliance and the Table I values
-    identified on it (zmp_model, force_distribution, force_control's K_z and K_a), and its
-    name: any other key that drifts between the two files is a copy left behind."""
-    own = {"name", "zmp_model", "force_distribution"}
+    identified on it (zmp_model, force_distribution, force_control's K_z and K_a), its
+    baselines' stabilizer gains (tuned per robot) and its name: any other key that drifts
+    between the two files is a copy left behind."""
+    own = {"name", "zmp_model", "force_distribution", "stabilizer"}
     table_i_gains = {"ffdc_gain", "admittance_gain"}
 
     def parameters(name):

@@ -123,3 +123,17 @@
     # of MpcConfig (Table II) and StabilizerConfig, e.g.
     # mpc:
     #   tail: periodic
+    stabilizer:
+      # Gains of each baseline tuned on this robot (tune-stabilizer, humanoid/tune.py;
+      # docs/sec-vi-b-results.md). The shared gains stay StabilizerConfig's defaults.
+      # open-loop-stabilizer: its nominal DCM tracking exceeds the score's 10 mm bound at
+      # every K_p of the grid, so tracking alone ranked them (pushes skipped); K_p 1.5 falls.
+      # command: closedloop-walking tune-stabilizer --robot jvrc1 --scheme open-loop-stabilizer --budget 6 --jobs 1 --out DIR
+      # date: 2026-12-22
+      # search: coordinate search, 6 evaluations (the K_p axis), budget spent before converging, 294 s
+      # score: K_p 3, K_i 5, K_d 0: score 501.8007; nominal DCM 18.0 mm, ZMP 68.4 mm RMS
+      # (K_p 2: 19.6 mm; 4: 33.5 mm; 6: 27.9 mm; 8: 32.8 mm; 1.5: fell at 8.21 s)
+      open_loop_stabilizer:
+        dcm_prop_gain: 3.0
+        dcm_integral_gain_per_s: 5.0
+        dcm_deriv_gain_s: 0.0
