@@ -140,7 +140,8 @@ def test_the_baselines_stabilizer_law_against_its_closed_form(name):
     r = robot()
     gains = replace(r.stabilizer, dcm_integral_gain_per_s=0.0, dcm_deriv_gain_s=0.0)
     kp = 1.5 * gains.dcm_prop_gain  # the scheme's own K_p, not the shared one
-    r = replace(r, stabilizer=gains.with_scheme_gains(name, dcm_prop_gain=kp))
+    own = {"dcm_prop_gain": kp, "dcm_integral_gain_per_s": 0.0, "dcm_deriv_gain_s": 0.0}
+    r = replace(r, stabilizer=gains.with_scheme_gains(name, **own))  # over the YAML's own
     omega, dt = r.omega_per_s, r.mpc.dt_s
     plan = FootstepPlan.standing(stance_at(0.0, 0.0, 0.0, r.steps.lateral_offset_m))
     update = UpdateReference(0.3, np.array([0.01, 0.0]), np.array([0.012, 0.001]))

@@ -137,3 +137,17 @@
         dcm_prop_gain: 3.0
         dcm_integral_gain_per_s: 5.0
         dcm_deriv_gain_s: 0.0
+      # dcm-closed-loop-stabilizer: the score's pushes lateral-swing 14 N s and forward
+      # 25 N s at phases 0 and 0.25 (just above its default-gain thresholds). K_p axis
+      # (6 evaluations, K_i 5, K_d 0): K_p 3 survived 1/4, 1.5, 2, 4, 6, 8 survived 0/4:
+      # closedloop-walking tune-stabilizer --robot jvrc1 --scheme dcm-closed-loop-stabilizer --push lateral-swing:14 --push forward:25 --budget 13 --jobs 1 --out DIR
+      # (stopped after those 6 evaluations); then the K_i axis at K_p 3, K_d 0:
+      # command: closedloop-walking tune-stabilizer --robot jvrc1 --scheme dcm-closed-loop-stabilizer --push lateral-swing:14 --push forward:25 --grid dcm_prop_gain=3 --grid dcm_deriv_gain_s=0 --budget 5 --jobs 1 --out DIR
+      # date: 2026-12-22
+      # search: coordinate search, 5 evaluations, passes: 1, budget spent before converging, 1084 s; at the grid's edge: dcm_integral_gain_per_s
+      # score: K_p 3, K_i 20, K_d 0: score 1.4589; nominal DCM 4.6 mm, ZMP 75.4 mm RMS; survived 3/4 pushes (failed: forward 25 N s at 0)
+      # (K_i 0: 0/4, 2.5: 2/4, 5: 1/4, 10: 0/4; K_d not searched)
+      dcm_closed_loop_stabilizer:
+        dcm_prop_gain: 3.0
+        dcm_integral_gain_per_s: 20.0
+        dcm_deriv_gain_s: 0.0
