@@ -954,7 +954,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--duration", type=float, default=10.0, help="length of each walk [s]")
     p.add_argument("--push", type=_tune_push, action="append",
                    help="DIRECTION:IMPULSE, a walking push [N s] of the score (repeatable; "
-                   "default lateral-swing:11 and forward:21)")  # fmt: skip
+                   "default lateral-swing:14 and forward:25)")  # fmt: skip
     p.add_argument("--push-phases", type=_phases, default=(0.0, 0.25),
                    help="comma-separated gait-cycle phases in [0, 1) of every push")  # fmt: skip
     p.add_argument("--max-dcm-rms", type=float, default=0.01,

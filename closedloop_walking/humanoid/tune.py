@@ -39,10 +39,16 @@ measured ZMP follows at λ), so they pick the softest K_p, whose reference is ea
 track; and every gain set survived that push (the default gains' threshold there is 13.75
 N s). The comparison these gains serve is one of push thresholds over the gait phases and
 of the shortest step; the score is therefore a small phase push sweep: pushes near the
-baseline's threshold (choose ``pushes`` from a ``push-sweep`` of the start gains: about its
-median per direction), at a single-support and a double-support phase (0 and 0.25 by
+baseline's threshold, at a single-support and a double-support phase (0 and 0.25 by
 default: on JVRC-1 the DCM stabilizer's weakest phases are its double supports, the closed
-loop's its single supports). A count of pushes survived rather than a bisected threshold
+loop's its single supports). Choose ``pushes`` from a ``push-sweep`` of the start gains,
+just *above* their thresholds at those phases, so that the start gains fail some: on JVRC-1
+the DCM stabilizer's default gains survived all four pushes at its median thresholds
+(lateral-swing 11, forward 21 N s), a count that cannot rank more robust gains, and one of
+four at 14 and 25 N s (the defaults of :data:`DEFAULT_PUSHES`), where K_i 20 survived three.
+The tracking gate must admit the start gains, or tracking alone ranks them: the open-loop
+stabilizer tracks its reference to 18-34 mm RMS at every K_p of the grid on JVRC-1 (raise
+``max_dcm_rms_m`` for it). A count of pushes survived rather than a bisected threshold
 per phase: 1 + 4 walks an evaluation instead of about 6 per phase, and survival is not
 monotone in the impulse on the humanoid, so a short bisection's threshold is itself
 ragged; a count at a fixed impulse near the median threshold estimates the share of the
@@ -80,9 +86,10 @@ GAIN_GRID: dict[str, tuple[float, ...]] = {
 K_d [s] of StabilizerConfig; roughly doubling steps around the defaults (3, 5, 0)."""
 NOMINAL_FALL_SCORE = 1000.0
 TRACKING_SCORE = 500.0
-DEFAULT_PUSHES: tuple[tuple[str, float], ...] = (("lateral-swing", 11.0), ("forward", 21.0))
-"""(direction, impulse [N s]): about the median thresholds of JVRC-1's DCM stabilizer with
-the default gains (docs/sec-vi-b-sweeps.md: 11.25 lateral-swing, 21.25 forward)."""
+DEFAULT_PUSHES: tuple[tuple[str, float], ...] = (("lateral-swing", 14.0), ("forward", 25.0))
+"""(direction, impulse [N s]): just above the thresholds of JVRC-1's DCM stabilizer with the
+default gains at phases 0 and 0.25 (docs/sec-vi-b-sweeps.md: lateral-swing 13.75 and 8.75,
+forward 21.25 and 21.25), so that those gains fail some (module docstring)."""
 DEFAULT_PHASES = (0.0, 0.25)
 
 Gains = dict[str, float]
