@@ -700,12 +700,25 @@ def _add_walk(p: argparse.ArgumentParser, duration: float = 20.0) -> None:
     p.add_argument("--seed", type=int, default=0)
 
 
+DEFAULT_VX_MPS = 0.2
+"""``simulate`` and ``bringup`` walk forward at this speed [m/s] unless told another motion."""
+
+
+def _default_forward_velocity(args: argparse.Namespace) -> None:
+    """Set a humanoid walk's unset ``--vx``: 0 when another motion is asked (``--vy``,
+    ``--wz``, ``--step-in-place``), else :data:`DEFAULT_VX_MPS`."""
+    if hasattr(args, "step_in_place") and args.vx is None:
+        other_motion = args.step_in_place or args.vy != 0.0 or args.wz != 0.0
+        args.vx = 0.0 if other_motion else DEFAULT_VX_MPS
+
+
 def _add_humanoid_walk(p: argparse.ArgumentParser, duration_help: str) -> None:
     """The options a humanoid walk shares between ``simulate`` and ``bringup``."""
     _add_robot(p)
     _add_robot_file(p)
     p.add_argument("--scheme", choices=SCHEMES, default="closed-loop")
-    p.add_argument("--vx", type=float, default=0.2, help="forward velocity command [m/s]")
+    p.add_argument("--vx", type=float, help=f"forward velocity command [m/s] (default "
+                   f"{DEFAULT_VX_MPS:g}; 0 with --vy, --wz or --step-in-place)")  # fmt: skip
     p.add_argument("--vy", type=float, default=0.0, help="lateral velocity command [m/s]")
     p.add_argument("--wz", type=float, default=0.0, help="yaw rate command [rad/s]")
     p.add_argument("--duration", type=float, default=10.0, help=duration_help)
@@ -992,6 +1005,7 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     args.argv = list(sys.argv[1:] if argv is None else argv)  # the provenance of results
+    _default_forward_velocity(args)
     try:
         return args.func(args)
     except ConfigError as exc:
