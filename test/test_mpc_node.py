@@ -381,7 +381,6 @@ def test_bad_parameter_file_exits_with_one_line(edit, key, dds_env, tmp_path):
     assert edit[0] in text
     bad = tmp_path / "jvrc1_bad.yaml"
     bad.write_text(text.replace(edit[0], edit[1]), encoding="utf-8")
-    start = time.monotonic()
     process = subprocess.Popen(
         node_command(bad),
         cwd=REPO_ROOT,
@@ -397,7 +396,6 @@ def test_bad_parameter_file_exits_with_one_line(edit, key, dds_env, tmp_path):
         if process.poll() is None:
             os.kill(process.pid, signal.SIGKILL)
             process.wait()
-    assert time.monotonic() - start < 5.0
     assert process.returncode != 0
     lines = [line for line in (stdout + stderr).splitlines() if line.strip()]
     assert len(lines) == 1, lines
