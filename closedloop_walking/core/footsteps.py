@@ -93,7 +93,8 @@ class Footstep:
         return self.pose.xy
 
     def moved_to(self, x_m: float, y_m: float) -> Footstep:
-        return replace(self, pose=replace(self.pose, x_m=float(x_m), y_m=float(y_m)))
+        pose = SolePose(float(x_m), float(y_m), self.pose.yaw_rad)
+        return Footstep(self.foot, pose, self.t_ds_s, self.t_s_s)
 
 
 def mean_angle(a_rad: float, b_rad: float, weight_b: float = 0.5) -> float:
@@ -215,9 +216,11 @@ class FootstepPlan:
     def with_step_positions(self, first_step: int, xy: np.ndarray) -> FootstepPlan:
         """The plan with steps ``first_step, first_step+1, ...`` moved to rows of ``xy``."""
         steps = list(self.steps)
-        for k, (x, y) in enumerate(np.asarray(xy).reshape(-1, 2)):
-            steps[first_step + k] = steps[first_step + k].moved_to(x, y)
-        return replace(self, steps=tuple(steps))
+        for k, (x, y) in enumerate(np.asarray(xy).reshape(-1, 2).tolist(), start=first_step):
+            steps[k] = steps[k].moved_to(x, y)
+        return FootstepPlan(
+            self.stance, self.start_s, tuple(steps), self.ends_standing, self.starts_from_stance
+        )
 
     # ------------------------------------------------------------------ phases
     @cached_property
@@ -278,19 +281,23 @@ class FootstepPlan:
             add(step.t_s_s, point(2 + i), yaw[2 + i])
         return np.array(times), np.array(weights), np.array(yaws), np.array(growths)
 
-    def _interpolation(self, times_s: np.ndarray):
+    @cached_property
+    def _segments(self) -> tuple[np.ndarray, ...]:
+        """What :meth:`zmp_rectangles` reads per keyframe k (the one at or before a time):
+        its time [s], the span of the segment to the next one [s] (1 where the track holds),
+        whether the track moves over it, the yaw at k [rad] and the shortest turn to the
+        next keyframe [rad], and the rows (point weights, growth) of k and of the next
+        keyframe, side by side (keyframes, 2, points + 2)."""
         key_t, key_w, key_yaw, key_growth = self._keyframes
-        t = np.atleast_1d(np.asarray(times_s, dtype=float))
-        idx = np.searchsorted(key_t, t, side="right") - 1  # keyframe at or before t
-        idx = np.clip(idx, 0, len(key_t) - 1)
-        nxt = np.minimum(idx + 1, len(key_t) - 1)
-        finite = np.isfinite(key_t[idx]) & (nxt > idx)
-        span = np.where(finite, key_t[nxt] - np.where(finite, key_t[idx], 0.0), 0.0)
-        alpha = np.zeros_like(t)
+        k = np.arange(len(key_t))
+        nxt = np.minimum(k + 1, len(key_t) - 1)
+        finite = np.isfinite(key_t) & (nxt > k)
+        span = np.where(finite, key_t[nxt] - np.where(finite, key_t, 0.0), 0.0)
         moving = finite & (span > 0)
-        alpha[moving] = (t[moving] - key_t[idx][moving]) / span[moving]
-        alpha = np.clip(alpha, 0.0, 1.0)
-        return idx, nxt, alpha, key_w, key_yaw, key_growth
+        delta = np.remainder(key_yaw[nxt] - key_yaw + math.pi, 2.0 * math.pi) - math.pi
+        rows = np.hstack([key_w, key_growth])
+        pairs = np.stack([rows, rows[nxt]], axis=1)
+        return key_t, np.where(moving, span, 1.0), moving, key_yaw, delta, pairs
 
     def zmp_rectangles(self, times_s: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """The sliding ZMP rectangle of (27)-(28) at ``times_s``: ``(W, yaw, growth)``.
@@ -299,14 +306,22 @@ class FootstepPlan:
         ``W[k] @ points_xy()``. ``yaw`` [rad]: its orientation, interpolated between
         contacts in double support, the support sole's in single support. ``growth`` [m]:
         see :meth:`zmp_growth`. Before the first keyframe and after the last one the track
-        holds.
+        holds. Between two keyframes all three are interpolated linearly in time.
         """
-        idx, nxt, alpha, key_w, key_yaw, key_growth = self._interpolation(times_s)
-        w = (1.0 - alpha)[:, None] * key_w[idx] + alpha[:, None] * key_w[nxt]
-        delta = np.remainder(key_yaw[nxt] - key_yaw[idx] + math.pi, 2.0 * math.pi) - math.pi
-        yaw = key_yaw[idx] + alpha * delta
-        growth = (1.0 - alpha)[:, None] * key_growth[idx] + alpha[:, None] * key_growth[nxt]
-        return w, yaw, growth
+        key_t, span, moving, key_yaw, delta, pairs = self._segments
+        t = np.atleast_1d(np.asarray(times_s, dtype=float))
+        idx = np.searchsorted(key_t, t, side="right")
+        idx -= 1
+        np.maximum(idx, 0, out=idx)  # the keyframe at or before t (the first one before it)
+        on = moving[idx]
+        alpha = np.zeros_like(t)  # the fraction of the segment elapsed
+        np.subtract(t, key_t[idx], out=alpha, where=on)
+        np.divide(alpha, span[idx], out=alpha, where=on)
+        np.minimum(np.maximum(alpha, 0.0, out=alpha), 1.0, out=alpha)
+        both = pairs[idx]
+        rows = (1.0 - alpha)[:, None] * both[:, 0] + alpha[:, None] * both[:, 1]
+        n = self.n_points
+        return rows[:, :n], key_yaw[idx] + alpha * delta[idx], rows[:, n:]
 
     def zmp_track(self, times_s: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Centre weights and yaw of the sliding ZMP rectangle; see :meth:`zmp_rectangles`."""
