@@ -19,6 +19,6 @@ def require_finite(name: str, value: object, shape: tuple[int, ...] | None = Non
         raise InvalidInputError(f"{name} is not numeric: {value!r}") from exc
     if shape is not None and array.shape != shape:
         raise InvalidInputError(f"{name} has shape {array.shape}, expected {shape}")
-    if not np.all(np.isfinite(array)):
+    if not np.isfinite(array).all():
         raise InvalidInputError(f"{name} is not finite: {np.array2string(array, precision=4)}")
     return array

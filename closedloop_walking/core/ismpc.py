@@ -28,7 +28,7 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 
 from closedloop_walking.core.errors import require_finite
-from closedloop_walking.core.footsteps import FootstepPlan, SoleContact
+from closedloop_walking.core.footsteps import Foot, FootstepPlan, SoleContact
 from closedloop_walking.core.lipm import delayed_zmp_lipm_transition
 from closedloop_walking.core.qp import ActiveSetQp, DenseQp, InfeasibleQpError, QpProblem
 from closedloop_walking.core.stability import (
@@ -152,8 +152,12 @@ class IsMpc:
         self._build_costs()
         self.stability = StabilityCondition(omega_per_s, zmp_model, self.dt, n)
         self._condition = self.stability.condition(mpc.tail)
+        self._a_eq = np.zeros((2, self.n_var))  # (36)/(37) on each axis' inputs, read only
+        self._a_eq[0, :n] = self._a_eq[1, n : 2 * n] = self._condition.inputs
+        self._a_eq.flags.writeable = False
         self.n_tail = max(int(round(mpc.preview_horizon_s / self.dt)) - n, 0)
         self._tail_weights = self.stability.tail_weights(self.n_tail)
+        self._build_offsets()
         self._qp = DenseQp(self.n_var, 2, 2 * n + 2 * m)
         self._standing: bool | None = None
         self.relax_when_infeasible = False  # see _relaxed
@@ -186,12 +190,39 @@ class IsMpc:
         self.zmp_velocity_rows = diff @ self.zmp_rows / self.dt
 
     def _build_costs(self) -> None:
-        c = self.cfg
+        """The parts of (38) that do not depend on the state or the plan: the input block of
+        the Hessian (walking, standing), laid out in both axes' diagonal blocks of an
+        otherwise empty Hessian, and the rows' transposes scaled by their weights."""
+        c, n = self.cfg, self.n
         lz, vz = self.zmp_rows, self.zmp_velocity_rows
         walk = 2.0 * (c.beta_zmp * lz.T @ lz + c.beta_zmp_velocity * vz.T @ vz)
         du, dv = self.dcm_rows, self.dcm_velocity_rows
         stand = walk + 2.0 * (c.beta_dcm * du.T @ du + c.beta_dcm_velocity * dv.T @ dv)
-        self._h_uu = {False: walk, True: stand}
+        self._h_template = {}
+        for standing, h_uu in ((False, walk), (True, stand)):
+            h = np.zeros((self.n_var, self.n_var))
+            h[:n, :n] = h[n : 2 * n, n : 2 * n] = h_uu
+            self._h_template[standing] = h
+        # 2 β Mᵀ of each weighted row block M of (38), built as the gradient's products use
+        # them (their last bits depend on the operands' memory order: these are Fortran-ordered)
+        self._zmp_gain_t = 2.0 * c.beta_zmp * lz.T
+        self._zmp_coupling_t = -2.0 * c.beta_zmp * lz.T
+        self._zmp_velocity_gain_t = 2.0 * c.beta_zmp_velocity * self.zmp_velocity_rows.T
+        self._dcm_gain_t = 2.0 * c.beta_dcm * self.dcm_rows.T
+        self._dcm_velocity_gain_t = 2.0 * c.beta_dcm_velocity * self.dcm_velocity_rows.T
+        self._footstep_hessian = 2.0 * c.beta_footstep * np.eye(self.m)
+
+    def _build_offsets(self) -> None:
+        """Sample times after t⁰ + δ_d [s], the free bounds, the smallest ZMP rectangle and
+        the step boxes (29)-(31) per foot of the previous step, none of which change."""
+        n, m, dt = self.n, self.m, self.dt
+        self._sample_offsets = dt * np.arange(n + 1)
+        self._tail_offsets = dt * np.arange(self.n_tail + 1)
+        self._preview_offsets = dt * np.arange(n + self.n_tail)
+        self._min_half_zmp = 0.25 * self.half_zmp
+        self._free_lower = np.full(2 * n + 2 * m, -_FREE)
+        self._free_upper = np.full(2 * n + 2 * m, _FREE)
+        self._kinematic = {foot: kinematic_bounds(foot, *self.step_box) for foot in Foot}
 
     # ------------------------------------------------------------------ one update
     def solve(
@@ -208,25 +239,25 @@ class IsMpc:
         com_velocity = require_finite("CoM velocity", state.com_velocity_xy_mps, (2,))
         zmp0 = require_finite("measured ZMP", state.zmp_xy_m, (2,))
         command = require_finite("ZMP command", state.zmp_command_xy_m, (2,))
-        require_finite("footstep positions", plan.points_xy())
+        points = require_finite("footstep positions", plan.points_xy())
 
         n, m = self.n, self.m
-        times = t0 + self.delay + self.dt * np.arange(n + 1)
+        times = t0 + self.delay + self._sample_offsets
         # one look-up of the ZMP track for the horizon and, beyond it, the anticipative tail
-        track_times = np.concatenate([times[1:], times[-1] + self.dt * np.arange(self.n_tail + 1)])
+        track_times = np.concatenate([times[1:], times[-1] + self._tail_offsets])
         weights, yaw, growth = plan.zmp_rectangles(track_times)
-        points = plan.points_xy()
         tail_centres = weights[n:] @ points
         weights, yaw = weights[:n], yaw[:n]
         standing = _is_standing(plan, t0)
         decision = self._decision_steps(plan, t0, times[-1])
         dec_cols = [2 + i for i in decision]
+        decision_weights = weights[:, dec_cols]
         # The standing rectangle spans both soles, a non-linear function of their positions:
         # where a sole is still a decision variable keep the plain sliding rectangle (27).
-        growth = np.where((weights[:, dec_cols].sum(axis=1) > 0.0)[:, None], 0.0, growth[:n])
-        half_size = np.maximum(self.half_zmp + growth, 0.25 * self.half_zmp)
+        growth = np.where((decision_weights.sum(axis=1) > 0.0)[:, None], 0.0, growth[:n])
+        half_size = np.maximum(self.half_zmp + growth, self._min_half_zmp)
         w_dec = np.zeros((n, m))
-        w_dec[:, : len(decision)] = weights[:, dec_cols]
+        w_dec[:, : len(decision)] = decision_weights
         w_fixed = weights.copy()
         w_fixed[:, dec_cols] = 0.0
         centre_fixed = w_fixed @ points  # (C, 2)
@@ -283,22 +314,27 @@ class IsMpc:
         return out[: self.m]
 
     def _cost(self, cy: _Cycle):
-        """Hessian and gradient of (38)."""
+        """Hessian and gradient of (38): the input blocks from the template, the coupling of
+        the inputs with the decision steps and the steps' own block, per axis."""
         free, zmp_bar0, centre_fixed, w_dec = cy.free, cy.zmp_bar0, cy.centre_fixed, cy.w_dec
         plan, decision, times, standing = cy.plan, cy.decision, cy.times, cy.standing
         c, n, m = self.cfg, self.n, self.m
-        lz = self.zmp_rows
-        h = np.zeros((self.n_var, self.n_var))
-        g = np.zeros(self.n_var)
-        h_uu = self._h_uu[standing]
-        h_up = -2.0 * c.beta_zmp * lz.T @ w_dec
-        h_pp = 2.0 * c.beta_zmp * w_dec.T @ w_dec + 2.0 * c.beta_footstep * np.eye(m)
+        h = self._h_template[standing].copy()
+        g = np.empty(self.n_var)
+        h_up = self._zmp_coupling_t @ w_dec
+        h_pp = 2.0 * c.beta_zmp * w_dec.T @ w_dec + self._footstep_hessian
+        h[:n, 2 * n : 2 * n + m] = h[n : 2 * n, 2 * n + m :] = h_up
+        h[2 * n : 2 * n + m, :n] = h[2 * n + m :, n : 2 * n] = h_up.T
+        h[2 * n : 2 * n + m, 2 * n : 2 * n + m] = h[2 * n + m :, 2 * n + m :] = h_pp
         reference = np.zeros((m, 2))
         if decision:
-            reference[: len(decision)] = np.array([plan.steps[i].xy for i in decision])
+            reference[: len(decision)] = [plan.steps[i].xy for i in decision]
+        footstep_pull = 2.0 * c.beta_footstep * reference
+        step_coupling_t = -2.0 * c.beta_zmp * w_dec.T
         zmp_free = free[:, 2, :]
         error = zmp_free - centre_fixed  # (C, 2): ZMP minus its objective, input-free part
-        velocity_free = np.diff(np.vstack([zmp_bar0, zmp_free]), axis=0) / self.dt
+        velocity_free = np.concatenate((zmp_bar0[None], zmp_free))
+        velocity_free = (velocity_free[1:] - velocity_free[:-1]) / self.dt
         if standing:
             dcm_free = free[:, 0, :] + free[:, 1, :] / self.omega
             # P_u,obj and Ṗ_u,obj = ω (P_u,obj − P_z,obj), (3), from the reference steps
@@ -306,30 +342,23 @@ class IsMpc:
             dcm_velocity_objective = self.omega * (dcm_objective - zmp_objective)
             dcm_velocity_free = self.omega * (dcm_free - zmp_free)
         for axis in range(2):
-            u_sl = slice(axis * n, (axis + 1) * n)
-            p_sl = slice(2 * n + axis * m, 2 * n + (axis + 1) * m)
-            h[u_sl, u_sl] = h_uu
-            h[u_sl, p_sl] = h_up
-            h[p_sl, u_sl] = h_up.T
-            h[p_sl, p_sl] = h_pp
-            g_u = 2.0 * c.beta_zmp * lz.T @ error[:, axis]
-            g_u += 2.0 * c.beta_zmp_velocity * self.zmp_velocity_rows.T @ velocity_free[:, axis]
-            if standing:
+            g_u = self._zmp_gain_t @ error[:, axis]
+            g_u += self._zmp_velocity_gain_t @ velocity_free[:, axis]
+            if standing:  # (the errors as contiguous vectors: a matrix-vector product's bits
+                # depend on the vector's memory layout)
                 dcm_error = dcm_free[:, axis] - dcm_objective[:, axis]
                 rate_error = dcm_velocity_free[:, axis] - dcm_velocity_objective[:, axis]
-                g_u += 2.0 * c.beta_dcm * self.dcm_rows.T @ dcm_error
-                g_u += 2.0 * c.beta_dcm_velocity * self.dcm_velocity_rows.T @ rate_error
-            g[u_sl] = g_u
-            g[p_sl] = (
-                -2.0 * c.beta_zmp * w_dec.T @ error[:, axis]
-                - 2.0 * c.beta_footstep * reference[:, axis]
-            )
+                g_u += self._dcm_gain_t @ dcm_error
+                g_u += self._dcm_velocity_gain_t @ rate_error
+            g[axis * n : (axis + 1) * n] = g_u
+            p = 2 * n + axis * m
+            g[p : p + m] = step_coupling_t @ error[:, axis] - footstep_pull[:, axis]
         return h, g
 
     def _dcm_objective(self, plan: FootstepPlan, times: np.ndarray) -> tuple[np.ndarray, ...]:
         """P_u,obj, the stable DCM (4) of the reference ZMP objective over the preview
         horizon, and that objective P_z,obj over the control horizon."""
-        preview = times[1] + self.dt * np.arange(self.n + self.n_tail)
+        preview = times[1] + self._preview_offsets
         w, _, _ = plan.zmp_rectangles(preview)
         centres = w @ plan.points_xy()
         dcm = np.stack(
@@ -339,42 +368,40 @@ class IsMpc:
         return dcm[: self.n], centres[: self.n]
 
     def _inequalities(self, cy: _Cycle):
-        """ZMP rectangles (24)-(28) and step boxes (29)-(31) as ``l <= C x <= u``."""
+        """ZMP rectangles (24)-(28) and step boxes (29)-(31) as ``l <= C x <= u``.
+
+        ZMP row (a, k) is axis a of R(ψ_k)ᵀ applied to the ZMP at sample k minus its centre:
+        the entries R(ψ_k)ᵀ[a, b] L[k, :] on the inputs of axis b, −R(ψ_k)ᵀ[a, b] W_dec[k, :]
+        on the decision steps' coordinate b."""
         zmp_free, centre_fixed, w_dec = cy.free[:, 2, :], cy.centre_fixed, cy.w_dec
         yaw, half_size, plan, decision = cy.yaw, cy.half_size, cy.plan, cy.decision
         n, m = self.n, self.m
         axes = rectangle_axes(yaw)  # (C, 2, 2)
         rows = np.zeros((2 * n + 2 * m, self.n_var))
-        lower = np.full(2 * n + 2 * m, -_FREE)
-        upper = np.full(2 * n + 2 * m, _FREE)
+        lower = self._free_lower.copy()
+        upper = self._free_upper.copy()
         offset = np.einsum("kaj,kj->ka", axes, zmp_free - centre_fixed)  # (C, 2)
-        lz = self.zmp_rows
-        for a in range(2):
-            r = slice(a * n, (a + 1) * n)
-            ax, ay = axes[:, a, 0][:, None], axes[:, a, 1][:, None]
-            rows[r, 0:n] = ax * lz
-            rows[r, n : 2 * n] = ay * lz
-            rows[r, 2 * n : 2 * n + m] = -ax * w_dec
-            rows[r, 2 * n + m :] = -ay * w_dec
-            lower[r] = -half_size[:, a] - offset[:, a]
-            upper[r] = half_size[:, a] - offset[:, a]
-        box_x, box_y, lateral = self.step_box
+        by_row = axes.transpose(1, 0, 2)[:, :, :, None]  # (a, k, b, 1)
+        rows[: 2 * n, : 2 * n] = (by_row * self.zmp_rows[None, :, None, :]).reshape(2 * n, 2 * n)
+        rows[: 2 * n, 2 * n :] = (-by_row * w_dec[None, :, None, :]).reshape(2 * n, 2 * m)
+        lower[: 2 * n] = (-half_size - offset).T.ravel()
+        upper[: 2 * n] = (half_size - offset).T.ravel()
         for slot, i in enumerate(decision):
             previous = plan.steps[i - 1]
-            lo, hi = kinematic_bounds(previous.foot, box_x, box_y, lateral)
+            lo, hi = self._kinematic[previous.foot]
             axes_prev = rectangle_axes(previous.pose.yaw_rad)[0]
-            prev_slot = decision.index(i - 1) if (i - 1) in decision else None
+            prev_slot = slot - 1 if slot and decision[slot - 1] == i - 1 else None
             for a in range(2):
-                row = 2 * n + 2 * slot + a
-                rows[row, 2 * n + slot] = axes_prev[a, 0]
-                rows[row, 2 * n + m + slot] = axes_prev[a, 1]
+                row = rows[2 * n + 2 * slot + a]
+                row[2 * n + slot], row[2 * n + m + slot] = axes_prev[a]
                 shift = 0.0
                 if prev_slot is None:
                     shift = axes_prev[a] @ previous.xy
                 else:
-                    rows[row, 2 * n + prev_slot] = -axes_prev[a, 0]
-                    rows[row, 2 * n + m + prev_slot] = -axes_prev[a, 1]
-                lower[row], upper[row] = lo[a] + shift, hi[a] + shift
+                    row[2 * n + prev_slot] = -axes_prev[a, 0]
+                    row[2 * n + m + prev_slot] = -axes_prev[a, 1]
+                lower[2 * n + 2 * slot + a] = lo[a] + shift
+                upper[2 * n + 2 * slot + a] = hi[a] + shift
         return rows, lower, upper
 
     def _stability(self, cy: _Cycle, com, com_velocity, zmp0, command, external_force):
@@ -382,19 +409,22 @@ class IsMpc:
         objective beyond the horizon for the anticipative tail."""
         n = self.n
         dcm0 = com + com_velocity / self.omega
-        a_eq = np.zeros((2, self.n_var))
-        b_eq = np.zeros(2)
         tail = np.zeros(2)
         if self.cfg.tail == "anticipative" and self.n_tail:
-            tail = self._tail_weights @ np.diff(cy.tail_centres, axis=0)
+            centres = cy.tail_centres
+            tail = self._tail_weights @ (centres[1:] - centres[:-1])
+        if external_force is None:  # the same term on both axes: its rows are constant
+            term = self._condition
+            b_eq = dcm0 - term.zmp0 * zmp0 - term.command * command - term.constant - tail
+            return self._a_eq, b_eq
+        a_eq = np.zeros((2, self.n_var))
+        b_eq = np.zeros(2)
         for axis in range(2):
-            term: LinearTerm = self._condition
-            if external_force is not None:
-                term = self.stability.under_external_force(
-                    external_force.kappa,
-                    float(external_force.offset_xy_m[axis]),
-                    external_force.duration_s,
-                )
+            term: LinearTerm = self.stability.under_external_force(
+                external_force.kappa,
+                float(external_force.offset_xy_m[axis]),
+                external_force.duration_s,
+            )
             a_eq[axis, axis * n : (axis + 1) * n] = term.inputs
             b_eq[axis] = (
                 dcm0[axis]
@@ -409,8 +439,8 @@ class IsMpc:
         free, s_delay, zmp_bar0, times = cy.free, cy.s_delay, cy.zmp_bar0, cy.times
         plan, decision = cy.plan, cy.decision
         n, m = self.n, self.m
-        inputs = np.stack([x[:n], x[n : 2 * n]], axis=1)  # (C, 2)
-        steps_xy = np.stack([x[2 * n : 2 * n + m], x[2 * n + m :]], axis=1)
+        inputs = x[: 2 * n].reshape(2, n).T.copy()  # (C, 2)
+        steps_xy = x[2 * n :].reshape(2, m).T.copy()
         states = free + np.einsum("kil,la->kia", self.gamma, inputs)  # (C, 3, 2)
         states = np.concatenate([s_delay[None], states], axis=0)
         references = zmp_bar0 + np.cumsum(inputs, axis=0)

@@ -12,6 +12,7 @@ import numpy as np
 import proxsuite
 
 _UNBOUNDED = 1e20
+_max_reduce = np.maximum.reduce  # np.max without its Python wrapper (the same reduction)
 _DAQP = []  # the daqp module, imported on first use (only the solvers that use it pay for it)
 
 
@@ -45,9 +46,10 @@ class QpProblem:
 
     def residual(self, x: np.ndarray) -> float:
         """Largest violation of the constraints at ``x``."""
-        eq = np.max(np.abs(self.A @ x - self.b), initial=0.0)
+        eq = _max_reduce(np.abs(self.A @ x - self.b), axis=None, initial=0.0)
         cx = self.C @ x
-        ineq = np.max(np.maximum(self.l - cx, 0.0) + np.maximum(cx - self.u, 0.0), initial=0.0)
+        below, above = np.maximum(self.l - cx, 0.0), np.maximum(cx - self.u, 0.0)
+        ineq = _max_reduce(below + above, axis=None, initial=0.0)
         return float(max(eq, ineq))
 
 
@@ -103,7 +105,7 @@ class DenseQp:
             self._initialized = True
         status = self._qp.results.info.status
         x = np.array(self._qp.results.x)
-        residual = p.residual(x) if np.all(np.isfinite(x)) else float("inf")
+        residual = p.residual(x) if _all_finite(x) else float("inf")
         # proxsuite may stop at its iteration cap with a feasible, practically optimal point
         # (dual residual ~1e-7 on the IS-MPC's scale): use it; anything else is a failure.
         solved = status == proxsuite.proxqp.QPSolverOutput.PROXQP_SOLVED or (
@@ -125,6 +127,12 @@ class DenseQp:
     @property
     def last_iterations(self) -> int:
         return int(self._qp.results.info.iter)
+
+
+def _all_finite(x: np.ndarray) -> bool:
+    """Every entry finite: a finite sum has finite terms (a sum that overflows falls to the
+    check per entry)."""
+    return math.isfinite(np.add.reduce(x)) or bool(np.isfinite(x).all())
 
 
 class ActiveSetQp:
@@ -175,9 +183,7 @@ class ActiveSetQp:
         x, _, flag, info = daqp.solve(H, g, rows, upper, lower, sense, iter_limit=self.iter_limit)
         self.last_iterations = int(info["iterations"])
         x = np.asarray(x, dtype=float)
-        # a finite sum has finite entries (one that overflows falls to the check per entry)
-        finite = math.isfinite(np.add.reduce(x)) or bool(np.isfinite(x).all())
-        if flag not in self._OPTIMAL or not finite:
+        if flag not in self._OPTIMAL or not _all_finite(x):
             if problem is None:
                 empty = np.zeros((0, len(g)))
                 problem = QpProblem(

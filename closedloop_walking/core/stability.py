@@ -40,13 +40,14 @@ def stable_dcm_piecewise_constant(
     """(4) for a ZMP held at ``zmp_m[k]`` over [kΔt, (k+1)Δt], then at ``final_zmp_m``
     (default: the last value) forever. Returns the stable DCM at t = kΔt, k = 0..N [m].
     """
-    z = np.asarray(zmp_m, dtype=float)
+    z = np.asarray(zmp_m, dtype=float).tolist()  # in floats: the same IEEE operations
     decay = math.exp(-omega_per_s * dt_s)
-    out = np.empty(len(z) + 1)
-    out[-1] = z[-1] if final_zmp_m is None else final_zmp_m
-    for k in range(len(z) - 1, -1, -1):
-        out[k] = z[k] + decay * (out[k + 1] - z[k])
-    return out
+    dcm = z[-1] if final_zmp_m is None else float(final_zmp_m)
+    out = [dcm]
+    for zmp in reversed(z):
+        dcm = zmp + decay * (dcm - zmp)
+        out.append(dcm)
+    return np.array(out[::-1])
 
 
 @dataclass(frozen=True)

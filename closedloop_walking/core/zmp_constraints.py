@@ -18,7 +18,10 @@ def rectangle_axes(yaw_rad: np.ndarray) -> np.ndarray:
     row 1 its y axis (the normals of (26) up to sign)."""
     yaw = np.atleast_1d(np.asarray(yaw_rad, dtype=float))
     c, s = np.cos(yaw), np.sin(yaw)
-    return np.stack([np.stack([c, s], axis=-1), np.stack([-s, c], axis=-1)], axis=-2)
+    axes = np.empty(yaw.shape + (2, 2))
+    axes[..., 0, 0], axes[..., 0, 1] = c, s
+    axes[..., 1, 0], axes[..., 1, 1] = -s, c
+    return axes
 
 
 def zmp_rectangle_half_size(zmp_rect_x_m: float, zmp_rect_y_m: float) -> np.ndarray:
