@@ -18,7 +18,7 @@ from __future__ import annotations
 
 import enum
 import math
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, fields, replace
 from functools import cached_property
 
 import numpy as np
@@ -218,9 +218,16 @@ class FootstepPlan:
         steps = list(self.steps)
         for k, (x, y) in enumerate(np.asarray(xy).reshape(-1, 2).tolist(), start=first_step):
             steps[k] = steps[k].moved_to(x, y)
-        return FootstepPlan(
-            self.stance, self.start_s, tuple(steps), self.ends_standing, self.starts_from_stance
-        )
+        if first_step >= 1:  # phase times, feet and step 0 unchanged: still a valid plan
+            return self._unchecked(tuple(steps))
+        return replace(self, steps=tuple(steps))
+
+    def _unchecked(self, steps: tuple[Footstep, ...]) -> FootstepPlan:
+        """This plan with ``steps`` that keep every invariant :meth:`__post_init__` checks,
+        built without checking them again."""
+        plan = object.__new__(FootstepPlan)
+        plan.__dict__.update({name: getattr(self, name) for name in _PLAN_FIELDS}, steps=steps)
+        return plan
 
     # ------------------------------------------------------------------ phases
     @cached_property
@@ -309,12 +316,14 @@ class FootstepPlan:
         holds. Between two keyframes all three are interpolated linearly in time.
         """
         key_t, span, moving, key_yaw, delta, pairs = self._segments
-        t = np.atleast_1d(np.asarray(times_s, dtype=float))
+        t = np.asarray(times_s, dtype=float)
+        if t.ndim == 0:
+            t = t.reshape(1)
         idx = np.searchsorted(key_t, t, side="right")
         idx -= 1
         np.maximum(idx, 0, out=idx)  # the keyframe at or before t (the first one before it)
         on = moving[idx]
-        alpha = np.zeros_like(t)  # the fraction of the segment elapsed
+        alpha = np.zeros(t.shape)  # the fraction of the segment elapsed
         np.subtract(t, key_t[idx], out=alpha, where=on)
         np.divide(alpha, span[idx], out=alpha, where=on)
         np.minimum(np.maximum(alpha, 0.0, out=alpha), 1.0, out=alpha)
@@ -404,3 +413,7 @@ class FootstepPlan:
         a, b = self.steps[-2], self.steps[-1]
         left, right = (a, b) if a.foot is Foot.LEFT else (b, a)
         return Stance(left=left.pose, right=right.pose)
+
+
+_PLAN_FIELDS = tuple(f.name for f in fields(FootstepPlan))
+"""The dataclass fields of a plan (what :meth:`FootstepPlan._unchecked` copies)."""

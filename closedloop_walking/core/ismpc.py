@@ -44,6 +44,7 @@ from closedloop_walking.core.zmp_constraints import (
 from closedloop_walking.core.zmp_dynamics import ZmpModel
 
 _FREE = 1e20
+_add_reduce = np.add.reduce  # ndarray.sum without its Python wrapper (the same reduction)
 STABILITY_SLACK_WEIGHT = 1e8
 """Weight of ‖σ‖² [1/m²] when (36) is relaxed: 1 mm of slack outweighs any ZMP tracking cost."""
 
@@ -234,12 +235,10 @@ class IsMpc:
         state and :class:`~closedloop_walking.core.qp.InfeasibleQpError` when no ZMP
         trajectory inside the constraints satisfies the stability condition.
         """
-        t0 = float(require_finite("MPC state time", state.t_s, ()))
-        com = require_finite("CoM position", state.com_xy_m, (2,))
-        com_velocity = require_finite("CoM velocity", state.com_velocity_xy_mps, (2,))
-        zmp0 = require_finite("measured ZMP", state.zmp_xy_m, (2,))
-        command = require_finite("ZMP command", state.zmp_command_xy_m, (2,))
-        points = require_finite("footstep positions", plan.points_xy())
+        t0, com, com_velocity, zmp0, command = _checked_state(state)
+        points = plan.points_xy()
+        if not math.isfinite(_add_reduce(points, axis=None)):  # a finite sum: finite entries
+            require_finite("footstep positions", points)
 
         n, m = self.n, self.m
         times = t0 + self.delay + self._sample_offsets
@@ -254,7 +253,7 @@ class IsMpc:
         decision_weights = weights[:, dec_cols]
         # The standing rectangle spans both soles, a non-linear function of their positions:
         # where a sole is still a decision variable keep the plain sliding rectangle (27).
-        growth = np.where((decision_weights.sum(axis=1) > 0.0)[:, None], 0.0, growth[:n])
+        growth = np.where((_add_reduce(decision_weights, axis=1) > 0.0)[:, None], 0.0, growth[:n])
         half_size = np.maximum(self.half_zmp + growth, self._min_half_zmp)
         w_dec = np.zeros((n, m))
         w_dec[:, : len(decision)] = decision_weights
@@ -263,8 +262,8 @@ class IsMpc:
         centre_fixed = w_fixed @ points  # (C, 2)
 
         # free response of (20): s_δ from (21)-(22), then the input-free prediction
-        s0 = np.stack([com, com_velocity, zmp0])  # (3, 2): rows c, ċ, z; columns x, y
-        s_delay = self.a_delay @ s0 + np.outer(self.b_delay, command)
+        s0 = np.array([com, com_velocity, zmp0])  # (3, 2): rows c, ċ, z; columns x, y
+        s_delay = self.a_delay @ s0 + self.b_delay[:, None] * command  # (21)-(22)
         free = np.einsum("kij,ja->kia", self.phi, s_delay) + self.psi[:, :, None] * s_delay[2]
 
         cy = _Cycle(
@@ -361,10 +360,9 @@ class IsMpc:
         preview = times[1] + self._preview_offsets
         w, _, _ = plan.zmp_rectangles(preview)
         centres = w @ plan.points_xy()
-        dcm = np.stack(
-            [stable_dcm_piecewise_constant(centres[:, a], self.dt, self.omega) for a in range(2)],
-            axis=1,
-        )
+        dcm = np.empty((len(centres) + 1, 2))
+        for a in range(2):
+            dcm[:, a] = stable_dcm_piecewise_constant(centres[:, a], self.dt, self.omega)
         return dcm[: self.n], centres[: self.n]
 
     def _inequalities(self, cy: _Cycle):
@@ -441,9 +439,10 @@ class IsMpc:
         n, m = self.n, self.m
         inputs = x[: 2 * n].reshape(2, n).T.copy()  # (C, 2)
         steps_xy = x[2 * n :].reshape(2, m).T.copy()
-        states = free + np.einsum("kil,la->kia", self.gamma, inputs)  # (C, 3, 2)
-        states = np.concatenate([s_delay[None], states], axis=0)
-        references = zmp_bar0 + np.cumsum(inputs, axis=0)
+        states = np.empty((n + 1, 3, 2))  # s_δ, then (C, 3, 2) of (20)
+        states[0] = s_delay
+        np.add(free, np.einsum("kil,la->kia", self.gamma, inputs), out=states[1:])
+        references = zmp_bar0 + np.add.accumulate(inputs, axis=0)  # (22)
         optimized = plan  # the decision steps are consecutive: one copy of the plan
         if decision:
             optimized = plan.with_step_positions(decision[0], steps_xy[: len(decision)])
@@ -462,9 +461,29 @@ class IsMpc:
             plan=optimized,
             optimized_steps=tuple(decision),
             standing=cy.standing,
-            next_state=self.a_rest @ s_delay + np.outer(self.b_rest, references[0]),
+            next_state=self.a_rest @ s_delay + self.b_rest[:, None] * references[0],
             problem=problem,
         )
+
+
+def _checked_state(state: MpcState) -> tuple[float, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """t⁰ [s], the CoM, CoM velocity, ZMP and ZMP command of ``state`` as float arrays, or
+    :class:`~closedloop_walking.core.errors.InvalidInputError` naming the first that is not
+    finite or not of shape (2,)."""
+    t0 = state.t_s
+    vectors = (state.com_xy_m, state.com_velocity_xy_mps, state.zmp_xy_m, state.zmp_command_xy_m)
+    given = isinstance(t0, float) and all(
+        type(v) is np.ndarray and v.dtype == np.float64 and v.shape == (2,) for v in vectors
+    )
+    if given and math.isfinite(t0 + _add_reduce(np.concatenate(vectors))):  # finite entries
+        return float(t0), *vectors
+    return (
+        float(require_finite("MPC state time", t0, ())),
+        require_finite("CoM position", state.com_xy_m, (2,)),
+        require_finite("CoM velocity", state.com_velocity_xy_mps, (2,)),
+        require_finite("measured ZMP", state.zmp_xy_m, (2,)),
+        require_finite("ZMP command", state.zmp_command_xy_m, (2,)),
+    )
 
 
 def _is_standing(plan: FootstepPlan, t_s: float) -> bool:

@@ -16,7 +16,9 @@ from closedloop_walking.core.footsteps import Foot
 def rectangle_axes(yaw_rad: np.ndarray) -> np.ndarray:
     """R(ψ)^T for each yaw: shape (K, 2, 2); row 0 is the rectangle's x axis in the world,
     row 1 its y axis (the normals of (26) up to sign)."""
-    yaw = np.atleast_1d(np.asarray(yaw_rad, dtype=float))
+    yaw = np.asarray(yaw_rad, dtype=float)
+    if yaw.ndim == 0:
+        yaw = yaw.reshape(1)
     c, s = np.cos(yaw), np.sin(yaw)
     axes = np.empty(yaw.shape + (2, 2))
     axes[..., 0, 0], axes[..., 0, 1] = c, s
