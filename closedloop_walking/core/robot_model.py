@@ -28,6 +28,7 @@ velocities and drifts are then read out of it, each at most once per update.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -240,20 +241,17 @@ class RobotModel:
 
     def velocity(self, frame: int) -> np.ndarray:
         """(6,) LOCAL_WORLD_ALIGNED velocity of ``frame``: origin [m/s], angular [rad/s]."""
-        return self._cached("v", frame, lambda m, d, f, r: pin.getFrameVelocity(m, d, f, r).vector)
+        return self._cached("v", frame, _frame_velocity)
 
     def drift(self, frame: int) -> np.ndarray:
         """(6,) J̇ v: classical acceleration of ``frame`` at zero joint accelerations."""
-        return self._cached(
-            "a", frame, lambda m, d, f, r: pin.getFrameClassicalAcceleration(m, d, f, r).vector
-        )
+        return self._cached("a", frame, _frame_drift)
 
     def _cached(self, kind: str, frame: int, compute) -> np.ndarray:
         key = (kind, frame)
         value = self._frame_cache.get(key)
         if value is None:
-            value = compute(self.model, self.data, frame, _LWA)
-            self._frame_cache[key] = value
+            value = self._frame_cache[key] = compute(self.model, self.data, frame, _LWA)
         return value
 
     def sole_placement(self, foot: Foot) -> pin.SE3:
@@ -302,7 +300,15 @@ class RobotModel:
         return pin.integrate(self.model, q, v_dt)
 
 
+def _frame_velocity(model, data, frame: int, reference) -> np.ndarray:
+    return pin.getFrameVelocity(model, data, frame, reference).vector
+
+
+def _frame_drift(model, data, frame: int, reference) -> np.ndarray:
+    return pin.getFrameClassicalAcceleration(model, data, frame, reference).vector
+
+
 def frame_yaw_rad(placement: pin.SE3) -> float:
     """Heading of a frame: the angle of its x axis projected on the world's xy plane [rad]."""
     rotation = placement.rotation
-    return float(np.arctan2(rotation[1, 0], rotation[0, 0]))
+    return math.atan2(rotation[1, 0], rotation[0, 0])  # np.arctan2's value, on floats

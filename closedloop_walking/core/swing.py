@@ -49,6 +49,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field, replace
+from functools import cached_property
 
 import numpy as np
 import pinocchio as pin
@@ -81,13 +82,28 @@ class Quintic:
 
     def sample(self, t_s: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Position, velocity, acceleration at ``t_s`` (the end values outside [t₀, t₁])."""
+        p, v, a = self.sample_floats(t_s)
+        return np.array(p), np.array(v), np.array(a)
+
+    def sample_floats(self, t_s: float) -> tuple[list[float], list[float], list[float]]:
+        """:meth:`sample` as one float per axis (Horner's scheme on each axis' coefficients:
+        the same IEEE operations as on the arrays, without their per-call cost)."""
         T = self.t1_s - self.t0_s
         tau = min(max((t_s - self.t0_s) / T, 0.0), 1.0)
-        c = self.coefficients
-        p = c[0] + tau * (c[1] + tau * (c[2] + tau * (c[3] + tau * (c[4] + tau * c[5]))))
-        v = c[1] + tau * (2.0 * c[2] + tau * (3.0 * c[3] + tau * (4.0 * c[4] + tau * 5.0 * c[5])))
-        a = 2.0 * c[2] + tau * (6.0 * c[3] + tau * (12.0 * c[4] + tau * 20.0 * c[5]))
-        return p, v / T, a / T**2
+        T2 = T**2
+        p, v, a = [], [], []
+        for c0, c1, c2, c3, c4, c5 in self._axes:
+            p.append(c0 + tau * (c1 + tau * (c2 + tau * (c3 + tau * (c4 + tau * c5)))))
+            v.append(
+                (c1 + tau * (2.0 * c2 + tau * (3.0 * c3 + tau * (4.0 * c4 + tau * 5.0 * c5)))) / T
+            )
+            a.append((2.0 * c2 + tau * (6.0 * c3 + tau * (12.0 * c4 + tau * 20.0 * c5))) / T2)
+        return p, v, a
+
+    @cached_property
+    def _axes(self) -> list[list[float]]:
+        """The coefficients per axis, as floats (the same IEEE operations as on arrays)."""
+        return np.asarray(self.coefficients, dtype=float).T.tolist()
 
 
 _ZERO_TILT = (0.0, 0.0)
@@ -278,18 +294,18 @@ class SwingTrajectory:
     def sample(self, t_s: float) -> SwingSample:
         """Position, velocity and acceleration at ``t_s`` (clamped before the start; the
         late-touchdown descent after the end)."""
-        planar = self.segments[0].sample(t_s)
+        planar_p, planar_v, planar_a = self.segments[0].sample_floats(t_s)
+        (px, py, yaw, *tilt), (vx, vy, yaw_rate, *tilt_rate) = planar_p, planar_v
         height = next(s for s in self.segments[1:] if t_s < s.t1_s or s is self.segments[-1])
-        z = height.sample(t_s)
-        position = np.array([planar[0][0], planar[0][1], z[0][0]])
-        velocity = np.array([planar[1][0], planar[1][1], z[1][0]])
-        acceleration = np.array([planar[2][0], planar[2][1], z[2][0]])
+        (z,), (vz,), (az,) = height.sample_floats(t_s)
+        position = np.array([px, py, z])
+        velocity = np.array([vx, vy, vz])
+        acceleration = np.array([planar_a[0], planar_a[1], az])
         if t_s > self.end_s:
             position[2] -= self.descent_speed_mps * (t_s - self.end_s)
             velocity[:], acceleration[:] = 0.0, 0.0
             velocity[2] = -self.descent_speed_mps
         return SwingSample(
-            position, velocity, acceleration,
-            float(planar[0][2]), float(planar[1][2]), float(planar[2][2]),
-            planar[0][3:5], planar[1][3:5], planar[2][3:5],
+            position, velocity, acceleration, yaw, yaw_rate, planar_a[2],
+            np.array(tilt), np.array(tilt_rate), np.array(planar_a[3:5]),
         )  # fmt: skip

@@ -74,6 +74,10 @@ from closedloop_walking.core.wbc_io import (
     validated,
 )
 
+_max_reduce = np.maximum.reduce  # np.max without its Python wrapper (the same reduction)
+_CENTRED = SoleWrench(np.zeros(3), np.zeros(3))  # no force, CoP at the sole centre
+_CENTRED.force_n.flags.writeable = _CENTRED.torque_nm.flags.writeable = False
+
 __all__ = ["SwingStep", "TaskErrors", "TaskGains", "WbcConfig", "WbcInput", "WbcOutput",
            "WholeBodyController"]  # fmt: skip
 
@@ -83,6 +87,7 @@ _HARD_SINGLE = np.array([0, 1, 2, 5])  # x, y, normal, yaw
 _HARD_DOUBLE = np.array([0, 1, 5])
 _SOFT_SINGLE = np.array([_ROLL, _PITCH])
 _SOFT_DOUBLE = np.array([_NORMAL, _ROLL, _PITCH])
+_REPORTED = np.array([_ROLL, _PITCH, _NORMAL])  # the admittance velocities reported per foot
 _SETTLING_MIN_LOAD = 0.03
 """Fraction of the weight below which an early-landed sole's CoP is not trusted (no
 compliance; see :meth:`WholeBodyController._contact_rows`)."""
@@ -240,8 +245,14 @@ class WholeBodyController:
         self._hessian_constant = (self._selection.T * self._posture_weight) @ self._selection
         self._hessian_constant += c.regularization * np.eye(nv)
         self._hessian_constant *= self._cost_scale
+        self._posture_gradient_weight = self._posture_weight * self._cost_scale
         self._lower_rad, self._upper_rad = m.lower_limits_rad, m.upper_limits_rad
         self._speed_radps = m.velocity_limits_radps
+        # the bounds of _problem, upper row then lower row (joint position limits, speeds)
+        self._limits_rad = np.stack([self._upper_rad, self._lower_rad])
+        self._speeds_radps = np.stack([self._speed_radps, -self._speed_radps])
+        self._weights_memo: dict[tuple, np.ndarray] = {}  # task rows' sizes and weights -> w
+        self._half_sitting_joints = m.joint_positions(m.half_sitting_q)
         m.update(m.half_sitting_q, np.zeros(nv))
         self._chest_rest = m.placement(m.chest_frame).rotation.copy()  # soles' yaw: 0
         self._pelvis_rest = m.placement(m.base_frame).rotation.copy()
@@ -306,7 +317,7 @@ class WholeBodyController:
         q = m.integrate(self.q, dt * (self.v + 0.5 * dt * a))
         joints, index = self.q[m.joint_q_index], m.joint_q_index
         low, high = np.minimum(self._lower_rad, joints), np.maximum(self._upper_rad, joints)
-        q[index] = np.clip(q[index], low, high)
+        q[index] = np.minimum(np.maximum(q[index], low), high)  # np.clip, without its wrapper
         return q, self.v + dt * a
 
     # ---------------------------------------------------------------------------- contacts
@@ -365,9 +376,11 @@ class WholeBodyController:
         com_acc = inputs.com_acceleration_reference_mps2 + c.com.stiffness_per_s2 * com_error
         com_acc += c.com.damping_per_s * (inputs.com_velocity_reference_mps - m.com_velocity_mps)
         rows.append((m.com_jacobian, com_acc - m.com_drift_mps2, c.com.weight))
-        chest_error = self._upright_error(m.chest_frame, self._chest_rest)
+        yaws = [frame_yaw_rad(m.sole_placement(f)) for f in (Foot.LEFT, Foot.RIGHT)]
+        heading = pin.rpy.rpyToMatrix(0.0, 0.0, mean_angle(*yaws))  # the soles' mean heading
+        chest_error = self._upright_error(m.chest_frame, self._chest_rest, heading)
         rows.append(self._orientation_row(m.chest_frame, chest_error, c.chest))
-        pelvis_error = self._upright_error(m.base_frame, self._pelvis_rest)
+        pelvis_error = self._upright_error(m.base_frame, self._pelvis_rest, heading)
         rows.append(self._orientation_row(m.base_frame, pelvis_error, c.pelvis))
         swing_error = None
         for foot, state in feet.items():
@@ -376,22 +389,20 @@ class WholeBodyController:
                 rows.append(row)
         equalities, moment_errors, velocities, v_df = self._contact_rows(inputs, feet, rows)
         joints = m.joint_positions(self.q)
-        posture_error = m.joint_positions(m.half_sitting_q) - joints
+        posture_error = self._half_sitting_joints - joints
         posture_acc = self._posture_kp * posture_error
         posture_acc -= self._posture_kd * self.v[m.joint_v_index]
         errors = TaskErrors(
-            com_error, chest_error, float(np.max(np.abs(posture_error))), swing_error,
+            com_error, chest_error, float(_max_reduce(np.abs(posture_error))), swing_error,
             moment_errors, velocities, v_df,
         )  # fmt: skip
         return rows, posture_acc, equalities, errors
 
-    def _upright_error(self, frame: int, rest: np.ndarray) -> np.ndarray:
+    def _upright_error(self, frame: int, rest: np.ndarray, heading: np.ndarray) -> np.ndarray:
         """Rotation vector from ``frame`` to its half-sitting orientation ``rest`` turned to
-        the soles' mean heading [rad], world frame."""
-        m = self.model
-        yaws = [frame_yaw_rad(m.sole_placement(f)) for f in (Foot.LEFT, Foot.RIGHT)]
-        heading = pin.rpy.rpyToMatrix(0.0, 0.0, mean_angle(*yaws))
-        return pin.log3(heading @ rest @ m.placement(frame).rotation.T)
+        ``heading`` (the rotation about the vertical to the soles' mean yaw) [rad], world
+        frame."""
+        return pin.log3(heading @ rest @ self.model.placement(frame).rotation.T)
 
     def _orientation_row(self, frame: int, error_rad: np.ndarray, gains: TaskGains):
         m = self.model
@@ -450,7 +461,7 @@ class WholeBodyController:
         moment_errors, v_df = {}, 0.0
         references = dict(inputs.reference_wrenches)
         weight = sum(w.normal_force_n for w in references.values())
-        centred = SoleWrench(np.zeros(3), np.zeros(3))  # no force, CoP at the sole centre
+        centred = _CENTRED
         early = [f for f in support if references and f not in references]
         admittance = dict.fromkeys(support, self.admittance_gain)
         compliant = set()  # touched down early: (13) to a centred CoP, no force control
@@ -498,7 +509,7 @@ class WholeBodyController:
         if double:  # FFDC moves the feet apart only: their mean height is held
             eq_rows.append(normals[0][0] + normals[1][0])
             eq_targets.append(np.array([normals[0][1] + normals[1][1]]))
-        velocities = {f: reference_velocity[f][[_ROLL, _PITCH, _NORMAL]] for f in support}
+        velocities = {f: reference_velocity[f][_REPORTED] for f in support}
         equalities = (np.vstack(eq_rows), np.concatenate(eq_targets))
         return equalities, moment_errors, velocities, v_df
 
@@ -509,7 +520,9 @@ class WholeBodyController:
         frame = m.sole_frames[foot]
         sole = m.placement(frame)
         rotation = sole.rotation
-        stacked = np.column_stack((m.jacobian(frame), m.drift(frame), m.velocity(frame)))
+        stacked = np.empty((6, m.nv + 2))  # J, drift, velocity side by side
+        stacked[:, :-2] = m.jacobian(frame)
+        stacked[:, -2], stacked[:, -1] = m.drift(frame), m.velocity(frame)
         in_sole = np.empty_like(stacked)
         in_sole[:3], in_sole[3:] = rotation.T @ stacked[:3], rotation.T @ stacked[3:]
         relative = contact.actInv(sole)
@@ -517,28 +530,38 @@ class WholeBodyController:
         return in_sole[:, :-2], in_sole[:, -2], in_sole[:, -1], error
 
     # ---------------------------------------------------------------------------- QP
+    def _weights(self, rows: list) -> np.ndarray:
+        """The rows' weights times the cost scale, by the tasks' sizes and weights (a few
+        combinations: the support and swing states), read only."""
+        key = tuple((len(r[1]), r[2]) for r in rows)
+        weights = self._weights_memo.get(key)
+        if weights is None:
+            weights = np.concatenate([np.full(len(r[1]), r[2]) for r in rows]) * self._cost_scale
+            weights.flags.writeable = False
+            self._weights_memo[key] = weights
+        return weights
+
     def _problem(self, rows: list, posture_acc: np.ndarray, equalities: tuple) -> QpProblem:
         """H = Σ w JᵀJ + posture + ε I, g = −Σ w Jᵀ b; joint bounds on a (see module doc)."""
         m, c = self.model, self.config
         jacobians = np.vstack([r[0] for r in rows])
         targets = np.concatenate([r[1] for r in rows])
-        weights = np.concatenate([np.full(len(r[1]), r[2]) for r in rows]) * self._cost_scale
-        weighted = jacobians.T * weights
+        weighted = jacobians.T * self._weights(rows)
         H = weighted @ jacobians + self._hessian_constant
-        posture = (self._posture_weight * self._cost_scale) * posture_acc
+        posture = self._posture_gradient_weight * posture_acc
         g = -(weighted @ targets) - self._selection.T @ posture
         joints, speeds = m.joint_positions(self.q), self.v[m.joint_v_index]
         rho, dt = c.joint_limit_approach, self.period_s
         # q⁺ − q = δ v + ½ δ² a within ρ of the distance to each limit (a joint already
-        # beyond one may stay, not go further); |v + δ a| <= speed limit
-        step_up = np.maximum(rho * (self._upper_rad - joints), 0.0)
-        step_down = np.minimum(rho * (self._lower_rad - joints), 0.0)
-        upper = np.minimum(
-            (self._speed_radps - speeds) / dt, (step_up - dt * speeds) / (0.5 * dt * dt)
-        )
-        lower = np.maximum(
-            (-self._speed_radps - speeds) / dt, (step_down - dt * speeds) / (0.5 * dt * dt)
-        )
+        # beyond one may stay, not go further); |v + δ a| <= speed limit. Row 0: the upper
+        # bounds, row 1: the lower ones.
+        steps = rho * (self._limits_rad - joints)
+        np.maximum(steps[0], 0.0, out=steps[0])
+        np.minimum(steps[1], 0.0, out=steps[1])
+        by_speed = (self._speeds_radps - speeds) / dt
+        by_position = (steps - dt * speeds) / (0.5 * dt * dt)
+        upper = np.minimum(by_speed[0], by_position[0])
+        lower = np.maximum(by_speed[1], by_position[1])
         lower = np.minimum(lower, upper)
         return QpProblem(H, g, equalities[0], equalities[1], self._selection, lower, upper)
 

@@ -18,6 +18,8 @@ from closedloop_walking.core.errors import InvalidInputError, require_finite
 from closedloop_walking.core.footsteps import Foot, SolePose
 from closedloop_walking.core.force_control import SoleWrench
 
+_add_reduce = np.add.reduce  # np.sum without its Python wrapper (the same reduction)
+
 
 @dataclass(frozen=True)
 class SwingStep:
@@ -95,18 +97,38 @@ class WbcOutput:
 def validated(inputs: WbcInput) -> WbcInput:
     """``inputs`` with float arrays, or InvalidInputError naming the first bad field."""
     try:  # fast path: every value finite and well shaped, checked at once
-        checked = _as_arrays(inputs)
-        if math.isfinite(float(np.sum(np.concatenate(checked[1]))) + checked[2]):
-            return checked[0]
+        arrays = _given_arrays(inputs)
+        if arrays is None:  # some need converting
+            checked, arrays = _as_arrays(inputs)
+        else:
+            checked = inputs
+        _check_feet(checked)
+        if math.isfinite(float(_add_reduce(np.concatenate(arrays))) + _scalars(inputs)):
+            return checked
     except (TypeError, ValueError, AttributeError):
         pass
     _name_bad_field(inputs)
     raise InvalidInputError(f"whole-body input not usable: {inputs!r}")
 
 
-def _as_arrays(inputs: WbcInput) -> tuple[WbcInput, list[np.ndarray], float]:
-    """The input with float arrays, its arrays and its scalars' sum; ValueError if a shape or
-    a key is wrong."""
+def _given_arrays(inputs: WbcInput) -> list[np.ndarray] | None:
+    """The input's arrays if each is already a float array of shape (3,), else None."""
+    arrays = [
+        inputs.com_reference_m,
+        inputs.com_velocity_reference_mps,
+        inputs.com_acceleration_reference_mps2,
+    ]
+    for group in (inputs.measured_wrenches, inputs.reference_wrenches):
+        for w in group.values():
+            arrays += (w.force_n, w.torque_nm)
+    for a in arrays:
+        if type(a) is not np.ndarray or a.dtype != np.float64 or a.shape != (3,):
+            return None
+    return arrays
+
+
+def _as_arrays(inputs: WbcInput) -> tuple[WbcInput, list[np.ndarray]]:
+    """The input with float arrays and its arrays; ValueError if a shape is wrong."""
     com = [
         np.asarray(x, dtype=float)
         for x in (
@@ -123,10 +145,21 @@ def _as_arrays(inputs: WbcInput) -> tuple[WbcInput, list[np.ndarray], float]:
     arrays = com + [
         a for group in wrenches for w in group.values() for a in (w.force_n, w.torque_nm)
     ]
-    if any(a.shape != (3,) for a in arrays) or set(wrenches[0]) != set(Foot):
-        raise ValueError("shape or feet")
-    if not all(isinstance(foot, Foot) for foot in wrenches[1]):
+    if any(a.shape != (3,) for a in arrays):
+        raise ValueError("shape")
+    return WbcInput(inputs.t_s, *com, *wrenches, inputs.swing), arrays
+
+
+def _check_feet(inputs: WbcInput) -> None:
+    """ValueError unless both feet have a measured wrench and every reference is a foot's."""
+    if set(inputs.measured_wrenches) != set(Foot):
+        raise ValueError("feet")
+    if not all(isinstance(foot, Foot) for foot in inputs.reference_wrenches):
         raise ValueError("unknown foot")
+
+
+def _scalars(inputs: WbcInput) -> float:
+    """The sum of the input's scalars (finite iff each is); ValueError on a bad swing."""
     scalars = float(inputs.t_s)
     swing = inputs.swing
     if swing is not None:
@@ -134,8 +167,9 @@ def _as_arrays(inputs: WbcInput) -> tuple[WbcInput, list[np.ndarray], float]:
             raise ValueError("swing")
         scalars += swing.target.x_m + swing.target.y_m + swing.target.yaw_rad
         scalars += swing.target_height_m + swing.lift_off_s + swing.touchdown_s
-        scalars += float(np.sum(swing.target_tilt_rad))
-    return WbcInput(inputs.t_s, *com, *wrenches, swing), arrays, scalars
+        tilt_x, tilt_y = swing.target_tilt_rad
+        scalars += float(tilt_x) + float(tilt_y)
+    return scalars
 
 
 def _name_bad_field(inputs: WbcInput) -> None:
