@@ -13,6 +13,8 @@ import proxsuite
 
 _UNBOUNDED = 1e20
 _max_reduce = np.maximum.reduce  # np.max without its Python wrapper (the same reduction)
+_SOLVED = proxsuite.proxqp.QPSolverOutput.PROXQP_SOLVED
+_MAX_ITER_REACHED = proxsuite.proxqp.QPSolverOutput.PROXQP_MAX_ITER_REACHED
 _DAQP = []  # the daqp module, imported on first use (only the solvers that use it pay for it)
 
 
@@ -103,18 +105,23 @@ class DenseQp:
                 proxsuite.proxqp.InitialGuess.WARM_START_WITH_PREVIOUS_RESULT
             )
             self._initialized = True
-        status = self._qp.results.info.status
-        x = np.array(self._qp.results.x)
-        residual = p.residual(x) if _all_finite(x) else float("inf")
+        results = self._qp.results
+        info = results.info
+        status = info.status
+        x = np.array(results.x)
+        finite = _all_finite(x)
+        # proxsuite's primal residual is QpProblem.residual's, computed by the solver (the
+        # two agree to ~1e-15 on the IS-MPC's and the whole-body QPs); NaN fails below
+        residual = info.pri_res if finite else float("inf")
         # proxsuite may stop at its iteration cap with a feasible, practically optimal point
         # (dual residual ~1e-7 on the IS-MPC's scale): use it; anything else is a failure.
-        solved = status == proxsuite.proxqp.QPSolverOutput.PROXQP_SOLVED or (
-            status == proxsuite.proxqp.QPSolverOutput.PROXQP_MAX_ITER_REACHED
-            and self._qp.results.info.dua_res <= self.dual_tolerance
+        solved = status == _SOLVED or (
+            status == _MAX_ITER_REACHED and info.dua_res <= self.dual_tolerance
         )
-        if status != proxsuite.proxqp.QPSolverOutput.PROXQP_SOLVED:
+        if status != _SOLVED:
             self._initialized = False  # the workspace is in a poor state: next problem cold
-        if not solved or residual > self.tolerance:
+        if not (solved and residual <= self.tolerance):
+            residual = p.residual(x) if finite else float("inf")
             raise InfeasibleQpError(f"{name} failed", p, str(status).split(".")[-1], residual)
         return x
 

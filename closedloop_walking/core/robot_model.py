@@ -133,7 +133,7 @@ class RobotModel:
         self._v_index = np.array([self.model.joints[j].idx_v for j in range(2, self.model.njoints)])
         self.mass_kg = float(pin.computeTotalMass(self.model))
         self._zero_v = np.zeros(self.model.nv)
-        self._frame_cache: dict[tuple[str, int], np.ndarray] = {}
+        self._frame_cache: dict[str, dict[int, np.ndarray]] = {"J": {}, "v": {}, "a": {}}
         self.half_sitting_q = self._half_sitting(spec.half_sitting_rad)
         self.update(self.half_sitting_q, self._zero_v)
 
@@ -210,7 +210,8 @@ class RobotModel:
         pin.centerOfMass(m, d, pin.KinematicLevel.ACCELERATION, False)
         pin.jacobianCenterOfMass(m, d, False)
         self.q, self.v = q, v
-        self._frame_cache.clear()
+        for cache in self._frame_cache.values():
+            cache.clear()
 
     @property
     def com_m(self) -> np.ndarray:
@@ -248,10 +249,10 @@ class RobotModel:
         return self._cached("a", frame, _frame_drift)
 
     def _cached(self, kind: str, frame: int, compute) -> np.ndarray:
-        key = (kind, frame)
-        value = self._frame_cache.get(key)
+        cache = self._frame_cache[kind]
+        value = cache.get(frame)
         if value is None:
-            value = self._frame_cache[key] = compute(self.model, self.data, frame, _LWA)
+            value = cache[frame] = compute(self.model, self.data, frame, _LWA)
         return value
 
     def sole_placement(self, foot: Foot) -> pin.SE3:

@@ -128,7 +128,13 @@ class SwingSample:
     @property
     def rotation(self) -> np.ndarray:
         """World ← sole rotation of the reference: exp([t_x, t_y, 0]) R_z(yaw)."""
-        return tilt_rotation(self.tilt_rad) @ pin.rpy.rpyToMatrix(0.0, 0.0, self.yaw_rad)
+        return sole_rotation(self.yaw_rad, self.tilt_rad)
+
+
+def sole_rotation(yaw_rad: float, tilt_rad) -> np.ndarray:
+    """World ← sole rotation of a yaw [rad] and a tilt (t_x, t_y) [rad]: exp([t_x, t_y, 0])
+    R_z(yaw)."""
+    return tilt_rotation(tilt_rad) @ pin.rpy.rpyToMatrix(0.0, 0.0, yaw_rad)
 
 
 def tilt_rotation(tilt_rad) -> np.ndarray:
@@ -294,18 +300,23 @@ class SwingTrajectory:
     def sample(self, t_s: float) -> SwingSample:
         """Position, velocity and acceleration at ``t_s`` (clamped before the start; the
         late-touchdown descent after the end)."""
+        position, velocity, acceleration, yaw, tilt = self.sample_floats(t_s)
+        return SwingSample(
+            np.array(position), np.array(velocity), np.array(acceleration), *yaw,
+            *(np.array(x) for x in tilt),
+        )  # fmt: skip
+
+    def sample_floats(self, t_s: float) -> tuple:
+        """:meth:`sample` as floats: position, velocity, acceleration (3 each), the yaw and
+        its two rates, and the tilt and its two rates (2 each)."""
         planar_p, planar_v, planar_a = self.segments[0].sample_floats(t_s)
         (px, py, yaw, *tilt), (vx, vy, yaw_rate, *tilt_rate) = planar_p, planar_v
         height = next(s for s in self.segments[1:] if t_s < s.t1_s or s is self.segments[-1])
         (z,), (vz,), (az,) = height.sample_floats(t_s)
-        position = np.array([px, py, z])
-        velocity = np.array([vx, vy, vz])
-        acceleration = np.array([planar_a[0], planar_a[1], az])
+        velocity = [vx, vy, vz]
+        acceleration = [planar_a[0], planar_a[1], az]
         if t_s > self.end_s:
-            position[2] -= self.descent_speed_mps * (t_s - self.end_s)
-            velocity[:], acceleration[:] = 0.0, 0.0
-            velocity[2] = -self.descent_speed_mps
-        return SwingSample(
-            position, velocity, acceleration, yaw, yaw_rate, planar_a[2],
-            np.array(tilt), np.array(tilt_rate), np.array(planar_a[3:5]),
-        )  # fmt: skip
+            z -= self.descent_speed_mps * (t_s - self.end_s)
+            velocity, acceleration = [0.0, 0.0, -self.descent_speed_mps], [0.0, 0.0, 0.0]
+        yaws = (yaw, yaw_rate, planar_a[2])
+        return [px, py, z], velocity, acceleration, yaws, (tilt, tilt_rate, planar_a[3:5])

@@ -65,7 +65,7 @@ from closedloop_walking.core.force_control import (
 )
 from closedloop_walking.core.qp import DenseQp, QpProblem
 from closedloop_walking.core.robot_model import RobotModel, frame_yaw_rad
-from closedloop_walking.core.swing import SwingTrajectory, tilt_of
+from closedloop_walking.core.swing import SwingTrajectory, sole_rotation, tilt_of
 from closedloop_walking.core.wbc_io import (
     SwingStep,
     TaskErrors,
@@ -75,6 +75,7 @@ from closedloop_walking.core.wbc_io import (
 )
 
 _max_reduce = np.maximum.reduce  # np.max without its Python wrapper (the same reduction)
+_any = np.logical_or.reduce  # ndarray.any without its Python wrapper
 _CENTRED = SoleWrench(np.zeros(3), np.zeros(3))  # no force, CoP at the sole centre
 _CENTRED.force_n.flags.writeable = _CENTRED.torque_nm.flags.writeable = False
 
@@ -253,6 +254,10 @@ class WholeBodyController:
         self._speeds_radps = np.stack([self._speed_radps, -self._speed_radps])
         self._weights_memo: dict[tuple, np.ndarray] = {}  # task rows' sizes and weights -> w
         self._half_sitting_joints = m.joint_positions(m.half_sitting_q)
+        # (11)'s gains for a support sole's CoP task and for the stiff hold of its contact
+        k_p = c.contact_stiffness_per_s2
+        self._contact_damping = np.array([[c.cop.damping_per_s], [2.0 * math.sqrt(k_p)]])
+        self._contact_stiffness = np.array([[c.cop.stiffness_per_s2], [k_p]])
         m.update(m.half_sitting_q, np.zeros(nv))
         self._chest_rest = m.placement(m.chest_frame).rotation.copy()  # soles' yaw: 0
         self._pelvis_rest = m.placement(m.base_frame).rotation.copy()
@@ -415,17 +420,20 @@ class WholeBodyController:
         m, g = self.model, self.config.swing_foot
         frame = m.sole_frames[foot]
         sole, velocity = m.placement(frame), m.velocity(frame)
-        ref = trajectory.sample(t_s)
-        error = ref.position_m - sole.translation
-        acc = np.empty(6)
-        acc[:3] = ref.acceleration_mps2 + g.stiffness_per_s2 * error
-        acc[:3] += g.damping_per_s * (ref.velocity_mps - velocity[:3])
-        rotation_error = pin.log3(ref.rotation @ sole.rotation.T)
-        acc[3:] = g.stiffness_per_s2 * rotation_error - g.damping_per_s * velocity[3:]
-        acc[5] += ref.yaw_acceleration_radps2 + g.damping_per_s * ref.yaw_rate_radps
-        # small tilts: the tilt's rates are the angular velocity's horizontal part
-        acc[3:5] += ref.tilt_acceleration_radps2 + g.damping_per_s * ref.tilt_rate_radps
-        return error, (m.jacobian(frame), acc - m.drift(frame), g.weight)
+        position, linear, acceleration, yaw, tilt = trajectory.sample_floats(t_s)
+        error = np.array(position) - sole.translation
+        rotation_error = pin.log3(sole_rotation(yaw[0], tilt[0]) @ sole.rotation.T)
+        # ẍ_r + K_d (ẋ_r − ẋ) + K_p (x_r − x), on floats (the same IEEE operations per
+        # component as on arrays); small tilts: the tilt's rates are the angular velocity's
+        # horizontal part, the yaw's its vertical one
+        kp, kd = g.stiffness_per_s2, g.damping_per_s
+        v, e, r = velocity.tolist(), error.tolist(), rotation_error.tolist()
+        acc = [acceleration[i] + kp * e[i] + kd * (linear[i] - v[i]) for i in range(3)]
+        acc += [kp * r[i] - kd * v[3 + i] for i in range(3)]
+        for i, (rate, acceleration_i) in enumerate(zip(tilt[1], tilt[2], strict=True)):
+            acc[3 + i] += acceleration_i + kd * rate
+        acc[5] += yaw[2] + kd * yaw[1]
+        return error, (m.jacobian(frame), np.array(acc) - m.drift(frame), g.weight)
 
     def _contact_rows(self, inputs: WbcInput, feet: dict, rows: list):
         """Admittance (11)-(13) and FFDC (14)-(16) rows of each support sole (appended to
@@ -457,7 +465,9 @@ class WholeBodyController:
         c = self.config
         support = [f for f in (Foot.LEFT, Foot.RIGHT) if isinstance(feet[f], _Support)]
         double = len(support) == 2
-        reference_velocity = {f: np.zeros(6) for f in support}
+        # per foot: row 0 the velocity reference of the CoP task (13)-(15), row 1 the contact
+        # hold's (zero)
+        reference_velocity = {f: np.zeros((2, 6)) for f in support}
         moment_errors, v_df = {}, 0.0
         references = dict(inputs.reference_wrenches)
         weight = sum(w.normal_force_n for w in references.values())
@@ -479,7 +489,7 @@ class WholeBodyController:
             if reference is not None:
                 measured = inputs.measured_wrenches[foot]
                 moment_errors[foot] = measured.torque_nm[:2] - reference.torque_nm[:2]
-                reference_velocity[foot][_ROLL : _PITCH + 1] = admittance_angular_velocity(
+                reference_velocity[foot][0, _ROLL : _PITCH + 1] = admittance_angular_velocity(
                     admittance[foot], measured, reference
                 )
         if double and all(f in references for f in Foot):
@@ -489,28 +499,28 @@ class WholeBodyController:
                 meas[Foot.LEFT].normal_force_n, meas[Foot.RIGHT].normal_force_n,
             )  # fmt: skip
             left, right = ffdc_vertical_velocities(v_df)
-            reference_velocity[Foot.LEFT][_NORMAL] = left
-            reference_velocity[Foot.RIGHT][_NORMAL] = right
+            reference_velocity[Foot.LEFT][0, _NORMAL] = left
+            reference_velocity[Foot.RIGHT][0, _NORMAL] = right
         hard, soft = (_HARD_DOUBLE, _SOFT_DOUBLE) if double else (_HARD_SINGLE, _SOFT_SINGLE)
-        k_p = c.contact_stiffness_per_s2
         eq_rows, eq_targets, normals = [], [], []
         for foot in support:
             jacobian, drift, velocity, error = self._sole_state(foot, feet[foot].pose)
-            acc = tracking_acceleration(
-                c.cop.damping_per_s, velocity, reference_velocity[foot],
-                c.cop.stiffness_per_s2, error,
-            )  # fmt: skip
-            rows.append((jacobian[soft], acc[soft] - drift[soft], c.cop.weight))
-            hold = tracking_acceleration(2.0 * math.sqrt(k_p), velocity, 0.0, k_p, error)
+            # (11) for the CoP task (row 0) and the stiff hold of the contact (row 1)
+            targets = tracking_acceleration(
+                self._contact_damping, velocity, reference_velocity[foot],
+                self._contact_stiffness, error,
+            ) - drift  # fmt: skip
+            rows.append((jacobian[soft], targets[0, soft], c.cop.weight))
             eq_rows.append(jacobian[hard])
-            eq_targets.append(hold[hard] - drift[hard])
-            normals.append((jacobian[_NORMAL], hold[_NORMAL] - drift[_NORMAL]))
-            feet[foot] = _Support(_moved(feet[foot].pose, reference_velocity[foot], self.period_s))
+            eq_targets.append(targets[1, hard])
+            normals.append((jacobian[_NORMAL], targets[1, _NORMAL]))
+            moved = _moved(feet[foot].pose, reference_velocity[foot][0], self.period_s)
+            feet[foot] = _Support(moved)
         if double:  # FFDC moves the feet apart only: their mean height is held
-            eq_rows.append(normals[0][0] + normals[1][0])
+            eq_rows.append((normals[0][0] + normals[1][0])[None])
             eq_targets.append(np.array([normals[0][1] + normals[1][1]]))
-        velocities = {f: reference_velocity[f][_REPORTED] for f in support}
-        equalities = (np.vstack(eq_rows), np.concatenate(eq_targets))
+        velocities = {f: reference_velocity[f][0, _REPORTED] for f in support}
+        equalities = (np.concatenate(eq_rows), np.concatenate(eq_targets))
         return equalities, moment_errors, velocities, v_df
 
     def _sole_state(self, foot: Foot, contact: pin.SE3):
@@ -523,8 +533,7 @@ class WholeBodyController:
         stacked = np.empty((6, m.nv + 2))  # J, drift, velocity side by side
         stacked[:, :-2] = m.jacobian(frame)
         stacked[:, -2], stacked[:, -1] = m.drift(frame), m.velocity(frame)
-        in_sole = np.empty_like(stacked)
-        in_sole[:3], in_sole[3:] = rotation.T @ stacked[:3], rotation.T @ stacked[3:]
+        in_sole = np.matmul(rotation.T, stacked.reshape(2, 3, -1)).reshape(6, -1)
         relative = contact.actInv(sole)
         error = np.concatenate((relative.translation, pin.log3(relative.rotation)))
         return in_sole[:, :-2], in_sole[:, -2], in_sole[:, -1], error
@@ -544,7 +553,7 @@ class WholeBodyController:
     def _problem(self, rows: list, posture_acc: np.ndarray, equalities: tuple) -> QpProblem:
         """H = Σ w JᵀJ + posture + ε I, g = −Σ w Jᵀ b; joint bounds on a (see module doc)."""
         m, c = self.model, self.config
-        jacobians = np.vstack([r[0] for r in rows])
+        jacobians = np.concatenate([r[0] for r in rows])
         targets = np.concatenate([r[1] for r in rows])
         weighted = jacobians.T * self._weights(rows)
         H = weighted @ jacobians + self._hessian_constant
@@ -568,7 +577,7 @@ class WholeBodyController:
 
 def _moved(pose: pin.SE3, velocity_in_sole: np.ndarray, dt_s: float) -> pin.SE3:
     """``pose`` moved for ``dt_s`` at the sole-frame velocity (linear, angular)."""
-    if not velocity_in_sole.any():
+    if not _any(velocity_in_sole):
         return pose
     return pose * pin.exp6(pin.Motion(velocity_in_sole[:3], velocity_in_sole[3:]) * dt_s)
 

@@ -19,6 +19,8 @@ from closedloop_walking.core.footsteps import Foot, SolePose
 from closedloop_walking.core.force_control import SoleWrench
 
 _add_reduce = np.add.reduce  # np.sum without its Python wrapper (the same reduction)
+_FLOAT = np.dtype(float)
+_FEET = frozenset(Foot)
 
 
 @dataclass(frozen=True)
@@ -122,7 +124,7 @@ def _given_arrays(inputs: WbcInput) -> list[np.ndarray] | None:
         for w in group.values():
             arrays += (w.force_n, w.torque_nm)
     for a in arrays:
-        if type(a) is not np.ndarray or a.dtype != np.float64 or a.shape != (3,):
+        if type(a) is not np.ndarray or a.dtype is not _FLOAT or a.shape != (3,):
             return None
     return arrays
 
@@ -152,7 +154,7 @@ def _as_arrays(inputs: WbcInput) -> tuple[WbcInput, list[np.ndarray]]:
 
 def _check_feet(inputs: WbcInput) -> None:
     """ValueError unless both feet have a measured wrench and every reference is a foot's."""
-    if set(inputs.measured_wrenches) != set(Foot):
+    if set(inputs.measured_wrenches) != _FEET:
         raise ValueError("feet")
     if not all(isinstance(foot, Foot) for foot in inputs.reference_wrenches):
         raise ValueError("unknown foot")
