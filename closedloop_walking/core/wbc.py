@@ -76,6 +76,7 @@ from closedloop_walking.core.wbc_io import (
 
 _max_reduce = np.maximum.reduce  # np.max without its Python wrapper (the same reduction)
 _any = np.logical_or.reduce  # ndarray.any without its Python wrapper
+_FEET = frozenset(Foot)
 _CENTRED = SoleWrench(np.zeros(3), np.zeros(3))  # no force, CoP at the sole centre
 _CENTRED.force_n.flags.writeable = _CENTRED.torque_nm.flags.writeable = False
 
@@ -214,6 +215,7 @@ class WholeBodyController:
             raise ValueError(f"whole-body period must be > 0 s (got {period_s})")
         self.model = model
         self.period_s = float(period_s)
+        self._half_period_s = 0.5 * self.period_s
         self.admittance_gain = float(admittance_gain)
         self.ffdc_gain = float(ffdc_gain)
         self.config = config or WbcConfig()
@@ -300,13 +302,14 @@ class WholeBodyController:
         m = self.model
         m.update(self.q, self.v)
         feet, landed, touchdown, early_s = self._contact_transitions(inputs)
-        rows, posture_acc, equalities, errors = self._tasks(inputs, feet)
-        problem = self._problem(rows, posture_acc, equalities)
+        joints, speeds = m.joint_positions(self.q), self.v[m.joint_v_index]
+        rows, posture_acc, equalities, errors = self._tasks(inputs, feet, joints, speeds)
+        problem = self._problem(rows, posture_acc, equalities, joints, speeds)
         n_eq = len(equalities[1])
         if n_eq not in self._qps:
             self._qps[n_eq] = DenseQp(m.nv, n_eq, len(self._lower_rad))
         a = self._qps[n_eq].solve(problem, "whole-body QP")
-        self.q, self.v = self._integrated(a)
+        self.q, self.v = self._integrated(a, joints)
         self._feet, self._landed = feet, landed
         if touchdown is not None:
             self._touchdowns[touchdown] = (inputs.t_s, early_s)
@@ -315,12 +318,13 @@ class WholeBodyController:
         )
         return self.last_output
 
-    def _integrated(self, a: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    def _integrated(self, a: np.ndarray, joints: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """q ⊕ δ (v + ½ δ a), v + δ a; joints clipped into their limits (the QP meets them
-        to its tolerance; a joint that started beyond one is kept where it was)."""
+        to its tolerance; a joint that started beyond one, ``joints`` of q, is kept where it
+        was)."""
         m, dt = self.model, self.period_s
-        q = m.integrate(self.q, dt * (self.v + 0.5 * dt * a))
-        joints, index = self.q[m.joint_q_index], m.joint_q_index
+        q = m.integrate(self.q, dt * (self.v + self._half_period_s * a))
+        index = m.joint_q_index
         low, high = np.minimum(self._lower_rad, joints), np.maximum(self._upper_rad, joints)
         q[index] = np.minimum(np.maximum(q[index], low), high)  # np.clip, without its wrapper
         return q, self.v + dt * a
@@ -335,7 +339,8 @@ class WholeBodyController:
         for foot, state in self._feet.items():
             if not isinstance(state, _Swing):
                 continue
-            if step is not None and _same_step(step, state.step) and step != state.step:
+            replanned = step is not None and step is not state.step
+            if replanned and _same_step(step, state.step) and step != state.step:
                 moved = state.trajectory.retargeted(
                     inputs.t_s,
                     _target_m(step),
@@ -372,9 +377,10 @@ class WholeBodyController:
         return _Swing(step, trajectory)
 
     # ---------------------------------------------------------------------------- tasks
-    def _tasks(self, inputs: WbcInput, feet: dict):
+    def _tasks(self, inputs: WbcInput, feet: dict, joints: np.ndarray, speeds: np.ndarray):
         """Rows (J, ẍ − J̇v, w) of every task but the posture, the posture's desired joint
-        accelerations (its rows are constant), the equality rows, the errors."""
+        accelerations (its rows are constant), the equality rows, the errors; ``joints``
+        [rad] and ``speeds`` [rad/s] of the control robot's q and v."""
         m, c = self.model, self.config
         rows = []
         com_error = inputs.com_reference_m - m.com_m
@@ -393,10 +399,9 @@ class WholeBodyController:
                 swing_error, row = self._swing_row(foot, state.trajectory, inputs.t_s)
                 rows.append(row)
         equalities, moment_errors, velocities, v_df = self._contact_rows(inputs, feet, rows)
-        joints = m.joint_positions(self.q)
         posture_error = self._half_sitting_joints - joints
         posture_acc = self._posture_kp * posture_error
-        posture_acc -= self._posture_kd * self.v[m.joint_v_index]
+        posture_acc -= self._posture_kd * speeds
         errors = TaskErrors(
             com_error, chest_error, float(_max_reduce(np.abs(posture_error))), swing_error,
             moment_errors, velocities, v_df,
@@ -492,7 +497,7 @@ class WholeBodyController:
                 reference_velocity[foot][0, _ROLL : _PITCH + 1] = admittance_angular_velocity(
                     admittance[foot], measured, reference
                 )
-        if double and all(f in references for f in Foot):
+        if double and references.keys() >= _FEET:
             ref, meas = references, inputs.measured_wrenches
             v_df = ffdc_velocity_difference(
                 self.ffdc_gain, ref[Foot.LEFT].normal_force_n, ref[Foot.RIGHT].normal_force_n,
@@ -550,16 +555,16 @@ class WholeBodyController:
             self._weights_memo[key] = weights
         return weights
 
-    def _problem(self, rows: list, posture_acc: np.ndarray, equalities: tuple) -> QpProblem:
-        """H = Σ w JᵀJ + posture + ε I, g = −Σ w Jᵀ b; joint bounds on a (see module doc)."""
-        m, c = self.model, self.config
+    def _problem(self, rows: list, posture_acc, equalities: tuple, joints, speeds) -> QpProblem:
+        """H = Σ w JᵀJ + posture + ε I, g = −Σ w Jᵀ b; joint bounds on a (see module doc)
+        from the control robot's ``joints`` [rad] and ``speeds`` [rad/s]."""
+        c = self.config
         jacobians = np.concatenate([r[0] for r in rows])
         targets = np.concatenate([r[1] for r in rows])
         weighted = jacobians.T * self._weights(rows)
         H = weighted @ jacobians + self._hessian_constant
         posture = self._posture_gradient_weight * posture_acc
         g = -(weighted @ targets) - self._selection.T @ posture
-        joints, speeds = m.joint_positions(self.q), self.v[m.joint_v_index]
         rho, dt = c.joint_limit_approach, self.period_s
         # q⁺ − q = δ v + ½ δ² a within ρ of the distance to each limit (a joint already
         # beyond one may stay, not go further); |v + δ a| <= speed limit. Row 0: the upper

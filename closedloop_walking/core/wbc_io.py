@@ -154,9 +154,9 @@ def _as_arrays(inputs: WbcInput) -> tuple[WbcInput, list[np.ndarray]]:
 
 def _check_feet(inputs: WbcInput) -> None:
     """ValueError unless both feet have a measured wrench and every reference is a foot's."""
-    if set(inputs.measured_wrenches) != _FEET:
+    if inputs.measured_wrenches.keys() != _FEET:
         raise ValueError("feet")
-    if not all(isinstance(foot, Foot) for foot in inputs.reference_wrenches):
+    if not _FEET.issuperset(inputs.reference_wrenches):  # Foot members are equal by identity
         raise ValueError("unknown foot")
 
 
