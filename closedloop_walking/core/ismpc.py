@@ -45,6 +45,7 @@ from closedloop_walking.core.zmp_dynamics import ZmpModel
 
 _FREE = 1e20
 _add_reduce = np.add.reduce  # ndarray.sum without its Python wrapper (the same reduction)
+_FLOAT = np.dtype(float)
 STABILITY_SLACK_WEIGHT = 1e8
 """Weight of ‖σ‖² [1/m²] when (36) is relaxed: 1 mm of slack outweighs any ZMP tracking cost."""
 
@@ -224,6 +225,7 @@ class IsMpc:
         self._free_lower = np.full(2 * n + 2 * m, -_FREE)
         self._free_upper = np.full(2 * n + 2 * m, _FREE)
         self._kinematic = {foot: kinematic_bounds(foot, *self.step_box) for foot in Foot}
+        self._zmp_rows4 = self.zmp_rows[None, :, None, :]  # L as (1, k, 1, column)
 
     # ------------------------------------------------------------------ one update
     def solve(
@@ -327,7 +329,8 @@ class IsMpc:
         h[2 * n : 2 * n + m, 2 * n : 2 * n + m] = h[2 * n + m :, 2 * n + m :] = h_pp
         reference = np.zeros((m, 2))
         if decision:
-            reference[: len(decision)] = [plan.steps[i].xy for i in decision]
+            steps = plan.steps
+            reference[: len(decision)] = [(steps[i].pose.x_m, steps[i].pose.y_m) for i in decision]
         footstep_pull = 2.0 * c.beta_footstep * reference
         step_coupling_t = -2.0 * c.beta_zmp * w_dec.T
         zmp_free = free[:, 2, :]
@@ -380,27 +383,39 @@ class IsMpc:
         upper = self._free_upper.copy()
         offset = np.einsum("kaj,kj->ka", axes, zmp_free - centre_fixed)  # (C, 2)
         by_row = axes.transpose(1, 0, 2)[:, :, :, None]  # (a, k, b, 1)
-        rows[: 2 * n, : 2 * n] = (by_row * self.zmp_rows[None, :, None, :]).reshape(2 * n, 2 * n)
-        rows[: 2 * n, 2 * n :] = (-by_row * w_dec[None, :, None, :]).reshape(2 * n, 2 * m)
-        lower[: 2 * n] = (-half_size - offset).T.ravel()
-        upper[: 2 * n] = (half_size - offset).T.ravel()
-        for slot, i in enumerate(decision):
-            previous = plan.steps[i - 1]
-            lo, hi = self._kinematic[previous.foot]
-            axes_prev = rectangle_axes(previous.pose.yaw_rad)[0]
-            prev_slot = slot - 1 if slot and decision[slot - 1] == i - 1 else None
-            for a in range(2):
-                row = rows[2 * n + 2 * slot + a]
-                row[2 * n + slot], row[2 * n + m + slot] = axes_prev[a]
-                shift = 0.0
-                if prev_slot is None:
-                    shift = axes_prev[a] @ previous.xy
-                else:
-                    row[2 * n + prev_slot] = -axes_prev[a, 0]
-                    row[2 * n + m + prev_slot] = -axes_prev[a, 1]
-                lower[2 * n + 2 * slot + a] = lo[a] + shift
-                upper[2 * n + 2 * slot + a] = hi[a] + shift
+        # the blocks as (a, k, b, column) views of the rows
+        np.multiply(by_row, self._zmp_rows4, out=rows[: 2 * n, : 2 * n].reshape(2, n, 2, n))
+        steps_block = rows[: 2 * n, 2 * n :].reshape(2, n, 2, m)
+        np.multiply(-by_row, w_dec[None, :, None, :], out=steps_block)
+        np.subtract(-half_size, offset, out=lower[: 2 * n].reshape(2, n).T)
+        np.subtract(half_size, offset, out=upper[: 2 * n].reshape(2, n).T)
+        if decision:
+            self._step_boxes(plan, decision, rows, lower, upper)
         return rows, lower, upper
+
+    def _step_boxes(self, plan: FootstepPlan, decision: list[int], rows, lower, upper) -> None:
+        """(29)-(31) into the step rows of ``rows``, ``lower``, ``upper``: row (slot, a) is
+        axis a of R(ψ^{i−1})ᵀ (p^i − p^{i−1}) for the decision step i of that slot, p^{i−1}
+        the previous slot's variables when it is one, else the plan's (a shift of the
+        bounds)."""
+        n, m, k = self.n, self.m, len(decision)
+        previous = [plan.steps[i - 1] for i in decision]
+        axes = rectangle_axes(np.array([step.pose.yaw_rad for step in previous]))  # (k, 2, 2)
+        slots = np.arange(k)
+        block = rows[2 * n : 2 * n + 2 * k].reshape(k, 2, self.n_var)  # (slot, axis, column)
+        block[slots, :, 2 * n + slots] = axes[:, :, 0]
+        block[slots, :, 2 * n + m + slots] = axes[:, :, 1]
+        shift = np.zeros((k, 2))
+        for slot, i in enumerate(decision):
+            if slot and decision[slot - 1] == i - 1:  # p^{i−1} is the previous slot's
+                block[slot, :, 2 * n + slot - 1] = -axes[slot, :, 0]
+                block[slot, :, 2 * n + m + slot - 1] = -axes[slot, :, 1]
+            else:  # p^{i−1} fixed by the plan
+                xy = previous[slot].xy
+                shift[slot] = axes[slot, 0] @ xy, axes[slot, 1] @ xy
+        bounds = np.array([self._kinematic[step.foot] for step in previous])  # (k, lo/hi, 2)
+        lower[2 * n : 2 * n + 2 * k] = (bounds[:, 0] + shift).ravel()
+        upper[2 * n : 2 * n + 2 * k] = (bounds[:, 1] + shift).ravel()
 
     def _stability(self, cy: _Cycle, com, com_velocity, zmp0, command, external_force):
         """(36)/(37), or (40) under a known external force; x̃_φ from the plan's ZMP
@@ -472,9 +487,9 @@ def _checked_state(state: MpcState) -> tuple[float, np.ndarray, np.ndarray, np.n
     finite or not of shape (2,)."""
     t0 = state.t_s
     vectors = (state.com_xy_m, state.com_velocity_xy_mps, state.zmp_xy_m, state.zmp_command_xy_m)
-    given = isinstance(t0, float) and all(
-        type(v) is np.ndarray and v.dtype == np.float64 and v.shape == (2,) for v in vectors
-    )
+    given = isinstance(t0, float)
+    for v in vectors:
+        given = given and type(v) is np.ndarray and v.dtype is _FLOAT and v.shape == (2,)
     if given and math.isfinite(t0 + _add_reduce(np.concatenate(vectors))):  # finite entries
         return float(t0), *vectors
     return (
