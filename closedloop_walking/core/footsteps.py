@@ -148,15 +148,17 @@ class FootstepPlan:
 
     def __post_init__(self) -> None:
         previous_end = self.start_s if self.starts_from_stance else -math.inf
+        previous_foot = None
         for i, step in enumerate(self.steps):
-            if not (step.t_ds_s >= previous_end - 1e-12 and step.t_s_s >= step.t_ds_s - 1e-12):
+            t_ds, t_s, foot = step.t_ds_s, step.t_s_s, step.foot
+            if not (t_ds >= previous_end - 1e-12 and t_s >= t_ds - 1e-12):
                 raise PlanError(
                     f"step {i}: phase times must increase (t_s^{i - 1}={previous_end:.3f}, "
-                    f"t_ds^{i}={step.t_ds_s:.3f}, t_s^{i}={step.t_s_s:.3f})"
+                    f"t_ds^{i}={t_ds:.3f}, t_s^{i}={t_s:.3f})"
                 )
-            if i > 0 and step.foot is self.steps[i - 1].foot:
-                raise PlanError(f"step {i}: two consecutive contacts on the {step.foot.value} foot")
-            previous_end = step.t_s_s
+            if foot is previous_foot:
+                raise PlanError(f"step {i}: two consecutive contacts on the {foot.value} foot")
+            previous_end, previous_foot = t_s, foot
         if self.starts_from_stance and self.steps:
             first = self.steps[0]
             sole = self.stance.sole(first.foot)
