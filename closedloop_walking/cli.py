@@ -1,13 +1,15 @@
 """The ``closedloop-walking`` command line: pendulum experiments and benchmarks.
 
 Subcommands: ``toy`` (Sec. III-A), ``lipm`` (one pendulum walk), ``lipm-sweep`` (largest
-survived push per scheme), ``feasibility-plot`` (Fig. 6), ``bench`` (component timings),
-``sim-check`` (a MuJoCo humanoid standing under PD), ``simulate`` (the humanoid closed loop),
-``identify`` (Sec. VII-A in simulation), ``push-sweep`` (the humanoid's largest survived
-push per scheme), ``terrain-sweep`` (how many seeded uneven floors it walks, per obstacle
-height), ``bringup`` (the node graph as processes over DDS), ``plot`` and
-``summary`` (the plots and the summary of ``simulate`` from a recorded bag), ``demo`` (what
-``make run`` runs).
+survived push per scheme, direction and gait phase), ``feasibility-plot`` (Fig. 6), ``bench``
+(component timings), ``sim-check`` (a MuJoCo humanoid standing under PD), ``simulate`` (the
+humanoid closed loop), ``identify`` (Sec. VII-A in simulation), ``push-sweep`` (the
+humanoid's largest survived push per scheme, direction and gait phase), ``cadence-sweep``
+(Sec. VI-B: shorter and shorter steps until each scheme falls), ``tune-stabilizer`` (the
+baselines' stabilizer gains by coordinate search), ``terrain-sweep`` (how many seeded uneven
+floors it walks, per obstacle height), ``bringup`` (the node graph as processes over DDS),
+``plot`` and ``summary`` (the plots and the summary of ``simulate`` from a recorded bag),
+``demo`` (what ``make run`` runs).
 """
 
 from __future__ import annotations
@@ -49,6 +51,18 @@ def _noise(text: str) -> SensorNoise:
     if len(values) == 3:
         return SensorNoise(com_m=values[0], com_velocity_mps=values[1], zmp_m=values[2])
     raise argparse.ArgumentTypeError(f"noise {text!r}: give ZMP or COM,COM_VEL,ZMP")
+
+
+SCHEMES_HELP = f"all (default), or comma-separated schemes of {', '.join(SCHEMES)}"
+
+
+def _schemes(text: str) -> tuple[str, ...]:
+    """``all`` or comma-separated names of SCHEMES."""
+    names = SCHEMES if text == "all" else tuple(n.strip() for n in text.split(","))
+    unknown = [n for n in names if n not in SCHEMES]
+    if unknown or not names:
+        raise argparse.ArgumentTypeError(f"unknown schemes {unknown}: expected {SCHEMES}")
+    return names
 
 
 def _robot(args):
@@ -154,31 +168,48 @@ def cmd_lipm(args) -> int:
 
 # --------------------------------------------------------------------------- lipm-sweep
 def cmd_sweep(args) -> int:
+    from closedloop_walking.core.errors import InvalidInputError
     from closedloop_walking.pendulum.sweep import SweepSetup, sweep
-    from closedloop_walking.plots import plot_sweep
+    from closedloop_walking.push_phases import WALKING_DIRECTIONS
 
     robot = _with_model(_robot(args), args.model_lambda, args.model_delay)
-    setup = SweepSetup(
-        robot=robot,
-        direction=args.direction,
-        plant_lambda_per_s=args.plant_lambda,
-        plant_delay_s=args.plant_delay,
-        iterations=args.iterations,
-        adapt=args.adapt,
-    )
-    results = sweep(setup, progress=True)
-    out = Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
-    _write_json(out / "sweep.json", results)
+    try:
+        setup = SweepSetup(robot=robot, vx_mps=args.vx, plant_lambda_per_s=args.plant_lambda,
+                           plant_delay_s=args.plant_delay, iterations=args.iterations,
+                           max_impulse_ns=args.max_impulse, adapt=args.adapt,
+                           scan_step_ns=args.scan_step or None)  # fmt: skip
+        directions = _directions(args.direction, WALKING_DIRECTIONS)
+        schemes = args.scheme
+        table = sweep(setup, schemes, directions, args.phases, args.jobs, progress=True)
+    except InvalidInputError as error:
+        print(f"closedloop-walking lipm-sweep: {error}", file=sys.stderr)
+        return 2
     lam = args.plant_lambda or robot.zmp_model.lambda_per_s
     delay = robot.zmp_model.delay_s if args.plant_delay is None else args.plant_delay
-    title = f"{robot.name}: {args.direction} 0.1 s push, plant λ={lam:g}/s δ={1e3 * delay:g} ms"
-    plot_sweep(results, title, out / "sweep.png")
-    print(f"\n{title}\n{'scheme':28s} largest survived impulse")
-    for scheme, impulse in results.items():
-        print(f"{scheme:28s} {impulse:6.2f} N s")
-    print(f"wrote {out / 'sweep.json'} and {out / 'sweep.png'}")
+    title = (f"{robot.name} pendulum, {args.vx:g} m/s, plant λ={lam:g}/s δ={1e3 * delay:g} ms: "
+             f"0.1 s push at {args.phases} phases")  # fmt: skip
+    _write_threshold_table(table, title, Path(args.out))
     return 0
+
+
+def _directions(text: str, allowed: tuple[str, ...]) -> tuple[str, ...]:
+    """``all`` or a comma-separated list of push directions (checked by the sweep)."""
+    return allowed if text == "all" else tuple(d.strip() for d in text.split(","))
+
+
+def _write_threshold_table(table: dict, title: str, out: Path) -> None:
+    """``sweep.json`` and ``sweep.png`` of a phase sweep under ``out``, and its table."""
+    from closedloop_walking.plots import plot_push_phases
+
+    out.mkdir(parents=True, exist_ok=True)
+    _write_json(out / "sweep.json", table)
+    plot_push_phases(table, title, out / "sweep.png")
+    print(f"\n{title}\n{'direction':15s} {'scheme':28s} median   minimum (largest survived)")
+    for direction, rows in table.items():
+        for scheme, row in rows.items():
+            print(f"{direction:15s} {scheme:28s} {row['median_Ns']:6.2f}   {row['min_Ns']:6.2f} "
+                  f"N s over {len(row['per_phase'])} phases")  # fmt: skip
+    print(f"wrote {out / 'sweep.json'} and {out / 'sweep.png'}")
 
 
 # ---------------------------------------------------------------------- feasibility-plot
@@ -242,7 +273,7 @@ def cmd_sim_check(args) -> int:
     print(
         f"{result['robot']} on {result['terrain']} ground, {result['duration_s']:g} s: mass "
         f"{result['mass_kg']:.2f} kg, sum Fz {result['sum_fz_N']:.1f} N "
-        f"(m g = {result['expected_fz_N']:.1f} N), tilt {result['tilt_deg']:.2f} deg, CoP "
+        f"(expected {result['expected_fz_N']:.1f} N), tilt {result['tilt_deg']:.2f} deg, CoP "
         f"error {result['cop_error_mm']:.2g} mm, {result['physics_steps_per_s']:.0f} physics "
         f"steps/s ({result['real_time_factor']:.1f}x real time), warnings "
         f"{result['warnings'] or 'none'}"
@@ -300,7 +331,8 @@ def cmd_identify(args) -> int:
         start = with_parameters(start, ffdc_gain=args.ffdc_gain)
     result, runs = identify(robot, duration_s=args.duration, robot_file=args.robot_file,
                             progress=True, terrain=Terrain.parse(args.terrain), start=start,
-                            max_attempts=args.max_attempts)  # fmt: skip
+                            max_attempts=args.max_attempts,
+                            max_refits=args.max_refits)  # fmt: skip
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     _write_json(out / "identification.json", result)
@@ -309,38 +341,146 @@ def cmd_identify(args) -> int:
         name = "identification.png" if i == len(result["attempts"]) - 1 else f"attempt{i}.png"
         title = f"{robot.name}: step in place on {args.terrain}, K_a={attempt['admittance_gain']:g}"
         fits = attempt["identification_run"]["fits"]
-        plots.append(plot_identification(runs[2 * i], fits, title, out / name))
+        plots.append(plot_identification(runs[i][0], fits, title, out / name))
+    last = result["attempts"][-1]["verification_runs"][-1]
+    title = f"{robot.name}: last verification run (step 8), the values it ran with refitted"
+    plots.append(plot_identification(runs[-1][-1], last["fits"], title, out / "verification.png"))
     print(yaml_snippet(result))
     if not result["accepted"]:
         print("the last attempt still vibrates or falls: see identification.json")
+    elif not result["converged"]:
+        print("step 8 did not converge within --max-refits: see identification.json")
     print(f"wrote {out / 'identification.json'} and {', '.join(str(p) for p in plots)}")
     return 0
 
 
 # --------------------------------------------------------------------------- push-sweep
 def cmd_push_sweep(args) -> int:
-    """Largest survived 0.1 s push per scheme, humanoid in MuJoCo; sweep.json and a plot."""
-    from closedloop_walking.humanoid.sweep import PushSweepSetup, sweep_details, sweep_scheme
-    from closedloop_walking.plots import plot_sweep
+    """Largest survived 0.1 s push per scheme, direction and gait phase, humanoid in MuJoCo;
+    sweep.json and a plot."""
+    from closedloop_walking.core.errors import InvalidInputError
+    from closedloop_walking.humanoid.sweep import PushSweepSetup, sweep
 
     robot = _robot(args)
-    setup = PushSweepSetup(robot=robot, direction=args.direction, phase=args.phase,
-                           max_impulse_ns=args.max_impulse, iterations=args.iterations,
-                           robot_file=args.robot_file)  # fmt: skip
-    schemes = SCHEMES if args.scheme == "all" else (args.scheme,)
-    results = [sweep_scheme(setup, scheme, progress=True) for scheme in schemes]
-    impulses = {r.scheme: r.bisection.survived_ns for r in results}
+    schemes = args.scheme
+    try:
+        setup = PushSweepSetup(robot=robot, mode=args.mode, phases=args.phases, vx_mps=args.vx,
+                               max_impulse_ns=args.max_impulse, iterations=args.iterations,
+                               scan_step_ns=args.scan_step or None, adapt=args.adapt,
+                               robot_file=args.robot_file)  # fmt: skip
+        directions = _directions(args.direction, setup.directions)
+        table = sweep(setup, schemes, directions, jobs=args.jobs, progress=True)
+    except InvalidInputError as error:
+        print(f"closedloop-walking push-sweep: {error}", file=sys.stderr)
+        return 2
+    where = f"{args.phases} phases, {args.vx:g} m/s" if setup.walking else "at 2 s"
+    title = f"{robot.name} in MuJoCo, {args.mode}: 0.1 s push ({where})"
+    _write_threshold_table(table, title, Path(args.out))
+    return 0
+
+
+# ------------------------------------------------------------------------ cadence-sweep
+def cmd_cadence_sweep(args) -> int:
+    """Sec. VI-B: steps shortened rung by rung until each scheme falls; cadence.json and the
+    Fig. 11-style plots at the shortest steps every scheme walks."""
+    from closedloop_walking.core.errors import InvalidInputError
+    from closedloop_walking.humanoid.cadence import (
+        CadenceSetup,
+        cadence_table,
+        last_common_rung,
+        sweep_cadence,
+    )
+    from closedloop_walking.plots import plot_dcm_zmp_columns
+
+    robot = _robot(args)
+    schemes = args.scheme
+    try:
+        setup = CadenceSetup(robot=robot, vx_mps=args.vx, duration_s=args.duration,
+                             ratio=args.ratio, min_factor=args.min_factor,
+                             start_factor=args.start_factor,
+                             robot_file=args.robot_file)  # fmt: skip
+        ladders = sweep_cadence(setup, schemes, jobs=args.jobs, progress=True)
+    except InvalidInputError as error:
+        print(f"closedloop-walking cadence-sweep: {error}", file=sys.stderr)
+        return 2
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
-    _write_json(out / "sweep.json", impulses)
-    _write_json(out / "sweep_details.json", sweep_details(results))
-    title = f"{robot.name} in MuJoCo: {args.direction} 0.1 s push, {args.phase}"
-    plot_sweep(impulses, title, out / "sweep.png")
-    print(f"\n{title}\n{'scheme':28s} largest survived impulse (first failed)")
-    for r in results:
-        failed = "-" if r.bisection.failed_ns is None else f"{r.bisection.failed_ns:.2f}"
-        print(f"{r.scheme:28s} {r.bisection.survived_ns:6.2f} N s ({failed})")
-    print(f"wrote {out / 'sweep.json'}, {out / 'sweep_details.json'} and {out / 'sweep.png'}")
+    table = cadence_table(ladders)
+    _write_json(out / "cadence.json", table)
+    print(f"\n{robot.name} in MuJoCo, flat, no adaptation, {args.vx:g} m/s for {args.duration:g} s")
+    for scheme, row in table.items():
+        shortest, failed = (("-" if v is None else f"{v:.3f} s") for v in
+                            (row["shortest_step_s"], row["failed_step_s"]))  # fmt: skip
+        print(f"{scheme:28s} shortest step walked {shortest:>8s}, failed at {failed}")
+    written = [out / "cadence.json"]
+    common = last_common_rung(ladders)
+    if common is None:
+        print("no cadence that every scheme walks: no Fig. 11 plot")
+    else:
+        rung = next(iter(common.values()))
+        title = (f"{robot.name}: steps of {rung.step_s:.3f} s (double support "
+                 f"{rung.double_support_s:.3f} s), the shortest every scheme walks")  # fmt: skip
+        runs = {scheme: r.series for scheme, r in common.items()}
+        written.append(plot_dcm_zmp_columns(runs, title, out / "cadence_dcm_zmp.png"))
+    print(f"wrote {', '.join(str(p) for p in written)}")
+    return 0
+
+
+# ---------------------------------------------------------------------- tune-stabilizer
+def cmd_tune_stabilizer(args) -> int:
+    """The DCM stabilizer's gains by coordinate search (humanoid.tune); tune.json and a
+    ready-to-paste stabilizer.yaml with its provenance."""
+    import datetime
+    import time
+
+    from closedloop_walking.core.errors import InvalidInputError
+    from closedloop_walking.humanoid.tune import (
+        GAIN_GRID,
+        TuneSetup,
+        describe,
+        grid_edges,
+        tune,
+        yaml_block,
+    )
+
+    robot = _robot(args)
+    wall_start = time.perf_counter()
+    try:
+        setup = TuneSetup(robot=robot, scheme=args.scheme, vx_mps=args.vx,
+                          duration_s=args.duration, push_impulse_ns=args.push_impulse,
+                          push_direction=args.push_direction, push_phase=args.push_phase,
+                          robot_file=args.robot_file)  # fmt: skip
+        result, records = tune(setup, budget=args.budget, jobs=args.jobs, progress=True)
+    except InvalidInputError as error:
+        print(f"closedloop-walking tune-stabilizer: {error}", file=sys.stderr)
+        return 2
+    wall_s = time.perf_counter() - wall_start
+    best = next(r for r in records if r["gains"] == result.best)
+    command = "closedloop-walking " + " ".join(getattr(args, "argv", None) or sys.argv[1:])
+    provenance = {
+        "command": command,
+        "date": datetime.date.today().isoformat(),
+        "search": f"coordinate search, {len(records)} evaluations, passes: {result.passes}, "
+        f"{'converged' if result.converged else 'budget spent before converging'}, "
+        f"{wall_s:.0f} s; at the grid's edge: {', '.join(grid_edges(result.best)) or 'none'}",
+        "score": describe(best),
+    }
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    _write_json(out / "tune.json", {
+        "robot": robot.name, "scheme": args.scheme, "grid": GAIN_GRID,
+        "start": records[0]["gains"], "best": best, "passes": result.passes,
+        "converged": result.converged, "at_grid_edge": grid_edges(result.best),
+        "wall_time_s": wall_s, "provenance": provenance,
+        "setup": {"vx_mps": args.vx, "duration_s": args.duration,
+                  "push_impulse_ns": args.push_impulse, "push_direction": args.push_direction,
+                  "push_phase": args.push_phase},
+        "evaluations": records,
+    })  # fmt: skip
+    block = yaml_block(result, robot, provenance)
+    (out / "stabilizer.yaml").write_text(block)
+    print(f"\nbest of {len(records)} evaluations ({wall_s:.0f} s): {describe(best)}\n{block}")
+    print(f"wrote {out / 'tune.json'} and {out / 'stabilizer.yaml'}")
     return 0
 
 
@@ -487,7 +627,7 @@ def cmd_demo(args) -> int:
     print(f"== Sec. III-A toy example -> {out / 'toy'}")
     cmd_toy(argparse.Namespace(out=str(out / "toy")))
     robot = load_robot_config(args.robot)
-    setup = SweepSetup(robot=robot, direction="lateral")
+    setup = SweepSetup(robot=robot, direction="lateral-swing")
     print(
         f"\n== Sec. VI-B: {robot.name} pendulum walking at {setup.vx_mps} m/s, plant λ="
         f"{robot.zmp_model.lambda_per_s:g}/s δ={1e3 * robot.zmp_model.delay_s:g} ms, lateral "
@@ -608,6 +748,20 @@ def _add_adapt(p: argparse.ArgumentParser) -> None:
     )
 
 
+def _add_push_sweep(p: argparse.ArgumentParser, default: str, names: str) -> None:
+    """The options the pendulum and the humanoid push sweeps share."""
+    p.add_argument("--direction", default=default,
+                   help=f"all, or comma-separated push directions ({names})")  # fmt: skip
+    p.add_argument("--phases", type=int, default=8,
+                   help="push phases spread over one gait cycle (walking)")  # fmt: skip
+    p.add_argument("--iterations", type=int, default=5, help="bisection steps")
+    p.add_argument("--max-impulse", type=float, default=60.0, help="upper bound [N s]")
+    p.add_argument("--scan-step", type=float, default=5.0,
+                   help="find the first failure from below in these steps [N s] (0: bisect "
+                   "[0, max] at once, which assumes survival monotone in the impulse)")  # fmt: skip
+    p.add_argument("--jobs", type=int, default=2, help="processes")
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="closedloop-walking", description=__doc__)
     sub = parser.add_subparsers(dest="command", required=True)
@@ -646,13 +800,14 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", required=True)
     p.set_defaults(func=cmd_lipm)
 
-    p = sub.add_parser("lipm-sweep", help="largest survived push impulse per scheme")
+    p = sub.add_parser("lipm-sweep", help="pendulum: largest survived push per scheme and phase")
     _add_robot(p)
+    p.add_argument("--scheme", type=_schemes, default=SCHEMES, help=SCHEMES_HELP)
     _add_model(p)
-    p.add_argument("--direction", choices=("lateral", "forward"), default="lateral")
+    p.add_argument("--vx", type=float, default=0.15, help="forward velocity [m/s]")
     p.add_argument("--plant-lambda", type=float)
     p.add_argument("--plant-delay", type=float)
-    p.add_argument("--iterations", type=int, default=10, help="bisection steps")
+    _add_push_sweep(p, "all", "lateral-swing, lateral-stance, forward")
     _add_adapt(p)
     p.add_argument("--out", required=True)
     p.set_defaults(func=cmd_sweep)
@@ -717,19 +872,62 @@ def build_parser() -> argparse.ArgumentParser:
         default=3,
         help="step 4: attempts, K_a doubling after each rejected one",
     )
+    p.add_argument(
+        "--max-refits",
+        type=int,
+        default=3,
+        help="step 8: verification runs refitted and rerun until their values agree within "
+        "10 %% (0: the identification run's values, one verification run)",
+    )
     p.add_argument("--out", required=True)
     p.set_defaults(func=cmd_identify)
 
-    p = sub.add_parser("push-sweep", help="humanoid: largest survived push impulse per scheme")
+    p = sub.add_parser("push-sweep", help="humanoid: largest survived push per scheme and phase")
     _add_robot(p)
     _add_robot_file(p)
-    p.add_argument("--scheme", choices=(*SCHEMES, "all"), default="all")
-    p.add_argument("--direction", choices=("lateral", "forward"), default="lateral")
-    p.add_argument("--phase", choices=("walking", "standing"), default="walking")
-    p.add_argument("--iterations", type=int, default=8, help="bisection steps")
-    p.add_argument("--max-impulse", type=float, default=60.0, help="upper bound [N s]")
+    p.add_argument("--scheme", type=_schemes, default=SCHEMES, help=SCHEMES_HELP)
+    p.add_argument("--mode", "--phase", dest="mode", choices=("walking", "standing"),
+                   default="walking", help="push while walking or standing")  # fmt: skip
+    p.add_argument("--vx", type=float, default=0.15, help="forward velocity walking [m/s]")
+    _add_push_sweep(p, "all", "walking: lateral-swing, lateral-stance, forward; standing: "
+                    "forward, backward, left, right")  # fmt: skip
+    p.add_argument("--adapt", action=argparse.BooleanOptionalAction, default=True,
+                   help="step adaptation (Sec. IV; off by default on lipm-sweep)")  # fmt: skip
     p.add_argument("--out", required=True)
     p.set_defaults(func=cmd_push_sweep)
+
+    p = sub.add_parser("cadence-sweep", help="humanoid: shorter and shorter steps (Sec. VI-B)")
+    _add_robot(p)
+    _add_robot_file(p)
+    p.add_argument("--scheme", type=_schemes, default=SCHEMES, help=SCHEMES_HELP)
+    p.add_argument("--vx", type=float, default=0.15, help="forward velocity [m/s]")
+    p.add_argument("--duration", type=float, default=10.0, help="walk length of each rung [s]")
+    p.add_argument("--ratio", type=float, default=0.9,
+                   help="each rung scales the nominal steps by this")  # fmt: skip
+    p.add_argument("--min-factor", type=float,
+                   help="lowest scale (default: while the double support >= Δt)")  # fmt: skip
+    p.add_argument("--start-factor", type=float, default=1.0,
+                   help="first scale of the nominal steps (to refine near an edge)")  # fmt: skip
+    p.add_argument("--jobs", type=int, default=2, help="processes (one scheme each)")
+    p.add_argument("--out", required=True)
+    p.set_defaults(func=cmd_cadence_sweep)
+
+    p = sub.add_parser("tune-stabilizer", help="humanoid: search the DCM stabilizer's gains")
+    _add_robot(p)
+    _add_robot_file(p)
+    p.add_argument("--scheme", default="dcm-closed-loop-stabilizer",
+                   help="dcm-closed-loop-stabilizer or open-loop-stabilizer")  # fmt: skip
+    p.add_argument("--budget", type=int, default=20, help="evaluations (two walks each)")
+    p.add_argument("--vx", type=float, default=0.15, help="forward velocity [m/s]")
+    p.add_argument("--duration", type=float, default=10.0, help="length of each walk [s]")
+    p.add_argument("--push-impulse", type=float, default=8.0, help="the moderate push [N s]")
+    p.add_argument("--push-direction", default="lateral-swing",
+                   help="lateral-swing, lateral-stance or forward")  # fmt: skip
+    p.add_argument("--push-phase", type=float, default=0.0,
+                   help="phase of the push in the gait cycle, [0, 1)")  # fmt: skip
+    p.add_argument("--jobs", type=int, default=2, help="processes (one evaluation each)")
+    p.add_argument("--out", required=True)
+    p.set_defaults(func=cmd_tune_stabilizer)
 
     p = sub.add_parser("terrain-sweep", help="humanoid: seeded uneven floors walked per height")
     _add_robot(p)
@@ -793,6 +991,7 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
+    args.argv = list(sys.argv[1:] if argv is None else argv)  # the provenance of results
     try:
         return args.func(args)
     except ConfigError as exc:

@@ -28,15 +28,16 @@ from closedloop_walking import bag as rosbag
 from closedloop_walking.bringup import BringupSpec
 from closedloop_walking.cli import main
 from closedloop_walking.core.config import load_robot_config, robot_config_path
+from closedloop_walking.core.sensor_map import SensorMap
 from closedloop_walking.core.walking_controller import WalkingController
 from closedloop_walking.humanoid.bag_report import (
     SERIES_NOT_IN_BAG,
+    _relaxed_updates,
     bag_result,
     read_bag,
     recording_of,
 )
 from closedloop_walking.humanoid.simulate import (
-    SensorMap,
     _feet,
     _planar,
     _sole_pose,
@@ -44,7 +45,6 @@ from closedloop_walking.humanoid.simulate import (
     zmp_rectangle_centre,
 )
 from closedloop_walking.nodes import messages as m
-from closedloop_walking.nodes.walking_controller_node import sole_poses_at
 from sim_bridge.simulator import Simulator
 
 pytestmark = pytest.mark.slow  # long simulations or ROS processes: not in `make test-fast`
@@ -119,6 +119,20 @@ def test_the_summary_of_the_bag_is_bringups_summary(walk, tmp_path, capsys):
     assert set(summary["series_not_in_bag"]) == set(SERIES_NOT_IN_BAG)  # mpc_node's reference
     assert "timings_ms" in summary["not_in_bag"] and summary["mujoco_warnings"] == {}
     assert summary["diagnostics"]["wbc_node: state estimation and whole-body control"]["ticks"]
+    # mpc_node's count on /diagnostics: (36) held at every update of this walk, as in process
+    assert summary["relaxed_updates"] == 0 and "relaxed_updates" not in summary["not_in_bag"]
+
+
+def test_the_relaxed_updates_of_a_bag_are_the_sum_of_the_nodes_last_counts():
+    """Whichever node runs the IS-MPC (mpc_node, or walking_controller_node alone) reports
+    its count; a bag without any has none (the summary then says why, in not_in_bag)."""
+    diagnostics = {
+        "mpc_node: closed-loop IS-MPC": {"updates": "80", "relaxed_updates": "3"},
+        "wbc_node: state estimation and whole-body control": {"ticks": "700"},
+        "walking_controller_node: walking controller": {"relaxed_updates": "2"},
+    }
+    assert _relaxed_updates(diagnostics) == 5
+    assert _relaxed_updates({"sim_bridge_node: MuJoCo simulation": {"timeouts": "0"}}) is None
 
 
 def _messages(bag: Path, topics: list[str]) -> list[tuple[str, object]]:
@@ -218,14 +232,12 @@ def test_the_rows_are_the_in_process_loop_started_where_the_controller_started(w
     obs = sim.observe()
     while obs.time_ns < start_ns:
         obs = sim.step(sim.half_sitting)  # bringup's release of tick 0
-    sensors = mapping.sensors(obs)
-    model = controller.estimator.model
-    controller.reset(sensors, sole_poses_at(model, sensors.joint_positions_rad, obs.base))
+    controller.reset(mapping.sensors(sim.readings(obs)))  # anchored as the node anchors
     rows, touchdowns = {}, []
     while obs.time_ns < round(DURATION_S * 1e9):
-        sensors = mapping.sensors(obs)
+        sensors = mapping.sensors(sim.readings(obs))
         out = controller.step(sensors, spec.simulation_spec().command_at(sensors.t_s))
-        obs = sim.step(mapping.command(obs, out.joint_positions_rad))
+        obs = sim.step(mapping.command(obs.command_rad, out.joint_positions_rad))
         contacts = [foot for foot, state in _feet(obs).items() if state.in_contact]
         zmp, _ = _true_zmp(obs, contacts, ROBOT.feet)
         centre = zmp_rectangle_centre(out.layer.plan, out.t_s)

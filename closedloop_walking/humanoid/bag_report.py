@@ -21,8 +21,8 @@ out, and the summary says so)::
 
     /ground_truth/odom     required  base_xyz_m, base_rpy_rad, base_tilt_deg; fall, distance
     /joint_states          required  with the odometry, the soles' world poses, by forward
-                                     kinematics of the controller's model (sole_poses_at, as
-                                     walking_controller_node anchors itself)
+                                     kinematics of the controller's model at the true base
+                                     pose (core.sole_anchor.sole_poses_at)
     /left_foot/wrench,     required  normal_forces_n; zmp_xy_m, zmp_outside_support_m (the
     /right_foot/wrench               measured ZMP at those poses); the landings
     /footsteps/optimized   optional  zmp_centre_xy_m
@@ -32,7 +32,10 @@ out, and the summary says so)::
                                      planner followed, from the update that followed it)
     /cmd_vel               optional  the same, as received, when /footsteps/command is absent
     /diagnostics           optional  the robot (hardware_id), the nodes' last diagnostics,
-                                     mujoco_warnings
+                                     mujoco_warnings, relaxed_updates (the sum of the nodes'
+                                     last counts: mpc_node's, walking_controller_node's; the
+                                     last message came up to a second of wall time before
+                                     the end)
     /push                  optional  pushes
 
 What the bag cannot give is left out, never made up: the estimator's CoM, DCM and ZMP, the
@@ -70,11 +73,13 @@ from closedloop_walking.core.errors import InvalidInputError
 from closedloop_walking.core.footstep_planner import VelocityCommand
 from closedloop_walking.core.footsteps import Foot, FootstepPlan
 from closedloop_walking.core.force_control import SoleWrench
+from closedloop_walking.core.robot_io import BaseState, JointReadings
 from closedloop_walking.core.robot_model import RobotModel, model_spec
+from closedloop_walking.core.sensor_map import SensorMap
+from closedloop_walking.core.sole_anchor import base_pose, sole_poses_at
 from closedloop_walking.core.wbc import WbcConfig
 from closedloop_walking.humanoid.simulate import (
     LOADED_FORCE_N,
-    SensorMap,
     SimulationResult,
     _planar,
     _tilt_deg,
@@ -86,8 +91,6 @@ from closedloop_walking.humanoid.simulate import (
     zmp_rectangle_centre,
 )
 from closedloop_walking.nodes import messages as m
-from closedloop_walking.nodes.walking_controller_node import sole_poses_at
-from sim_bridge.simulator import BaseState
 
 REQUIRED_TOPICS = (m.ODOM_TOPIC, m.JOINT_STATES_TOPIC, *m.FOOT_WRENCH_TOPICS)
 TOPIC_TYPES = {
@@ -125,7 +128,6 @@ NOT_IN_BAG = {
     "seed": "a parameter of sim_bridge_node, not published",
     "controller_errors": "not published one by one (/diagnostics has the walking "
     "controller's count and last problem)",
-    "relaxed_mpc_updates": "not published",
 }
 
 
@@ -180,7 +182,7 @@ class Recording:
     pushes by log time [ns]."""
 
     bases: dict[int, BaseState] = field(default_factory=dict)
-    joints: dict[int, m.JointSample] = field(default_factory=dict)
+    joints: dict[int, JointReadings] = field(default_factory=dict)
     wrenches: dict[Foot, dict[int, m.StampedWrench]] = field(
         default_factory=lambda: {foot: {} for foot in Foot}
     )
@@ -208,8 +210,8 @@ def _odometry(rec: Recording, log_ns: int, msg) -> None:
 
 
 def _joint_states(rec: Recording, log_ns: int, msg) -> None:
-    sample = m.joint_state_from_msg(msg)
-    rec.joints[sample.stamp_ns] = sample
+    stamp_ns, joints = m.joint_state_from_msg(msg)
+    rec.joints[stamp_ns] = joints
 
 
 def _wrench(foot: Foot):
@@ -350,7 +352,8 @@ def build_rows(rec: Recording, robot, stamps: list[int], robot_file=None) -> Row
         base, joints = rec.bases[t_ns], rec.joints[t_ns]
         if joints.names not in mappings:
             mappings[joints.names] = _joint_index(joints.names, model.joint_names)
-        poses = sole_poses_at(model, joints.positions_rad[mappings[joints.names]], base)
+        joint_positions_rad = joints.positions_rad[mappings[joints.names]]
+        poses = sole_poses_at(model, joint_positions_rad, base_pose(base))
         wrenches = {foot: SoleWrench(w[t_ns].force_n, w[t_ns].torque_nm)
                     for foot, w in rec.wrenches.items()}  # fmt: skip
         if not rows.series:
@@ -403,26 +406,36 @@ def _joint_index(names: tuple[str, ...], model_joints: tuple[str, ...]) -> np.nd
 
 
 def command_segments(rec: Recording, end_ns: int) -> list[tuple[int, VelocityCommand]]:
-    """``(from [ns], command)`` up to ``end_ns``, each kept until the next different one: of
-    ``/footsteps/command`` (from its stamp) if the bag has it, else of the ``/cmd_vel``
-    commands received (from their log time)."""
+    """:func:`timed_segments` of ``/footsteps/command`` (from its stamp) if the bag has it,
+    else of the ``/cmd_vel`` commands received (from their log time)."""
+    return timed_segments(rec.followed_commands or rec.commands, end_ns)
+
+
+def timed_segments(
+    timed: Iterable[tuple[int, VelocityCommand]], end_ns: int
+) -> list[tuple[int, VelocityCommand]]:
+    """``(from [ns], command)`` up to ``end_ns`` of commands each timed [ns], each kept
+    until the next different one."""
     segments: list[tuple[int, VelocityCommand]] = []
-    timed = rec.followed_commands or rec.commands
-    for log_ns, command in sorted(timed, key=lambda entry: entry[0]):
-        if log_ns <= end_ns and (not segments or segments[-1][1] != command):
-            segments.append((log_ns, command))
+    for from_ns, command in sorted(timed, key=lambda entry: entry[0]):
+        if from_ns <= end_ns and (not segments or segments[-1][1] != command):
+            segments.append((from_ns, command))
     return segments
 
 
-def _commanded_xy(rec: Recording, robot, end_ns: int, start) -> tuple[np.ndarray, list[dict]]:
-    segments = command_segments(rec, end_ns)
-    ends = [t for t, _ in segments[1:]] + [end_ns]
+def commanded_path(
+    segments: list[tuple[int, VelocityCommand]], end_ns: int, steps, start: BaseState
+) -> tuple[np.ndarray, list[dict]]:
+    """Where the commands of ``segments`` (:func:`timed_segments`) lead the base from
+    ``start`` until ``end_ns`` (``steps``: the robot's StepConfig, for its limits), and the
+    segments as a summary lists them; no segments: the start (commanded to stand)."""
+    ends = [t for t, _ in segments[1:]] + [end_ns] if segments else []
     timed = [(m.seconds_from_nanoseconds(max(e - max(t, 0), 0)), c)
              for (t, c), e in zip(segments, ends, strict=True)]  # fmt: skip
     start_xy, start_yaw = np.array(start.position_m[:2]), float(base_rpy_rad(start.quat_wxyz)[2])
     listed = [{"from_s": m.seconds_from_nanoseconds(t), "vx_mps": c.vx_mps, "vy_mps": c.vy_mps,
                "wz_radps": c.wz_radps} for t, c in segments]  # fmt: skip
-    return integrate_commands(timed, robot.steps, start_xy, start_yaw), listed
+    return integrate_commands(timed, steps, start_xy, start_yaw), listed
 
 
 def _mujoco_warnings(diagnostics: dict[str, dict[str, str]]) -> dict[str, int] | None:
@@ -433,6 +446,14 @@ def _mujoco_warnings(diagnostics: dict[str, dict[str, str]]) -> dict[str, int] |
             pairs = (item.rsplit(":", 1) for item in text.split(", ") if item)
             return {name.strip(): int(count) for name, count in pairs}
     return None
+
+
+def _relaxed_updates(diagnostics: dict[str, dict[str, str]]) -> int | None:
+    """The IS-MPC updates solved with (36) relaxed, summed over the nodes' last
+    ``relaxed_updates`` counts; None if no node reported one."""
+    counts = [int(values["relaxed_updates"]) for values in diagnostics.values()
+              if "relaxed_updates" in values]  # fmt: skip
+    return sum(counts) if counts else None
 
 
 def bag_result(rec: Recording, robot, counts: dict[str, int], path: Path | str,
@@ -450,7 +471,8 @@ def bag_result(rec: Recording, robot, counts: dict[str, int], path: Path | str,
     series = {key: np.array(values) for key, values in rows.series.items()}
     end_ns = m.nanoseconds_from_seconds(float(series["t_s"][-1]))
     start = rec.bases[stamps[0]]
-    commanded, segments = _commanded_xy(rec, robot, end_ns, start)
+    segments = command_segments(rec, end_ns)
+    commanded, segments = commanded_path(segments, end_ns, robot.steps, start)
     not_in_bag = dict(NOT_IN_BAG)
     if not segments:
         not_in_bag["command_segments"] = (
@@ -459,6 +481,9 @@ def bag_result(rec: Recording, robot, counts: dict[str, int], path: Path | str,
     warnings = _mujoco_warnings(rec.diagnostics)
     if warnings is None:
         not_in_bag["mujoco_warnings"] = "no diagnostics of sim_bridge_node in the bag"
+    relaxed = _relaxed_updates(rec.diagnostics)
+    if relaxed is None:
+        not_in_bag["relaxed_updates"] = "no relaxed_updates on /diagnostics in the bag"
     absent = {key: why for key, why in SERIES_NOT_IN_BAG.items() if key not in series}
     for key, topic in (("zmp_centre_xy_m", m.OPTIMIZED_FOOTSTEPS_TOPIC),
                        ("zmp_command_xy_m", m.ZMP_REFERENCE_TOPIC)):  # fmt: skip
@@ -473,6 +498,7 @@ def bag_result(rec: Recording, robot, counts: dict[str, int], path: Path | str,
         "command_source": m.FOLLOWED_COMMAND_TOPIC if rec.followed_commands else m.CMD_VEL_TOPIC,
         "pushes": rec.pushes,
         **({} if warnings is None else {"mujoco_warnings": warnings}),
+        **({} if relaxed is None else {"relaxed_updates": relaxed}),
         "diagnostics": rec.diagnostics,
         "bag": {"path": str(path), "message_counts": counts, "unreadable": rec.unreadable},
         "not_in_bag": not_in_bag,

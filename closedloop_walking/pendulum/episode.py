@@ -7,7 +7,6 @@ reproducible bit for bit.
 
 from __future__ import annotations
 
-import math
 import sys
 import time
 from dataclasses import dataclass, field
@@ -143,6 +142,7 @@ def run_episode(
     rows: dict[str, list] = {k: [] for k in _SERIES}
     mpc_ms: list[float] = []
     failures: list[str] = []
+    relaxed = 0  # updates solved with (36) relaxed (IsMpc._relaxed)
     dcm_errors: list[float] = []
     predicted_dcm = None
     fell = False
@@ -179,6 +179,7 @@ def run_episode(
         plan = out.plan
         if out.solution is not None:
             mpc_ms.append(1e3 * elapsed)
+            relaxed += out.solution.stability_slack is not None
             if predicted_dcm is not None:
                 dcm_errors.append(float(np.linalg.norm(plant.state().dcm_xy_m - predicted_dcm)))
             nxt = out.solution.next_state
@@ -236,15 +237,14 @@ def run_episode(
         "mpc_ms": _stats(mpc_ms),
         "mpc_failures": len(failures),
         "first_failure": failures[0] if failures else None,
+        "relaxed_updates": relaxed,
         "final_com_xy_m": final.com_xy_m.tolist(),
         "final_dcm_xy_m": final.dcm_xy_m.tolist(),
         "commanded_final_xy_m": np.asarray(target).tolist(),
         "plant_lambda_per_s": plant.params.zmp_lambda_per_s,
         "plant_delay_s": plant.params.zmp_delay_s,
-        "model_lambda_per_s": robot.zmp_model.lambda_per_s
-        if spec.scheme == "closed-loop"
-        else math.inf,
-        "model_delay_s": robot.zmp_model.delay_s if spec.scheme == "closed-loop" else 0.0,
+        "model_lambda_per_s": controller.mpc.model.lambda_per_s,
+        "model_delay_s": controller.mpc.model.delay_s,
         "pushes": [p.__dict__ for p in spec.pushes],
         "seed": spec.seed,
         "recoveries": recoveries,
