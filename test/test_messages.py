@@ -32,6 +32,7 @@ from closedloop_walking.core.footsteps import (
     SolePose,
     Stance,
 )
+from closedloop_walking.core.gait_mode import GaitIntent
 from closedloop_walking.core.ismpc import IsMpc, MpcState
 from closedloop_walking.core.zmp_dynamics import ZmpModel
 from closedloop_walking.nodes import messages as m
@@ -689,3 +690,22 @@ def test_the_followed_command_round_trips_with_its_stamp_and_the_base_frame():
     assert isinstance(msg, TwistStamped) and msg.header.frame_id == m.BASE_FRAME
     assert (msg.header.stamp.sec, msg.header.stamp.nanosec) == (2, 475_000_001)
     assert m.followed_command_from_msg(msg) == (2_475_000_001, command)
+
+
+@pytest.mark.parametrize(
+    "intent", [GaitIntent(), GaitIntent(7.35, False), GaitIntent(stopping=True)]
+)
+def test_the_gait_intent_round_trips_with_its_stamp(intent):
+    msg = over_the_wire(m.gait_intent_to_msg(intent, 3_050_000_000))
+    assert msg.header.frame_id == m.WORLD_FRAME and list(msg.name) == list(m.GAIT_CHANNELS)
+    assert m.gait_intent_from_msg(msg) == (3_050_000_000, intent)
+
+
+def test_a_malformed_gait_intent_is_refused():
+    msg = m.gait_intent_to_msg(GaitIntent(stopping=True), 0)
+    msg.position = [1.0, 0.5]
+    with pytest.raises(m.MessageError, match="stopping must be 0 or 1"):
+        m.gait_intent_from_msg(msg)
+    msg.name, msg.position = ["stopping"], [1.0]
+    with pytest.raises(m.MessageError, match="channels"):
+        m.gait_intent_from_msg(msg)

@@ -7,9 +7,9 @@ ZMP command every δ.
 ZMP model, the state the IS-MPC is given, whether known forces reach it and the command
 between updates, so nothing here asks which scheme it runs.
 
-A controller is stepped at the whole-body rate δ; the MPC runs at the first tick at or after
-each multiple of Δt (every Δt/δ ticks when δ divides Δt; otherwise, e.g. HRP-2KAI's 4 ms,
-the update interval alternates between the two nearest multiples of δ).
+A controller is stepped at the whole-body rate δ; the MPC runs when its
+:class:`~closedloop_walking.core.update_clock.UpdateClock` says (every Δt from the first
+tick).
 """
 
 from __future__ import annotations
@@ -35,6 +35,7 @@ from closedloop_walking.core.feasibility import (
 from closedloop_walking.core.footsteps import Footstep, FootstepPlan, SoleContact
 from closedloop_walking.core.ismpc import ExternalForce, IsMpc, MpcSolution, MpcState
 from closedloop_walking.core.qp import InfeasibleQpError
+from closedloop_walking.core.update_clock import UpdateClock
 
 __all__ = ["SCHEMES", "ControlOutput", "PendulumController", "PendulumMeasurement"]
 
@@ -62,7 +63,7 @@ class PendulumController:
         self.robot = robot
         self.period = robot.force_control.wbc_period_s if period_s is None else period_s
         self.scheme = make_scheme(scheme, robot, self.period)
-        self.next_update_s = -math.inf
+        self.clock = UpdateClock(robot.mpc.dt_s)
         model = self.scheme.zmp_model
         self.mpc = IsMpc(robot.mpc, robot.omega_per_s, model, robot.feet, robot.steps)
         self.command = None
@@ -125,10 +126,7 @@ class PendulumController:
                 raise InvalidInputError(f"first measurement unusable: {error}")
             self.command = m.zmp_xy_m.copy()
         self.timings_ms = {}
-        if m is not None and m.t_s >= self.next_update_s - 1e-9:
-            self.next_update_s = (
-                m.t_s if math.isinf(self.next_update_s) else self.next_update_s
-            ) + self.robot.mpc.dt_s
+        if m is not None and self.clock.tick(m.t_s):
             state = self.given = self.mpc_state(m)
             try:
                 base = self.feasible_plan(state, plan)

@@ -8,16 +8,12 @@ double-support force distribution (Sec. V-A). Between updates it holds their out
 pendulum plant and the humanoid run the very same layer; only what measures the state and
 what realizes the ZMP differ.
 
-An explicit mode says what the robot is doing: ``standing`` (no step left to make, or the
-plan not started yet),
-``walking`` (steps planned and a non-zero command, or a fixed plan), ``stopping`` (the
-command is zero and the planner closes the gait with the feet side by side) and
-``recovery`` (steps the standing recovery planned after a push, until they are done).
+An explicit mode says what the robot is doing (:mod:`~closedloop_walking.core.gait_mode`:
+standing, walking, stopping, recovery).
 """
 
 from __future__ import annotations
 
-import enum
 import time
 from dataclasses import dataclass
 
@@ -38,16 +34,10 @@ from closedloop_walking.core.force_distribution import (
     ForceDistributionSolution,
     planned_zmp_samples,
 )
+from closedloop_walking.core.gait_mode import GaitIntent, Mode, gait_mode
 from closedloop_walking.core.ismpc import ExternalForce, MpcSolution
 from closedloop_walking.core.schemes import PendulumController, PendulumMeasurement
 from closedloop_walking.core.step_recovery import Recovery, StandingRecovery
-
-
-class Mode(enum.Enum):
-    STANDING = "standing"
-    WALKING = "walking"
-    STOPPING = "stopping"
-    RECOVERY = "recovery"
 
 
 @dataclass(frozen=True)
@@ -135,15 +125,13 @@ class ReferenceStage:
         """The recovery's steps are being made (the planner waits)."""
         return t_s < self.recovering_until_s
 
+    def intent(self, moving: bool) -> GaitIntent:
+        """What this stage decided at its last update, ``moving``: the command is not zero."""
+        return GaitIntent(self.recovering_until_s, self.planner is not None and not moving)
+
     def mode(self, plan: FootstepPlan, t_s: float, moving: bool) -> Mode:
-        """The mode (module docstring) of the executed ``plan`` at ``t_s``."""
-        if not plan.steps or t_s >= plan.end_s or (plan.starts_from_stance and t_s < plan.start_s):
-            return Mode.STANDING
-        if self.recovering(t_s):
-            return Mode.RECOVERY
-        if self.planner is not None and not moving:
-            return Mode.STOPPING
-        return Mode.WALKING
+        """The gait mode of the executed ``plan`` at ``t_s`` (:func:`gait_mode`)."""
+        return gait_mode(plan, t_s, self.intent(moving))
 
 
 class ForceDistributionStage:
@@ -239,7 +227,7 @@ class WalkingLayer:
         """
         controller = self.controller
         t = measurement.t_s
-        updates = t >= controller.next_update_s - 1e-9
+        updates = controller.clock.due(t)
         triggered = None
         if updates:
             triggered = self.references.update(measurement, self.plan, command)

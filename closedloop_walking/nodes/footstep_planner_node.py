@@ -304,6 +304,7 @@ class FootstepPlannerNode(Node):
             [Input(m.PENDULUM_STATE_TOPIC), Input(m.OPTIMIZED_FOOTSTEPS_TOPIC, previous=True)]
         )
         qos = m.PIPELINE_QOS
+        self.gait_pub = self.create_publisher(JointState, m.GAIT_TOPIC, qos)
         self.create_subscription(JointTrajectory, m.STANCE_TOPIC, self._on_stance, m.PLAN_QOS)
         self.create_subscription(
             JointState, m.PENDULUM_STATE_TOPIC, self._lockstep_input(m.PENDULUM_STATE_TOPIC,
@@ -367,7 +368,11 @@ class FootstepPlannerNode(Node):
                 self.mode = self.stage.mode(self.plan, state.t_s, not command.is_zero)
         self.counters["updates"] += 1
         self.counters["plans_published"] += 1
-        return [(self.plan_pub, m.plan_to_msg(self.stage.reference, stamp_ns))]
+        intent = self.stage.intent(not command.is_zero)
+        return [
+            (self.plan_pub, m.plan_to_msg(self.stage.reference, stamp_ns)),
+            (self.gait_pub, m.gait_intent_to_msg(intent, stamp_ns)),
+        ]
 
     def _lockstep_command(self, t_ns: int) -> VelocityCommand:
         """The newest accepted command (zero once stale), as the in-process loop gives it:

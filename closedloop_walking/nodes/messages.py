@@ -49,6 +49,14 @@ OUTPUT_QOS::
     points[k]         k = 0..C: modelled ZMP, CoM, DCM [m] at t^k = t⁰ + δ_d + kΔt (20)
     time_from_start   t^k − t⁰ [ns]; the CoM velocity is ω (DCM − CoM), (2)
 
+``/footsteps/gait`` — sensor_msgs/JointState ⇄ :class:`GaitIntent`, every Δt, PIPELINE_QOS:
+what the footstep reference stage decided at the update besides the plan::
+
+    header.stamp      t⁰ [ns]                                  header.frame_id   world
+    name              recovering_until_s stopping
+    position          end of the standing recovery's steps [s] (−inf: none); 1 while a
+                      planner closes the gait on a zero command, else 0
+
 ``/diagnostics`` — diagnostic_msgs/DiagnosticArray, OUTPUT_QOS: one DiagnosticStatus per
 node, its counters as KeyValue strings.
 
@@ -156,6 +164,7 @@ from closedloop_walking.core.footsteps import (
     SolePose,
     Stance,
 )
+from closedloop_walking.core.gait_mode import GaitIntent
 from closedloop_walking.core.ismpc import IsMpc, MpcSolution, MpcState
 from closedloop_walking.core.robot_io import BaseState, ImuReading, JointCommand, JointReadings
 
@@ -167,6 +176,7 @@ FOOTSTEPS_TOPIC = "/footsteps"
 OPTIMIZED_FOOTSTEPS_TOPIC = "/footsteps/optimized"
 FEASIBLE_FOOTSTEPS_TOPIC = "/footsteps/feasible"
 STANCE_TOPIC = "/footsteps/stance"
+GAIT_TOPIC = "/footsteps/gait"
 FOOT_REFERENCES_TOPIC = "/force_distribution/references"
 ZMP_REFERENCE_TOPIC = "/mpc/zmp_reference"
 PREDICTION_TOPIC = "/mpc/prediction"
@@ -952,6 +962,31 @@ def velocity_command_from_twist(msg: Twist) -> VelocityCommand:
     return VelocityCommand(
         vx_mps=msg.linear.x, vy_mps=msg.linear.y, wz_radps=msg.angular.z, step_in_place=False
     )
+
+
+# --- gait intent ----------------------------------------------------------------------------
+
+GAIT_CHANNELS = ("recovering_until_s", "stopping")
+
+
+def gait_intent_to_msg(intent: GaitIntent, stamp_ns: int) -> JointState:
+    """``/footsteps/gait`` of the reference stage's update at ``stamp_ns`` (module table)."""
+    position = [float(intent.recovering_until_s), 1.0 if intent.stopping else 0.0]
+    return JointState(header=_stamped(stamp_ns, WORLD_FRAME), name=list(GAIT_CHANNELS),
+                      position=position)  # fmt: skip
+
+
+def gait_intent_from_msg(msg: JointState) -> tuple[int, GaitIntent]:
+    """``(stamp [ns], intent)`` of a ``/footsteps/gait`` message; MessageError if a channel
+    is missing or the flag is not 0 or 1."""
+    _check_frame(msg.header, GAIT_TOPIC)
+    values = dict(zip(msg.name, msg.position, strict=False))
+    if any(name not in values for name in GAIT_CHANNELS) or len(msg.position) != len(msg.name):
+        raise MessageError(f"{GAIT_TOPIC}: expected the channels {GAIT_CHANNELS}, got {msg.name}")
+    if values["stopping"] not in (0.0, 1.0):
+        raise MessageError(f"{GAIT_TOPIC}: stopping must be 0 or 1, got {values['stopping']}")
+    intent = GaitIntent(values["recovering_until_s"], values["stopping"] == 1.0)
+    return time_from_msg(msg.header.stamp), intent
 
 
 FOLLOWED_COMMAND_TOPIC = "/footsteps/command"

@@ -39,7 +39,6 @@ node rebuilds with the same scheme from the state it sent and the last solved pr
 
 from __future__ import annotations
 
-import math
 import sys
 import time
 from collections import deque
@@ -53,8 +52,9 @@ from closedloop_walking.core.config import ConfigError
 from closedloop_walking.core.control_scheme import UpdateReference
 from closedloop_walking.core.errors import InvalidInputError
 from closedloop_walking.core.footsteps import FootstepPlan
+from closedloop_walking.core.gait_mode import GaitIntent, Mode, gait_mode
 from closedloop_walking.core.ismpc import MpcState
-from closedloop_walking.core.walking import Mode
+from closedloop_walking.core.update_clock import UpdateClock
 from closedloop_walking.core.walking_controller import ControllerOutput, PendulumCommand
 from closedloop_walking.nodes import messages as m
 from closedloop_walking.nodes.pipeline import Input, StampJoin
@@ -153,7 +153,9 @@ class WbcNode(WalkingControllerNode):
             self.create_subscription(JointTrajectory, topic, self._output(topic, decode), qos)
             for topic, decode in zip(PIPELINE_OUTPUTS, decoders, strict=True)
         ]
-        self.next_update_s = -math.inf
+        self.update_clock = UpdateClock(self.robot.mpc.dt_s)
+        self.intent = GaitIntent()  # the reference stage's, with the newest /footsteps/gait
+        self.create_subscription(JointState, m.GAIT_TOPIC, self._on_gait, qos)
         self.command_xy_m = None
         self.plan: FootstepPlan | None = None
         self.feet = None
@@ -194,9 +196,7 @@ class WbcNode(WalkingControllerNode):
         t = measured.t_s
         if self.command_xy_m is None:
             self.command_xy_m = measured.zmp_xy_m.copy()
-        if t >= self.next_update_s - 1e-9:
-            base = t if math.isinf(self.next_update_s) else self.next_update_s
-            self.next_update_s = base + self.robot.mpc.dt_s
+        if self.update_clock.tick(t):
             state = MpcState(
                 t, measured.com_xy_m, measured.com_velocity_xy_mps, measured.zmp_xy_m,
                 self.command_xy_m, measured.contacts,
@@ -339,13 +339,14 @@ class WbcNode(WalkingControllerNode):
     def _awaiting_sensors(self) -> bool:
         return self.started and self.waiting is None  # waiting for the pipeline is not a stall
 
+    def _on_gait(self, msg: JointState) -> None:
+        try:
+            self.intent = m.gait_intent_from_msg(msg)[1]
+        except m.MessageError as error:
+            self._bad("gait", str(error))
+
     def _plan_mode(self, t_s: float) -> Mode:
-        plan = self.plan
-        if plan is None or not plan.steps or t_s >= plan.end_s:
-            return Mode.STANDING
-        if plan.starts_from_stance and t_s < plan.start_s:
-            return Mode.STANDING
-        return Mode.WALKING
+        return Mode.STANDING if self.plan is None else gait_mode(self.plan, t_s, self.intent)
 
     def _mode(self) -> str:
         t = (self.last_tick_ns or 0) / 1e9

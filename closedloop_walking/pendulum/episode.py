@@ -155,7 +155,7 @@ def run_episode(
         m = PendulumMeasurement(
             t, measured.com_xy_m, measured.com_velocity_xy_mps, measured.zmp_xy_m
         )
-        runs_mpc = t >= controller.next_update_s - 1e-9
+        runs_mpc = controller.clock.due(t)
         start = time.perf_counter()
         known = _known_push(spec, t, robot) if spec.pushes_known and runs_mpc else None
         moving = t < stop_s
