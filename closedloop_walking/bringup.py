@@ -229,11 +229,11 @@ def node_commands(spec: BringupSpec) -> dict[str, list[str]]:
         if not spec.force_distribution:
             raise ValueError("the split graph always runs the force distribution")
         own = {
-            "footstep_planner_node": {"lockstep": "true", "recovery": _bool(spec.recovery),
+            "footstep_planner_node": {"pipeline": "true", "recovery": _bool(spec.recovery),
                                       "step_in_place": _bool(spec.step_in_place),
                                       "scheme": spec.scheme, **script_parameters(spec)},
             "feasibility_node": {"adapt": _bool(spec.adapt), "scheme": spec.scheme},
-            "mpc_node": {"lockstep": "true", "scheme": spec.scheme},
+            "mpc_node": {"pipeline": "true", "scheme": spec.scheme},
             "force_distribution_node": {"scheme": spec.scheme},
             "wbc_node": {"robot_file": spec.robot_file or "''", "scheme": spec.scheme},
         }  # fmt: skip

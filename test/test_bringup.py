@@ -482,7 +482,7 @@ def test_the_command_goes_to_the_node_that_follows_commands_as_its_script():
             assert "use_sim_time:=true" in command, name
             assert "use_sim_time:=false" not in command, name
     for name in ("footstep_planner_node", "mpc_node"):  # both run as pipeline stages
-        assert "lockstep:=true" in commands[name]
+        assert "pipeline:=true" in commands[name]
     single = node_commands(dataclasses.replace(spec, graph="single"))
     assert list(single) == ["walking_controller_node", "sim_bridge_node"]
     baseline = node_commands(dataclasses.replace(spec, scheme="open-loop-stabilizer"))
@@ -515,7 +515,7 @@ def test_the_summary_scores_the_commands_the_planner_followed():
 
 
 def test_node_settings_are_validated_naming_the_key():
-    values = {name: default for name, (default, _) in NODE_PARAMETERS.items()}
+    values = {name: p.default for name, p in NODE_PARAMETERS.items()}
     settings = settings_from_parameters(values | {"adapt": False, "cmd_vel_timeout_s": 1})
     assert not settings.options.adapt and settings.cmd_vel_timeout_s == 1.0
     for key, bad in (("scheme", "open"), ("adapt", 1), ("cmd_vel_timeout_s", 0.0)):

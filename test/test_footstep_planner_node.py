@@ -58,7 +58,7 @@ SIM_START_NS = 1_000 * 10**9  # far from the wall clock's 1.7e18 ns: proves sim 
 TIMEOUT_S = 20.0
 DELIVERY_MARGIN_S = 0.1
 """Wall time between sending a command and the next clock tick (delivery takes ~1 ms)."""
-DEFAULTS = {name: default for name, (default, _) in fpn.NODE_PARAMETERS.items()}
+DEFAULTS = {name: p.default for name, p in fpn.NODE_PARAMETERS.items()}
 SETTINGS = fpn.settings_from_parameters(DEFAULTS, ROBOT)
 
 
@@ -414,7 +414,7 @@ def test_a_flood_of_commands_does_not_change_the_plan_rate(launch, harness):
 @pytest.mark.parametrize(
     ("parameter", "key"),
     [
-        ("command_timeout_s:=-1.0", "command_timeout_s: must be >= 0"),
+        ("command_timeout_s:=-1.0", "command_timeout_s: must be > 0"),
         ("step_in_place:=3", "step_in_place: expected a bool"),
         ("optimized_plan_timeout_s:=0.0", "optimized_plan_timeout_s: must be > 0"),
         ("initial_x_m:=left", "initial_x_m: expected a float"),

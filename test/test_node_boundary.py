@@ -113,8 +113,8 @@ def running_nodes(tmp_path_factory):
     start = next(launcher)
     common = ["--ros-args", "--params-file", str(robot_config_path("jvrc1")),
               "-p", "use_sim_time:=true"]  # fmt: skip
-    lockstep = {"footstep_planner_node": ["-p", "lockstep:=true"],
-                "mpc_node": ["-p", "lockstep:=true"]}  # fmt: skip
+    lockstep = {"footstep_planner_node": ["-p", "pipeline:=true"],
+                "mpc_node": ["-p", "pipeline:=true"]}  # fmt: skip
     processes = {
         name: start(
             [

@@ -258,6 +258,24 @@ class WalkingController:
             estimate.t_s, estimate.com_m[:2], estimate.com_velocity_mps[:2], zmp, contacts
         )
 
+    def predicted_measurement(
+        self, measured: PendulumMeasurement, ticks: int, command_xy_m: np.ndarray
+    ) -> PendulumMeasurement:
+        """The pendulum state ``ticks`` whole-body periods δ after ``measured``, by the ZMP
+        model of the CoM reference (19)-(20): the ZMP follows the commands sent δ_d earlier —
+        those already sent, then ``command_xy_m`` [m] held — and the CoM the LIPM (1); the
+        soles on the ground as measured. What an update computed from ``measured`` finds
+        when it is applied ``ticks`` δ later (latency compensation over DDS)."""
+        a, b = self._transition
+        state = np.stack([measured.com_xy_m, measured.com_velocity_xy_mps, measured.zmp_xy_m])
+        coming = list(self._sent)[1:]  # sent δ_d before each of the next ticks
+        for j in range(ticks):
+            state = a @ state + np.outer(b, coming[j] if j < len(coming) else command_xy_m)
+        return PendulumMeasurement(
+            measured.t_s + ticks * self.period_s, state[0], state[1], state[2],
+            measured.contacts,
+        )  # fmt: skip
+
     def act(
         self,
         sensors: Sensors,

@@ -27,32 +27,28 @@ the process with one line naming the key and exit code 1; Ctrl-C or SIGTERM: exi
 
 from __future__ import annotations
 
-import sys
-
-from rclpy.exceptions import ParameterException
 from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import JointTrajectory
 
-from closedloop_walking.core.config import ConfigError
 from closedloop_walking.core.errors import InvalidInputError
 from closedloop_walking.core.footsteps import Foot, FootstepPlan, Stance
 from closedloop_walking.core.ismpc import MpcState
 from closedloop_walking.core.qp import InfeasibleQpError
 from closedloop_walking.core.schemes import PendulumController
 from closedloop_walking.nodes import messages as m
+from closedloop_walking.nodes.node_base import Param, run
 from closedloop_walking.nodes.pipeline import SCHEME_PARAMETER, StageNode
-from closedloop_walking.nodes.process import node_main
 
 NODE_NAME = "feasibility_node"
-NODE_PARAMETERS = {
-    "adapt": (True, "re-plan step positions and timings (Sec. IV)"),
-    "scheme": SCHEME_PARAMETER,
-}
 
 
 class FeasibilityNode(StageNode):
     NAME = NODE_NAME
     TITLE = "step feasibility (Sec. IV)"
+    PARAMETERS = {
+        "adapt": Param(True, "re-plan step positions and timings (Sec. IV)"),
+        "scheme": SCHEME_PARAMETER,
+    }
 
     def __init__(self, source_name: str = "", **kwargs) -> None:
         qos = m.PIPELINE_QOS
@@ -62,7 +58,7 @@ class FeasibilityNode(StageNode):
             (m.OPTIMIZED_FOOTSTEPS_TOPIC, JointTrajectory, qos, m.plan_from_msg, True),
             (m.PREDICTION_TOPIC, JointTrajectory, qos, m.prediction_from_msg, True),
         ]
-        super().__init__(source_name, inputs, NODE_PARAMETERS, **kwargs)
+        super().__init__(source_name, inputs, **kwargs)
         scheme = self.values["scheme"]
         self.controller = PendulumController(scheme, self.robot, adapt=self.values["adapt"])
         self.feasible_pub = self.create_publisher(JointTrajectory, m.FEASIBLE_FOOTSTEPS_TOPIC, qos)
@@ -118,11 +114,8 @@ def standing_on(state: MpcState | None) -> FootstepPlan | None:
 
 def main(args: list[str] | None = None) -> int:
     """Entry point of ``feasibility_node``: 0 after Ctrl-C or SIGTERM, 1 on bad parameters."""
-    return node_main(
-        NODE_NAME, lambda source: FeasibilityNode(source_name=source),
-        (ConfigError, ParameterException), args, on_exit=FeasibilityNode.close,
-    )  # fmt: skip
+    return FeasibilityNode.main(args)
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    run(FeasibilityNode)

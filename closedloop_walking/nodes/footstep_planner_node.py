@@ -7,9 +7,18 @@ P̂_f, T̂_s at the grid time t_k = k Δt from the plan being executed and the f
 and publishes it on ``/footsteps`` stamped t_k, as the pendulum layer
 (:class:`~closedloop_walking.core.walking.WalkingLayer`) does in process.
 
-The executed plan is the newest ``/footsteps/optimized`` (mpc_node's plan with its optimized
-step positions) stamped within ``optimized_plan_timeout_s`` before t_k, else the node's own
-last output (no MPC, or an MPC that stopped answering). The walk starts standing on the
+**A stage of the pipeline** (``pipeline: true``, as ``bringup`` runs it, on the node's
+``schedule``, :mod:`~closedloop_walking.nodes.pipeline`): on each ``/pendulum/state`` t_k,
+once ``/footsteps/stance`` said where the robot stands, the reference stage of the
+in-process layer (:class:`~closedloop_walking.core.walking.ReferenceStage`: standing
+recovery, then the planner, on the plan executed, ``/footsteps/optimized`` of an earlier
+update) gives ``/footsteps`` and ``/footsteps/gait`` (its recovery and stopping intent)
+stamped t_k, with the newest accepted command as it is (no ramp: the planner clamps it).
+
+**Standalone** (``pipeline: false``): the executed plan is the newest
+``/footsteps/optimized`` (mpc_node's plan with its optimized step positions) stamped within
+``optimized_plan_timeout_s`` before t_k, else the node's own last output (no MPC, or an MPC
+that stopped answering). The walk starts standing on the
 stance ``initial_x_m``, ``initial_y_m`` (midpoint of the soles in world [m]),
 ``initial_yaw_rad``, soles ``initial_separation_m`` apart (0: ``steps.lateral_offset_m``;
 give the robot's real stance, e.g. 0.192 m for JVRC-1 in half-sitting, so that the first
@@ -43,19 +52,14 @@ line naming the key and exit code 1. Ctrl-C or SIGTERM: exit code 0.
 
 from __future__ import annotations
 
-import sys
 from dataclasses import dataclass
 
-from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import Twist, TwistStamped
-from rclpy.clock import Clock, ClockType
-from rclpy.exceptions import ParameterException
-from rclpy.node import Node
 from rclpy.parameter import Parameter
 from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import JointTrajectory
 
-from closedloop_walking.core.config import ConfigError, RobotConfig
+from closedloop_walking.core.config import RobotConfig
 from closedloop_walking.core.control_scheme import make_scheme
 from closedloop_walking.core.errors import InvalidInputError
 from closedloop_walking.core.footstep_planner import (
@@ -79,16 +83,24 @@ from closedloop_walking.nodes.command_filter import (
     ScriptedCommand,
     script_from_parameters,
 )
+from closedloop_walking.nodes.node_base import (
+    BASE_PARAMETERS,
+    POSITIVE_S,
+    ControllerNode,
+    Param,
+    checked_values,
+    run,
+)
 from closedloop_walking.nodes.pipeline import (
+    SCHEDULE_PARAMETER,
     SCHEME_PARAMETER,
     Input,
     StampJoin,
-    checked_scheme,
     publish,
     receiver,
     run_pending,
 )
-from closedloop_walking.nodes.process import freeze_parameters, node_main
+from closedloop_walking.nodes.scheduling import make_schedule
 
 NODE_NAME = "footstep_planner_node"
 WARNING_THROTTLE_S = 1.0
@@ -96,30 +108,39 @@ CLAMP_LOG_THROTTLE_S = 5.0
 RAMP_TIME_S = 1.0
 """Default acceleration limits: each axis's velocity limit reached in this time [s]."""
 
-NODE_PARAMETERS: dict[str, tuple[object, str]] = {
-    "command_timeout_s": (0.5, "sim time without a valid /cmd_vel before stopping [s]"),
-    "max_linear_accel_mps2": (0.0, "largest change of v_x, v_y per second [m/s^2]; 0: limit/s"),
-    "max_angular_accel_radps2": (0.0, "largest change of w_z per second [rad/s^2]; 0: limit/s"),
-    "absurd_command_ratio": (10.0, "commands beyond this multiple of the limits are refused"),
-    "deadband_mps": (0.002, "ramped v_x, v_y below this are sent as 0 [m/s]"),
-    "deadband_radps": (0.005, "ramped w_z below this is sent as 0 [rad/s]"),
-    "step_in_place": (False, "a zero command keeps stepping in place (a stale one stops)"),
-    "start_delay_s": (DEFAULT_START_DELAY_S, "standing time before the first step [s]"),
-    "initial_x_m": (0.0, "initial stance: x of the soles' midpoint in world [m]"),
-    "initial_y_m": (0.0, "initial stance: y of the soles' midpoint in world [m]"),
-    "initial_yaw_rad": (0.0, "initial stance: heading in world [rad]"),
-    "initial_separation_m": (
-        0.0,
-        "initial stance: sole centres apart [m]; 0: steps.lateral_offset_m",
+NODE_PARAMETERS: dict[str, Param] = {
+    "command_timeout_s": Param(0.5, "sim time without a valid /cmd_vel before stopping [s]",
+                               **POSITIVE_S),
+    "max_linear_accel_mps2": Param(
+        0.0, "largest change of v_x, v_y per second [m/s^2]; 0: limit/s", low=0.0
     ),
-    "optimized_plan_timeout_s": (0.25, "older /footsteps/optimized plans are not used [s]"),
-    "lockstep": (False, "plan on each /pendulum/state, a stage of the lockstep pipeline"),
-    "recovery": (True, "lockstep: standing step recovery (Sec. IV-E)"),
-    "diagnostics_period_s": (1.0, "steady-clock period of /diagnostics [s]"),
+    "max_angular_accel_radps2": Param(
+        0.0, "largest change of w_z per second [rad/s^2]; 0: limit/s", low=0.0
+    ),
+    "absurd_command_ratio": Param(
+        10.0, "commands beyond this multiple of the limits are refused", low=1.0
+    ),
+    "deadband_mps": Param(0.002, "ramped v_x, v_y below this are sent as 0 [m/s]", low=0.0),
+    "deadband_radps": Param(0.005, "ramped w_z below this is sent as 0 [rad/s]", low=0.0),
+    "step_in_place": Param(False, "a zero command keeps stepping in place (a stale one stops)"),
+    "start_delay_s": Param(DEFAULT_START_DELAY_S, "standing time before the first step [s]",
+                           low=0.0),
+    "initial_x_m": Param(0.0, "initial stance: x of the soles' midpoint in world [m]"),
+    "initial_y_m": Param(0.0, "initial stance: y of the soles' midpoint in world [m]"),
+    "initial_yaw_rad": Param(0.0, "initial stance: heading in world [rad]"),
+    "initial_separation_m": Param(
+        0.0, "initial stance: sole centres apart [m]; 0: steps.lateral_offset_m", low=0.0
+    ),
+    "optimized_plan_timeout_s": Param(0.25, "older /footsteps/optimized plans are not used [s]",
+                                      **POSITIVE_S),
+    "pipeline": Param(False, "a stage of the pipeline: plan on each /pendulum/state"),
+    "schedule": SCHEDULE_PARAMETER,
+    "recovery": Param(True, "pipeline: standing step recovery (Sec. IV-E)"),
     "scheme": SCHEME_PARAMETER,
-    **SCRIPT_PARAMETERS,
-}
-"""The node's own parameters: name → (default, description); the rest is the robot file."""
+    **{name: Param(default, text) for name, (default, text) in SCRIPT_PARAMETERS.items()},
+    **BASE_PARAMETERS,
+}  # fmt: skip
+"""The node's own parameters; the rest is the robot file."""
 COUNTERS = (
     "updates",
     "plans_published",
@@ -144,38 +165,18 @@ class PlannerNodeSettings:
     initial_stance: Stance
     optimized_plan_timeout_s: float
     diagnostics_period_s: float
-    lockstep: bool = False
+    pipeline: bool = False
+    schedule: str = "lockstep"
     recovery: bool = True
     script: ScriptedCommand | None = None
     """Follow this command instead of ``/cmd_vel`` (``scripted_command``)."""
     scheme: str = "closed-loop"
-    """Lockstep: the scheme whose IS-MPC's ZMP model the recovery plans with."""
-
-
-def _value(name: str, values: dict[str, object]) -> object:
-    """The parameter ``name`` with the type of its default (an integer is taken as a float)."""
-    default, value = NODE_PARAMETERS[name][0], values[name]
-    if isinstance(default, float) and type(value) is int:
-        return float(value)
-    if type(value) is not type(default):
-        raise ConfigError(name, f"expected a {type(default).__name__}, got {value!r}")
-    return value
+    """Pipeline: the scheme whose IS-MPC's ZMP model the recovery plans with."""
 
 
 def settings_from_parameters(values: dict[str, object], robot: RobotConfig) -> PlannerNodeSettings:
     """:class:`PlannerNodeSettings` of the node's parameter values; ConfigError naming the key."""
-    v = {name: _value(name, values) for name in NODE_PARAMETERS}
-    finite = ("initial_x_m", "initial_y_m", "initial_yaw_rad", *SCRIPT_PARAMETERS)
-    for name, value in v.items():
-        if isinstance(value, float) and not abs(value) < float("inf"):
-            raise ConfigError(name, f"must be finite, got {value}")
-        if isinstance(value, float) and name not in finite and value < 0.0:
-            raise ConfigError(name, f"must be >= 0, got {value}")
-    for name in ("command_timeout_s", "optimized_plan_timeout_s", "diagnostics_period_s"):
-        if v[name] == 0.0:
-            raise ConfigError(name, "must be > 0, got 0")
-    if not v["absurd_command_ratio"] >= 1.0:
-        raise ConfigError("absurd_command_ratio", f"must be >= 1, got {v['absurd_command_ratio']}")
+    v = checked_values(NODE_PARAMETERS, values)
     s = robot.steps
     linear, angular = v["max_linear_accel_mps2"], v["max_angular_accel_radps2"]
     limits = CommandLimits(
@@ -198,10 +199,11 @@ def settings_from_parameters(values: dict[str, object], robot: RobotConfig) -> P
         ),
         optimized_plan_timeout_s=v["optimized_plan_timeout_s"],
         diagnostics_period_s=v["diagnostics_period_s"],
-        lockstep=v["lockstep"],
+        pipeline=v["pipeline"],
+        schedule=v["schedule"],
         recovery=v["recovery"],
         script=script_from_parameters(v, v["step_in_place"]),
-        scheme=checked_scheme(v["scheme"]),
+        scheme=v["scheme"],
     )
 
 
@@ -230,20 +232,20 @@ def _script_text(script: ScriptedCommand) -> str:
     return f"(v_x {c.vx_mps:g} m/s, v_y {c.vy_mps:g} m/s, w_z {c.wz_radps:g} rad/s{until})"
 
 
-class FootstepPlannerNode(Node):
+class FootstepPlannerNode(ControllerNode):
     """``footstep_planner_node``: the reference footsteps for the velocity command.
 
     ``source_name``: where the parameters come from, for the errors; ``kwargs``: for rclpy.
     """
 
+    NAME = NODE_NAME
+    TITLE = "velocity-command footstep planner"
+    PARAMETERS = NODE_PARAMETERS
+
     def __init__(self, source_name: str = "", **kwargs) -> None:
-        super().__init__(NODE_NAME, automatically_declare_parameters_from_overrides=True, **kwargs)
-        source_name = source_name or self.get_fully_qualified_name()
-        try:
-            self.robot, self.settings = self._read_parameters(source_name)
-        except ConfigError:
-            self.destroy_node()
-            raise
+        super().__init__(source_name, **kwargs)
+        with self.starting():
+            self.settings = settings_from_parameters(self.values, self.robot)
         r, s = self.robot, self.settings
         self.dt_ns = m.nanoseconds_from_seconds(r.mpc.dt_s)
         self.planner = FootstepPlanner(r.steps, r.mpc.preview_horizon_s, s.start_delay_s)
@@ -255,17 +257,13 @@ class FootstepPlannerNode(Node):
         self.last_used: FilteredCommand | None = None
         self.executed_source = "own"
         self.counters = dict.fromkeys(COUNTERS, 0)
-        self.last_problem = ""
         self._refused_now = False
         self._clamped_now = False
         self._was_stale = True
         self._reported_rejections = 0
 
-        plan_qos = m.PIPELINE_QOS if s.lockstep else m.PLAN_QOS
+        plan_qos = m.PIPELINE_QOS if s.pipeline else m.PLAN_QOS
         self.plan_pub = self.create_publisher(JointTrajectory, m.FOOTSTEPS_TOPIC, plan_qos)
-        self.diagnostics_pub = self.create_publisher(
-            DiagnosticArray, m.DIAGNOSTICS_TOPIC, m.OUTPUT_QOS
-        )
         followed_pub = self.create_publisher(TwistStamped, m.FOLLOWED_COMMAND_TOPIC, m.OUTPUT_QOS)
         self.followed = FollowedCommand(
             lambda command, t_ns: followed_pub.publish(m.followed_command_to_msg(command, t_ns))
@@ -274,13 +272,11 @@ class FootstepPlannerNode(Node):
             self.create_subscription(Twist, m.CMD_VEL_TOPIC, self._on_cmd_vel, m.CMD_VEL_QOS)
         else:
             self.get_logger().info(f"following the scripted command {_script_text(s.script)}")
-        steady = Clock(clock_type=ClockType.STEADY_TIME)
-        self.create_timer(s.diagnostics_period_s, self._publish_diagnostics, clock=steady)
-        if s.lockstep:
+        if s.pipeline:
             self._create_pipeline()
             self.get_logger().info(
-                f"footstep planner for {r.name} ready (lockstep, recovery={s.recovery}): a "
-                f"plan on {m.FOOTSTEPS_TOPIC} for each {m.PENDULUM_STATE_TOPIC}, from "
+                f"footstep planner for {r.name} ready ({s.schedule}, recovery={s.recovery}): "
+                f"a plan on {m.FOOTSTEPS_TOPIC} for each {m.PENDULUM_STATE_TOPIC}, from "
                 f"{m.CMD_VEL_TOPIC} (timeout {s.limits.timeout_s:g} s)"
             )
             return
@@ -294,25 +290,26 @@ class FootstepPlannerNode(Node):
             f"{m.FOOTSTEPS_TOPIC} from {m.CMD_VEL_TOPIC} (timeout {s.limits.timeout_s:g} s)"
         )
 
-    # ------------------------------------------------------------------ lockstep
+    # ------------------------------------------------------------------ pipeline
     def _create_pipeline(self) -> None:
-        """Lockstep (module docstring): the reference stage of the in-process layer on each
-        state, once the whole-body node has said where the robot stands."""
+        """A stage of the pipeline (module docstring): the reference stage of the in-process
+        layer on each state, once the whole-body node has said where the robot stands."""
         self.stage: ReferenceStage | None = None
         self.mode = Mode.STANDING
         self.join = StampJoin(
-            [Input(m.PENDULUM_STATE_TOPIC), Input(m.OPTIMIZED_FOOTSTEPS_TOPIC, previous=True)]
+            [Input(m.PENDULUM_STATE_TOPIC), Input(m.OPTIMIZED_FOOTSTEPS_TOPIC, previous=True)],
+            make_schedule(self.settings.schedule),
         )
         qos = m.PIPELINE_QOS
         self.gait_pub = self.create_publisher(JointState, m.GAIT_TOPIC, qos)
         self.create_subscription(JointTrajectory, m.STANCE_TOPIC, self._on_stance, m.PLAN_QOS)
         self.create_subscription(
-            JointState, m.PENDULUM_STATE_TOPIC, self._lockstep_input(m.PENDULUM_STATE_TOPIC,
+            JointState, m.PENDULUM_STATE_TOPIC, self._pipeline_input(m.PENDULUM_STATE_TOPIC,
                                                                      m.mpc_state_from_msg), qos,
         )  # fmt: skip
         self.create_subscription(
             JointTrajectory, m.OPTIMIZED_FOOTSTEPS_TOPIC,
-            self._lockstep_input(m.OPTIMIZED_FOOTSTEPS_TOPIC, m.plan_from_msg), qos,
+            self._pipeline_input(m.OPTIMIZED_FOOTSTEPS_TOPIC, m.plan_from_msg), qos,
         )  # fmt: skip
 
     def _on_stance(self, msg: JointTrajectory) -> None:
@@ -329,26 +326,27 @@ class FootstepPlannerNode(Node):
         )  # fmt: skip
         self.plan = standing
         self.get_logger().info(f"standing on the stance of {m.STANCE_TOPIC}; planning")
-        self._run_lockstep()
+        self._run_pipeline()
 
-    def _lockstep_input(self, topic: str, decode):
+    def _pipeline_input(self, topic: str, decode):
         return receiver(
-            self.join, topic, decode, self._lockstep_answer, self._planner_error,
+            self.join, topic, decode, self._pipeline_answer, self._planner_error,
             trigger=topic == m.PENDULUM_STATE_TOPIC, ready=lambda: self.stage is not None,
         )  # fmt: skip
 
-    def _run_lockstep(self) -> None:
+    def _run_pipeline(self) -> None:
         if self.stage is not None:
-            run_pending(self.join, self._lockstep_answer, publish)
+            run_pending(self.join, self._pipeline_answer, publish)
 
-    def _lockstep_answer(self, stamp_ns: int, inputs: dict) -> list:
+    def _pipeline_answer(self, stamp_ns: int, inputs: dict) -> list:
         """The reference of the update at ``stamp_ns``: recovery, then the planner, from
-        the plan executed since the update before (module docstring: lockstep)."""
+        the plan executed since an earlier update (module docstring)."""
         state, executed = inputs[m.PENDULUM_STATE_TOPIC], inputs[m.OPTIMIZED_FOOTSTEPS_TOPIC]
         if executed is not None:
             self.plan = executed
         self.last_tick_ns = stamp_ns
-        command = self._lockstep_command(stamp_ns)
+        self.saw(stamp_ns)
+        command = self._pipeline_command(stamp_ns)
         self.followed.follow(command, stamp_ns)
         if state is not None:
             measured = PendulumMeasurement(
@@ -374,7 +372,7 @@ class FootstepPlannerNode(Node):
             (self.gait_pub, m.gait_intent_to_msg(intent, stamp_ns)),
         ]
 
-    def _lockstep_command(self, t_ns: int) -> VelocityCommand:
+    def _pipeline_command(self, t_ns: int) -> VelocityCommand:
         """The newest accepted command (zero once stale), as the in-process loop gives it:
         no ramp; the planner clamps it to the robot's range. The scripted one if given."""
         if self.settings.script is not None:
@@ -393,21 +391,12 @@ class FootstepPlannerNode(Node):
         return VelocityCommand(c.vx_mps, c.vy_mps, c.wz_radps, self.settings.limits.step_in_place)
 
     # ------------------------------------------------------------------ parameters
-    def _read_parameters(self, source_name: str) -> tuple[RobotConfig, PlannerNodeSettings]:
-        """The robot configuration and the node's settings; every parameter becomes read-only."""
-        if "use_sim_time" not in self._parameter_overrides:  # not given: sim time by default
+    def _read_parameters(self):
+        """The base's, with ``use_sim_time`` true unless given (the standalone planner runs
+        on the graph's clock)."""
+        if "use_sim_time" not in self._parameter_overrides:
             self.set_parameters([Parameter("use_sim_time", value=True)])
-        for name, (default, _) in NODE_PARAMETERS.items():
-            if not self.has_parameter(name):
-                self.declare_parameter(name, default)
-        flat = {name: p.value for name, p in self.get_parameters_by_prefix("").items()}
-        robot = m.robot_config_from_parameters(flat, source_name, NODE_PARAMETERS)
-        try:
-            settings = settings_from_parameters(flat, robot)
-        except ConfigError as error:
-            raise error.in_file(source_name) from None
-        freeze_parameters(self, NODE_PARAMETERS, m.NODE_PARAMETERS)
-        return robot, settings
+        return super()._read_parameters()
 
     # ------------------------------------------------------------------ callbacks
     def _on_cmd_vel(self, msg: Twist) -> None:
@@ -416,7 +405,7 @@ class FootstepPlannerNode(Node):
         command = m.velocity_command_from_twist(msg)
         self.last_received = command
         now_ns = (
-            (self.last_tick_ns or 0) if self.settings.lockstep
+            (self.last_tick_ns or 0) if self.settings.pipeline
             else self.get_clock().now().nanoseconds
         )  # fmt: skip
         refused = self.filter.receive(command, now_ns)
@@ -459,6 +448,7 @@ class FootstepPlannerNode(Node):
             self.counters["missed_ticks"] += (t_ns - last) // self.dt_ns - 1
         elapsed_s = self.robot.mpc.dt_s if last is None else (t_ns - last) / 1e9
         self.last_tick_ns = t_ns
+        self.saw(t_ns)
         if self.settings.script is not None:  # through the ramp, as a message would go
             self.filter.receive(self.settings.script.at(t_ns), t_ns)
         filtered = self.filter.update(t_ns, elapsed_s)
@@ -471,7 +461,7 @@ class FootstepPlannerNode(Node):
         self.counters["plans_published"] += 1
         if self.counters["rejected"] != self._reported_rejections:
             self._reported_rejections = self.counters["rejected"]
-            self._publish_diagnostics()
+            self.publish_diagnostics()
 
     # ------------------------------------------------------------------ planning
     def _executed_plan(self, t_ns: int) -> FootstepPlan | None:
@@ -551,40 +541,30 @@ class FootstepPlannerNode(Node):
             f"({c['commands']} /cmd_vel, {c['rejected']} refused, {c['recoveries']} recoveries)"
         )
 
-    def _publish_diagnostics(self) -> None:
+    def publish_diagnostics(self) -> None:
+        """WARN while the newest command was refused, the newest update clamped, or the
+        command is stale after having been received."""
         stale_warning = self._was_stale and self.filter.accepted is not None
-        warn = self._refused_now or self._clamped_now or stale_warning
+        self._problem_now = self._refused_now or self._clamped_now or stale_warning
+        super().publish_diagnostics()
+
+    def diagnostic_values(self) -> dict[str, object]:
         used = self.last_used
-        values = [
-            *self.counters.items(),
+        return dict([
             ("stale", self._was_stale),
             ("executed_plan", self.executed_source),
-            ("mode", self.mode.value if self.settings.lockstep else ""),
+            ("mode", self.mode.value if self.settings.pipeline else ""),
             ("standing", self.plan.is_standing_plan),
             *_command_values("received", self.last_received),
             *_command_values("used", used.command if used is not None else None),
-            ("last_problem", self.last_problem),
-        ]
-        status = DiagnosticStatus(
-            level=DiagnosticStatus.WARN if warn else DiagnosticStatus.OK,
-            name=f"{NODE_NAME}: velocity-command footstep planner",
-            message=self.last_problem if warn else "ok",
-            hardware_id=self.robot.name,
-            values=[KeyValue(key=key, value=str(value)) for key, value in values],
-        )
-        array = DiagnosticArray(status=[status])
-        array.header.stamp = self.get_clock().now().to_msg()
-        self.diagnostics_pub.publish(array)
+        ])  # fmt: skip
 
 
 def main(args: list[str] | None = None) -> int:
     """Entry point of ``footstep_planner_node``: 0 after Ctrl-C or SIGTERM, 1 on a bad
     parameter file or value."""
-    return node_main(
-        NODE_NAME, lambda source: FootstepPlannerNode(source_name=source),
-        (ConfigError, ParameterException), args, on_exit=FootstepPlannerNode.close,
-    )  # fmt: skip
+    return FootstepPlannerNode.main(args)
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    run(FootstepPlannerNode)

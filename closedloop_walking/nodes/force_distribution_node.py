@@ -24,13 +24,9 @@ the process with one line naming the key and exit code 1; Ctrl-C or SIGTERM: exi
 
 from __future__ import annotations
 
-import sys
-
-from rclpy.exceptions import ParameterException
 from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import JointTrajectory
 
-from closedloop_walking.core.config import ConfigError
 from closedloop_walking.core.control_scheme import make_scheme
 from closedloop_walking.core.errors import InvalidInputError
 from closedloop_walking.core.qp import InfeasibleQpError
@@ -38,17 +34,17 @@ from closedloop_walking.core.schemes import PendulumMeasurement
 from closedloop_walking.core.walking import ForceDistributionStage
 from closedloop_walking.core.walking_controller import FootReferences
 from closedloop_walking.nodes import messages as m
+from closedloop_walking.nodes.node_base import run
 from closedloop_walking.nodes.pipeline import SCHEME_PARAMETER, StageNode
-from closedloop_walking.nodes.process import node_main
 
 NODE_NAME = "force_distribution_node"
-NODE_PARAMETERS = {"scheme": SCHEME_PARAMETER}
-"""The scheme sets the ZMP model the planned ZMP samples follow (its IS-MPC's)."""
 
 
 class ForceDistributionNode(StageNode):
     NAME = NODE_NAME
     TITLE = "double-support force distribution (Sec. V-A)"
+    PARAMETERS = {"scheme": SCHEME_PARAMETER}
+    """The scheme sets the ZMP model the planned ZMP samples follow (its IS-MPC's)."""
 
     def __init__(self, source_name: str = "", **kwargs) -> None:
         qos = m.PIPELINE_QOS
@@ -57,7 +53,7 @@ class ForceDistributionNode(StageNode):
             (m.PENDULUM_STATE_TOPIC, JointState, qos, m.mpc_state_from_msg, False),
             (m.OPTIMIZED_FOOTSTEPS_TOPIC, JointTrajectory, qos, m.plan_from_msg, False),
         ]
-        super().__init__(source_name, inputs, NODE_PARAMETERS, **kwargs)
+        super().__init__(source_name, inputs, **kwargs)
         r = self.robot
         scheme = make_scheme(self.values["scheme"], r, r.force_control.wbc_period_s)
         self.stage = ForceDistributionStage(r, scheme.zmp_model)
@@ -99,11 +95,8 @@ class ForceDistributionNode(StageNode):
 def main(args: list[str] | None = None) -> int:
     """Entry point of ``force_distribution_node``: 0 after Ctrl-C or SIGTERM, 1 on bad
     parameters."""
-    return node_main(
-        NODE_NAME, lambda source: ForceDistributionNode(source_name=source),
-        (ConfigError, ParameterException), args, on_exit=ForceDistributionNode.close,
-    )  # fmt: skip
+    return ForceDistributionNode.main(args)
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    run(ForceDistributionNode)

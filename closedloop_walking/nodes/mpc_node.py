@@ -6,9 +6,9 @@ Sec. VI-B named by the parameter ``scheme`` (default ``closed-loop``;
 the state it is given for the measured state it receives (the baselines' model state is the
 node's own previous solution's prediction: a restarted node starts from the measured one).
 All parameters come from the robot's file (``--ros-args --params-file
-config/robots/jvrc1.yaml``) and :data:`NODE_PARAMETERS`, declared from the file's overrides
-and validated by :func:`~closedloop_walking.core.config.config_from_dict`; a bad file ends
-the process with one line naming the key and exit code 1.
+config/robots/jvrc1.yaml``) and :data:`NODE_PARAMETERS`, declared and validated by
+:class:`~closedloop_walking.nodes.node_base.ControllerNode`; a bad file ends the process
+with one line naming the key and exit code 1.
 
 Subscribes ``/footsteps`` (the reference plan P̂_f) and ``/pendulum/state`` (the measured
 state and the ZMP command already sent). On each state it solves (24)-(38) once and
@@ -21,10 +21,11 @@ state (the plan is transient-local). Message layouts: :mod:`closedloop_walking.n
 A state it cannot use (NaN, malformed) or an infeasible QP: one throttled warning, the last
 valid reference re-published with the state's stamp (never NaN), and the failure counters
 on ``/diagnostics`` (also published every second), which also counts the updates solved
-with the stability condition (36) relaxed, ``relaxed_updates`` (lockstep only: see below).
+with the stability condition (36) relaxed, ``relaxed_updates`` (pipeline only: see below).
 
-**Lockstep** (parameter ``lockstep: true``, as ``bringup`` runs it): a stage of the pipeline
-of :mod:`~closedloop_walking.nodes.pipeline`, the second stage of
+**Pipeline** (parameter ``pipeline: true``, as ``bringup`` runs it, on the ``schedule``
+lockstep or free running): a stage of the pipeline of
+:mod:`~closedloop_walking.nodes.pipeline`, the second stage of
 :class:`~closedloop_walking.core.schemes.PendulumController` (:meth:`solve`, with the
 stability condition relaxed when the hard problem is infeasible, as on the robot in
 process). The state of t_k is solved on the feasibility stage's ``/footsteps/feasible`` of
@@ -39,57 +40,51 @@ executed: it starts from the next solution.
 
 from __future__ import annotations
 
-import sys
-
-from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import PointStamped
-from rcl_interfaces.msg import ParameterDescriptor
-from rclpy.exceptions import ParameterException
-from rclpy.node import Node
 from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import JointTrajectory
 
-from closedloop_walking.core.config import ConfigError, RobotConfig, config_from_dict
 from closedloop_walking.core.errors import InvalidInputError
 from closedloop_walking.core.ismpc import MpcSolution
 from closedloop_walking.core.qp import InfeasibleQpError
 from closedloop_walking.core.schemes import PendulumController
 from closedloop_walking.nodes import messages as m
+from closedloop_walking.nodes.node_base import ControllerNode, Param, run
 from closedloop_walking.nodes.pipeline import (
+    SCHEDULE_PARAMETER,
     SCHEME_PARAMETER,
     Input,
     StampJoin,
-    checked_scheme,
     receiver,
 )
-from closedloop_walking.nodes.process import node_main
+from closedloop_walking.nodes.scheduling import make_schedule
 
 NODE_NAME = "mpc_node"
-DIAGNOSTICS_PERIOD_S = 1.0
-WARNING_THROTTLE_S = 1.0
 FAILURE_KINDS = ("invalid_state", "infeasible_qp", "malformed_message")
 NODE_PARAMETERS = {
-    "lockstep": (False, "a stage of the lockstep pipeline (module docstring)"),
+    "pipeline": Param(False, "a stage of the pipeline (module docstring)"),
+    "schedule": SCHEDULE_PARAMETER,
     "scheme": SCHEME_PARAMETER,
 }
 
 
-class MpcNode(Node):
+class MpcNode(ControllerNode):
     """``mpc_node``: the IS-MPC for the robot described by the node's parameters.
 
     ``source_name`` names the parameter file(s) in configuration errors; other keyword
     arguments go to :class:`rclpy.node.Node` (``context``, ``parameter_overrides``, ...).
     """
 
+    NAME = NODE_NAME
+    TITLE = "IS-MPC"
+    PARAMETERS = NODE_PARAMETERS
+
     def __init__(self, source_name: str = "", **kwargs) -> None:
-        super().__init__(NODE_NAME, automatically_declare_parameters_from_overrides=True, **kwargs)
-        try:
-            self.robot = self._robot_config(source_name or self.get_fully_qualified_name())
-        except ConfigError:
-            self.destroy_node()
-            raise
+        super().__init__(source_name, **kwargs)
         r = self.robot
-        self.lockstep = bool(self.get_parameter("lockstep").value)
+        self.scheme = self.values["scheme"]
+        self.TITLE = f"{self.scheme} IS-MPC"
+        self.pipeline = self.values["pipeline"]
         self.controller = PendulumController(self.scheme, r)
         self.mpc = self.controller.mpc
         self.plan = None
@@ -97,40 +92,36 @@ class MpcNode(Node):
         self.updates = 0
         self.relaxed_updates = 0  # solved with (36) relaxed (IsMpc._relaxed)
         self.failures = dict.fromkeys(FAILURE_KINDS, 0)
-        self.last_failure = ""
-        self.last_update_failed = False
         self._waiting_logged = False
 
-        qos = m.PIPELINE_QOS if self.lockstep else m.OUTPUT_QOS
-        plan_qos = m.PIPELINE_QOS if self.lockstep else m.PLAN_QOS
+        qos = m.PIPELINE_QOS if self.pipeline else m.OUTPUT_QOS
+        plan_qos = m.PIPELINE_QOS if self.pipeline else m.PLAN_QOS
         self.optimized_pub = self.create_publisher(
             JointTrajectory, m.OPTIMIZED_FOOTSTEPS_TOPIC, plan_qos
         )
         self.prediction_pub = self.create_publisher(JointTrajectory, m.PREDICTION_TOPIC, qos)
         self.reference_pub = self.create_publisher(PointStamped, m.ZMP_REFERENCE_TOPIC, qos)
-        self.diagnostics_pub = self.create_publisher(
-            DiagnosticArray, m.DIAGNOSTICS_TOPIC, m.OUTPUT_QOS
-        )
-        if self.lockstep:
+        if self.pipeline:
             self._create_pipeline()
         else:
             self.create_subscription(JointTrajectory, m.FOOTSTEPS_TOPIC, self._on_plan, m.PLAN_QOS)
             self.create_subscription(
                 JointState, m.PENDULUM_STATE_TOPIC, self._on_state, m.STATE_QOS
             )
-        self.create_timer(DIAGNOSTICS_PERIOD_S, self._publish_diagnostics)
-        plan_topic = m.FEASIBLE_FOOTSTEPS_TOPIC if self.lockstep else m.FOOTSTEPS_TOPIC
+        plan_topic = m.FEASIBLE_FOOTSTEPS_TOPIC if self.pipeline else m.FOOTSTEPS_TOPIC
+        how = self.values["schedule"] if self.pipeline else "standalone"
         self.get_logger().info(
             f"IS-MPC for {r.name} ready ({self.scheme}, Δt = {r.mpc.dt_s:g} s, "
-            f"C = {r.mpc.control_samples}, "
-            f"tail {r.mpc.tail}, lockstep {self.lockstep}): waiting for {plan_topic} and "
-            f"{m.PENDULUM_STATE_TOPIC}"
+            f"C = {r.mpc.control_samples}, tail {r.mpc.tail}, {how}): waiting for "
+            f"{plan_topic} and {m.PENDULUM_STATE_TOPIC}"
         )
 
     def _create_pipeline(self) -> None:
         self.mpc.relax_when_infeasible = True  # as on the robot in process
         topics = (m.PENDULUM_STATE_TOPIC, m.FEASIBLE_FOOTSTEPS_TOPIC, m.FOOTSTEPS_TOPIC)
-        self.join = StampJoin([Input(topic) for topic in topics])
+        self.join = StampJoin(
+            [Input(topic) for topic in topics], make_schedule(self.values["schedule"])
+        )
         decoders = (m.mpc_state_from_msg, m.plan_from_msg, m.plan_from_msg)
         kinds = (JointState, JointTrajectory, JointTrajectory)
         for index, (topic, kind, decode) in enumerate(zip(topics, kinds, decoders, strict=True)):
@@ -141,7 +132,8 @@ class MpcNode(Node):
             self.create_subscription(kind, topic, callback, m.PIPELINE_QOS)
 
     def _answer(self, stamp_ns: int, inputs: dict) -> list:
-        """One update of the pipeline (module docstring: lockstep)."""
+        """One update of the pipeline (module docstring)."""
+        self.saw(stamp_ns)
         state = inputs[m.PENDULUM_STATE_TOPIC]
         base = inputs[m.FEASIBLE_FOOTSTEPS_TOPIC]
         reference = inputs[m.FOOTSTEPS_TOPIC] or base
@@ -156,10 +148,9 @@ class MpcNode(Node):
             if error is not None:
                 kind = "invalid_state" if "non-finite" in error else "infeasible_qp"
                 self._count_failure(kind, error)
-            self.get_logger().warning(
+            self.warn(
                 f"IS-MPC update at t = {stamp_ns / 1e9:.3f} s failed: "
-                f"{error or 'malformed input'}; holding the command in force",
-                throttle_duration_sec=WARNING_THROTTLE_S,
+                f"{error or 'malformed input'}; holding the command in force"
             )
             prediction = m.failed_prediction(stamp_ns)
         if state is not None:
@@ -178,45 +169,14 @@ class MpcNode(Node):
             messages.append((self.reference_pub, m.zmp_reference_to_msg(command, stamp_ns)))
         return messages
 
-    # ------------------------------------------------------------------ parameters
-    def _robot_config(self, source_name: str) -> RobotConfig:
-        """The robot configuration from the node's parameters, which become read-only."""
-        for name, (default, _) in NODE_PARAMETERS.items():
-            if not self.has_parameter(name):
-                self.declare_parameter(name, default)
-        flat = {name: p.value for name, p in self.get_parameters_by_prefix("").items()}
-        if type(flat["lockstep"]) is not bool:
-            error = ConfigError("lockstep", f"expected a bool, got {flat['lockstep']!r}")
-            raise error.in_file(source_name)
-        self.scheme = checked_scheme(flat["scheme"], source_name)
-        flat = {k: v for k, v in flat.items() if k not in NODE_PARAMETERS}
-        try:
-            if not isinstance(flat["use_sim_time"], bool):  # rclpy only logs it and goes on
-                reason = f"expected a bool, got {type(flat['use_sim_time']).__name__}"
-                raise ConfigError("use_sim_time", reason)
-            nested = m.robot_parameters(flat)
-            robot = config_from_dict(nested, source_name)
-        except ConfigError as error:
-            raise error.in_file(source_name) from None
-        for name in m.flatten_parameters(nested):
-            descriptor = ParameterDescriptor(
-                description=f"robot configuration {name}, read at start-up (core/config.py)",
-                type=self.get_parameter(name).type_.value,
-                read_only=True,
-            )
-            self.set_descriptor(name, descriptor)
-        return robot
-
     # ------------------------------------------------------------------ callbacks
     def _on_plan(self, msg: JointTrajectory) -> None:
         try:
             plan = m.plan_from_msg(msg)
         except m.MessageError as error:
             self._count_failure("malformed_message", str(error))
-            self.get_logger().warning(
-                f"ignoring a footstep plan: {error}", throttle_duration_sec=WARNING_THROTTLE_S
-            )
-            self._publish_diagnostics()
+            self.warn(f"ignoring a footstep plan: {error}")
+            self.publish_diagnostics()
             return
         log = self.get_logger().info if self.plan is None else self.get_logger().debug
         log(f"footstep plan: {len(plan.steps)} contacts, start at {plan.start_s:g} s")
@@ -224,6 +184,7 @@ class MpcNode(Node):
 
     def _on_state(self, msg: JointState) -> None:
         stamp_ns = m.time_from_msg(msg.header.stamp)
+        self.saw(stamp_ns)
         if self.plan is None:
             if not self._waiting_logged:
                 self.get_logger().info(f"no plan yet: waiting for {m.FOOTSTEPS_TOPIC}")
@@ -256,68 +217,47 @@ class MpcNode(Node):
         self._count_failure(kind, reason)
         held = self.last_reference_xy_m
         action = "holding the last valid reference" if held is not None else "no reference yet"
-        self.get_logger().warning(
+        self.warn(
             f"IS-MPC update at t = {m.seconds_from_nanoseconds(stamp_ns):.3f} s failed "
-            f"({kind}): {reason}; {action}",
-            throttle_duration_sec=WARNING_THROTTLE_S,
+            f"({kind}): {reason}; {action}"
         )
         if held is not None:
             self.reference_pub.publish(m.zmp_reference_to_msg(held, stamp_ns))
-        self._publish_diagnostics()
+        self.publish_diagnostics()
 
     def close(self) -> str:
         """One line summing up the run (answers: every state solved or held)."""
         failed = sum(self.failures.values())
-        last = getattr(self, "join", None)
-        stamp = None if last is None else last.last_answered_ns
-        when = "-" if stamp is None else f"{stamp / 1e9:.3f}"
-        return (
-            f"{NODE_NAME} stopped at t = {when} s after {self.updates + failed} answers "
-            f"({self.updates} solved, {failed} failed)"
+        return self.stopped_line(
+            f"{self.updates + failed} answers ({self.updates} solved, {failed} failed)"
         )
 
     def _count_update(self, solution: MpcSolution) -> None:
         self.updates += 1
         self.relaxed_updates += solution.stability_slack is not None
-        self.last_update_failed = False
+        self.ok()
 
     def _count_failure(self, kind: str, reason: str) -> None:
         self.failures[kind] += 1
-        self.last_failure = f"{kind}: {reason}"
-        self.last_update_failed = True
+        self.last_problem = f"{kind}: {reason}"
+        self._problem_now = True
 
-    def _publish_diagnostics(self) -> None:
+    def diagnostic_values(self) -> dict[str, object]:
         """WARN while the latest update (or plan) failed, OK once one succeeds again."""
-        failed = sum(self.failures.values())
-        status = DiagnosticStatus(
-            level=DiagnosticStatus.WARN if self.last_update_failed else DiagnosticStatus.OK,
-            name=f"{NODE_NAME}: {self.scheme} IS-MPC",
-            message=self.last_failure if self.last_update_failed else "ok",
-            hardware_id=self.robot.name,
-            values=[
-                KeyValue(key=key, value=str(value))
-                for key, value in (
-                    ("updates", self.updates),
-                    ("relaxed_updates", self.relaxed_updates),
-                    ("failures", failed),
-                    *self.failures.items(),
-                    ("last_failure", self.last_failure),
-                    ("has_plan", self.plan is not None),
-                )
-            ],
-        )
-        array = DiagnosticArray(status=[status])
-        array.header.stamp = self.get_clock().now().to_msg()
-        self.diagnostics_pub.publish(array)
+        return {
+            "updates": self.updates,
+            "relaxed_updates": self.relaxed_updates,
+            "failures": sum(self.failures.values()),
+            **self.failures,
+            "superseded": self.join.superseded if self.pipeline else 0,
+            "has_plan": self.plan is not None,
+        }
 
 
 def main(args: list[str] | None = None) -> int:
     """Entry point of ``mpc_node``: 0 after Ctrl-C or SIGTERM, 1 on a bad parameter file."""
-    return node_main(
-        NODE_NAME, lambda source: MpcNode(source_name=source), (ConfigError, ParameterException),
-        args, on_exit=MpcNode.close,
-    )  # fmt: skip
+    return MpcNode.main(args)
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    run(MpcNode)

@@ -109,6 +109,11 @@ class Param:
         return descriptor
 
 
+def checked_values(parameters: Mapping[str, Param], values: Mapping[str, object]) -> dict:
+    """Each parameter's value in ``values``, checked (:meth:`Param.checked`)."""
+    return {name: param.checked(name, values[name]) for name, param in parameters.items()}
+
+
 POSITIVE_S = {"low": 0.0, "low_exclusive": True}
 """Bounds of a period or timeout (keyword arguments of :class:`Param`): > 0 [s]."""
 BASE_PARAMETERS: dict[str, Param] = {
@@ -174,7 +179,7 @@ class ControllerNode(Node):
                 self.declare_parameter(name, param.default)
         flat = {name: p.value for name, p in self.get_parameters_by_prefix("").items()}
         robot = m.robot_config_from_parameters(flat, self.source_name, own)
-        values = {name: param.checked(name, flat[name]) for name, param in own.items()}
+        values = checked_values(own, flat)
         self._describe(own, flat)
         return robot, values
 

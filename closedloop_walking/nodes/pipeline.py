@@ -1,17 +1,22 @@
-"""The lockstep pipeline of the pendulum layer over DDS: inputs joined by stamp.
+"""The pipeline of the pendulum layer over DDS: inputs joined by stamp, one answer each.
 
 Every Δt the whole-body node publishes the measured pendulum state ``/pendulum/state``
-stamped t_k, and waits. Each stage answers t_k once it holds all its inputs stamped t_k —
+stamped t_k. Each stage answers t_k once it holds all its inputs stamped t_k —
 ``footstep_planner_node`` (the reference ``/footsteps``), ``feasibility_node``
 (``/footsteps/feasible``), ``mpc_node`` (``/footsteps/optimized``, ``/mpc/prediction``,
 ``/mpc/zmp_reference``), ``force_distribution_node`` (``/force_distribution/references``) —
 and the whole-body node goes on with the outputs of t_k. Stages that start from the plan
-being executed also wait for the ``/footsteps/optimized`` of the update before (the stamp
-they answered last). No stage has a timer: what runs, and on what, depends on the stamps
-only, so the walk is the same whatever the machine's load, and the same as the in-process
-loop, which runs the same core stages in the same order.
+being executed also take the ``/footsteps/optimized`` of an earlier update. No stage has a
+timer: what runs, and on what, depends on the stamps only, and the stages run the same core
+stages in the same order as the in-process loop.
 
-Every stage answers every t_k with exactly one message per output topic, also when it
+**Schedules** (parameter ``schedule``, :mod:`~closedloop_walking.nodes.scheduling`): in
+``lockstep`` every stamp is answered, in order, with the earlier input of exactly the update
+answered before, so the walk is the in-process one whatever the machine's load; in
+``free_running`` (real time) the newest complete stamp is answered with the newest earlier
+input, and stamps it overtook are dropped (``superseded``).
+
+Every stage answers each t_k with exactly one message per output topic, also when it
 fails (a held or empty output, see each node), so that the pipeline never stalls on an
 error. An input stamp already answered is answered again with the same messages (from a
 cache of the last :data:`ANSWER_CACHE` stamps, nothing recomputed): the whole-body node
@@ -26,38 +31,41 @@ from collections import OrderedDict
 from collections.abc import Callable
 from dataclasses import dataclass
 
-from diagnostic_msgs.msg import DiagnosticArray
-from rclpy.clock import Clock, ClockType
-from rclpy.node import Node
-
-from closedloop_walking.core.config import ConfigError, RobotConfig
 from closedloop_walking.core.schemes import SCHEMES
 from closedloop_walking.nodes import messages as m
-from closedloop_walking.nodes.process import freeze_parameters
+from closedloop_walking.nodes.node_base import ControllerNode, Param
+from closedloop_walking.nodes.scheduling import SCHEDULES, Lockstep, Schedule, make_schedule
 
 ANSWER_CACHE = 8
 """Answered stamps whose messages are kept for a re-sent input."""
 KEPT_STAMPS = 64
 """Messages kept per input topic (older stamps are dropped)."""
+WAIT = -1
+"""What :meth:`Schedule.previous_stamp` returns for an input to wait for."""
 
 
 @dataclass(frozen=True)
 class Input:
-    """One input topic of a stage; ``previous``: needed at the stamp the stage answered
-    before (nothing at its first answer), not at t_k. The first input is the trigger."""
+    """One input topic of a stage; ``previous``: needed at an earlier update than t_k (the
+    :class:`~closedloop_walking.nodes.scheduling.Schedule` says which), not at t_k. The first
+    input is the trigger."""
 
     topic: str
     previous: bool = False
 
 
 class StampJoin:
-    """Messages of the inputs, by stamp; the newest complete set for a trigger stamp."""
+    """Messages of the inputs, by stamp; the complete sets of the trigger stamps the
+    ``schedule`` answers (default :class:`~closedloop_walking.nodes.scheduling.Lockstep`)."""
 
-    def __init__(self, inputs: list[Input]):
+    def __init__(self, inputs: list[Input], schedule: Schedule | None = None):
         self.inputs = inputs
+        self.schedule = schedule or Lockstep()
         self.values: dict[str, OrderedDict[int, object]] = {i.topic: OrderedDict() for i in inputs}
         self.answered: OrderedDict[int, list] = OrderedDict()
         self.last_answered_ns: int | None = None
+        self.superseded = 0
+        """Trigger stamps given up (free running: a newer one was answered first)."""
 
     def add(self, topic: str, stamp_ns: int, value: object) -> None:
         kept = self.values[topic]
@@ -74,13 +82,16 @@ class StampJoin:
         """The inputs of ``stamp_ns`` if all are there, else None."""
         found = {}
         for i in self.inputs:
-            stamp = self.last_answered_ns if i.previous else stamp_ns
-            if i.previous and stamp is None:
-                found[i.topic] = None  # the first answer: nothing executed before
-                continue
-            if stamp not in self.values[i.topic]:
+            kept = self.values[i.topic]
+            stamp = stamp_ns
+            if i.previous:
+                stamp = self.schedule.previous_stamp(kept, self.last_answered_ns, stamp_ns)
+                if stamp is None:
+                    found[i.topic] = None  # nothing executed before
+                    continue
+            if stamp == WAIT or stamp not in kept:
                 return None
-            found[i.topic] = self.values[i.topic][stamp]
+            found[i.topic] = kept[stamp]
         return found
 
     def record(self, stamp_ns: int, messages: list) -> None:
@@ -88,6 +99,13 @@ class StampJoin:
         self.last_answered_ns = stamp_ns
         while len(self.answered) > ANSWER_CACHE:
             self.answered.popitem(last=False)
+
+    def forget(self, stamps: list[int]) -> None:
+        """Drop the trigger messages of ``stamps`` (given up: never answered)."""
+        trigger = self.values[self.inputs[0].topic]
+        for stamp in stamps:
+            trigger.pop(stamp, None)
+        self.superseded += len(stamps)
 
 
 def publish(publisher, message) -> None:
@@ -101,7 +119,7 @@ def receiver(
     """The subscription callback of one input of a stage: a trigger stamp answered before is
     answered again from the cache (``on_repeat()``); otherwise the message is decoded (None,
     after ``on_malformed(reason)``, if it cannot be: the stage answers with a held output),
-    stored, and, once ``ready()``, every pending stamp with all its inputs is answered."""
+    stored, and, once ``ready()``, the stamps the schedule answers are answered."""
 
     def receive(msg) -> None:
         stamp_ns = m.time_from_msg(msg.header.stamp)
@@ -122,14 +140,14 @@ def receiver(
 
 
 def run_pending(join: StampJoin, answer: Callable[[int, dict], list], publish) -> None:
-    """Answer each pending trigger stamp whose inputs are complete, in stamp order;
+    """Answer the pending trigger stamps the join's schedule picks, in stamp order;
     ``answer(stamp, inputs)`` gives ``[(publisher, message), ...]``, which are published and
-    cached. A stamp answered before is published again from the cache."""
-    for stamp in join.pending():
-        inputs = join.ready(stamp)
-        if inputs is None:
-            return  # in order: a later stamp waits for this one
-        messages = answer(stamp, inputs)
+    cached. The stamps it gives up are forgotten."""
+    pending = join.pending()
+    chosen = join.schedule.to_answer(pending, lambda stamp: join.ready(stamp) is not None)
+    join.forget(join.schedule.superseded(pending, chosen))
+    for stamp in chosen:
+        messages = answer(stamp, join.ready(stamp))
         join.record(stamp, messages)
         for publisher, message in messages:
             publish(publisher, message)
@@ -147,79 +165,38 @@ def repeat(join: StampJoin, stamp_ns: int, publish) -> bool:
 
 # --- the stage node ---------------------------------------------------------------------------
 
-WARNING_THROTTLE_S = 1.0
-SCHEME_PARAMETER = ("closed-loop", f"the scheme of Sec. VI-B ({', '.join(SCHEMES)})")
-"""The ``scheme`` parameter of the stages that run a scheme's part (default, description)."""
+SCHEME_PARAMETER = Param("closed-loop", "the scheme of Sec. VI-B", choices=SCHEMES)
+"""The ``scheme`` parameter of the nodes that run a scheme's part."""
+SCHEDULE_PARAMETER = Param(
+    "lockstep", "when the stage answers (nodes/scheduling.py)", choices=tuple(SCHEDULES)
+)
+"""The ``schedule`` parameter of the pipeline's nodes."""
 
 
-def checked_scheme(name: object, source_name: str = "") -> str:
-    """``name`` if it is one of :data:`SCHEMES`, else the ConfigError of the key ``scheme``
-    (in ``source_name``)."""
-    if not isinstance(name, str) or name not in SCHEMES:
-        error = ConfigError("scheme", f"expected one of {', '.join(SCHEMES)}, got {name!r}")
-        raise error.in_file(source_name)
-    return name
-
-
-STAGE_PARAMETERS: dict[str, tuple[object, str]] = {
-    "diagnostics_period_s": (1.0, "steady-clock period of /diagnostics [s]"),
-}
-
-
-class StageNode(Node):
-    """A pipeline stage: the robot's parameters (read-only), inputs joined by stamp, one
-    answer per trigger stamp, ``/diagnostics``. Subclasses give :attr:`NAME`,
-    :attr:`TITLE`, their inputs (``(topic, message type, QoS, decoder, previous)``), and
-    :meth:`answer`; ``answer`` returns ``[(publisher, message), ...]`` and never raises for
-    bad input (it counts it with :meth:`problem` and answers with a held output)."""
+class StageNode(ControllerNode):
+    """A pipeline stage: the robot's parameters (read-only), inputs joined by stamp on the
+    node's ``schedule``, one answer per trigger stamp, ``/diagnostics``. Subclasses give
+    :attr:`NAME`, :attr:`TITLE`, :attr:`PARAMETERS`, their inputs (``(topic, message type,
+    QoS, decoder, previous)``), and :meth:`answer`; ``answer`` returns ``[(publisher,
+    message), ...]`` and never raises for bad input (it counts it with :meth:`problem` and
+    answers with a held output)."""
 
     NAME = "stage"
     TITLE = "pipeline stage"
 
-    def __init__(self, source_name: str, inputs, parameters=None, **kwargs) -> None:
-        super().__init__(self.NAME, automatically_declare_parameters_from_overrides=True, **kwargs)
-        source_name = source_name or self.get_fully_qualified_name()
-        self.node_parameters = {**STAGE_PARAMETERS, **(parameters or {})}
-        try:
-            self.robot, self.values = self._read_parameters(source_name)
-        except ConfigError:
-            self.destroy_node()
-            raise
-        self.join = StampJoin([Input(topic, previous) for topic, _, _, _, previous in inputs])
-        self.counters = {"answers": 0, "repeated": 0, "malformed": 0, "failures": 0}
-        self.last_problem = ""
-        self._problem_now = False
+    @classmethod
+    def parameters(cls) -> dict[str, Param]:
+        return {**super().parameters(), "schedule": SCHEDULE_PARAMETER}
+
+    def __init__(self, source_name: str, inputs, **kwargs) -> None:
+        super().__init__(source_name, **kwargs)
+        schedule = make_schedule(self.values["schedule"])
+        topics = [Input(topic, previous) for topic, _, _, _, previous in inputs]
+        self.join = StampJoin(topics, schedule)
+        self.counters |= {"answers": 0, "repeated": 0, "malformed": 0, "failures": 0}
         self.wall_ms: list[float] = []
-        self.diagnostics_pub = self.create_publisher(
-            DiagnosticArray, m.DIAGNOSTICS_TOPIC, m.OUTPUT_QOS
-        )
         for index, (topic, kind, qos, decode, _) in enumerate(inputs):
             self.create_subscription(kind, topic, self._receiver(topic, decode, index == 0), qos)
-        steady = Clock(clock_type=ClockType.STEADY_TIME)
-        self.create_timer(self.values["diagnostics_period_s"], self.publish_diagnostics,
-                          clock=steady)  # fmt: skip
-
-    def _read_parameters(self, source_name: str) -> tuple[RobotConfig, dict[str, object]]:
-        for name, (default, _) in self.node_parameters.items():
-            if not self.has_parameter(name):
-                self.declare_parameter(name, default)
-        flat = {name: p.value for name, p in self.get_parameters_by_prefix("").items()}
-        robot = m.robot_config_from_parameters(flat, source_name, self.node_parameters)
-        values = {}
-        for name, (default, _) in self.node_parameters.items():
-            value = flat[name]
-            if isinstance(default, float) and type(value) is int:
-                value = float(value)
-            if type(value) is not type(default):
-                error = ConfigError(name, f"expected a {type(default).__name__}, got {value!r}")
-                raise error.in_file(source_name)
-            if isinstance(value, float) and not 0.0 < value < float("inf"):
-                raise ConfigError(name, f"must be finite and > 0, got {value}").in_file(source_name)
-            values[name] = value
-        if "scheme" in values:
-            checked_scheme(values["scheme"], source_name)
-        freeze_parameters(self, self.node_parameters, m.NODE_PARAMETERS)
-        return robot, values
 
     def _receiver(self, topic: str, decode, trigger: bool):
         def repeated() -> None:
@@ -233,6 +210,7 @@ class StageNode(Node):
 
     def _answer(self, stamp_ns: int, inputs: dict) -> list:
         self.counters["answers"] += 1
+        self.saw(stamp_ns)
         start = time.perf_counter()
         messages = self.answer(stamp_ns, inputs)
         self.wall_ms = [*self.wall_ms[-999:], 1e3 * (time.perf_counter() - start)]
@@ -241,46 +219,24 @@ class StageNode(Node):
     def answer(self, stamp_ns: int, inputs: dict) -> list:
         raise NotImplementedError
 
-    def ok(self) -> None:
-        """The latest answer had no problem."""
-        self._problem_now = False
-
-    def problem(self, text: str) -> None:
-        """A problem with the latest answer: counted by the caller, logged (throttled)."""
-        self.last_problem = text
-        self._problem_now = True
-        self.get_logger().warning(text, throttle_duration_sec=WARNING_THROTTLE_S)
-
     def diagnostic_values(self) -> dict[str, object]:
-        return {}
-
-    def publish_diagnostics(self) -> None:
-        """WARN while the latest answer had a problem, OK otherwise."""
-        values = {
-            **self.counters,
+        return {
+            "superseded": self.join.superseded,
+            "schedule": self.join.schedule.name,
             "last_answered_s": "" if self.join.last_answered_ns is None
             else self.join.last_answered_ns / 1e9,
             "answer_ms_median": f"{sorted(self.wall_ms)[len(self.wall_ms) // 2]:.3f}"
             if self.wall_ms else "",
-            **self.diagnostic_values(),
-            "last_problem": self.last_problem,
+            **self.stage_values(),
         }  # fmt: skip
-        problem = self.last_problem if self._problem_now else None
-        array = m.diagnostics_to_msg(
-            f"{self.NAME}: {self.TITLE}",
-            problem,
-            self.robot.name,
-            values,
-            self.join.last_answered_ns or 0,
-        )
-        self.diagnostics_pub.publish(array)
+
+    def stage_values(self) -> dict[str, object]:
+        """What a stage adds to ``/diagnostics``."""
+        return {}
 
     def close(self) -> str:
         c = self.counters
-        last = self.join.last_answered_ns
-        when = "-" if last is None else f"{last / 1e9:.3f}"
-        return (
-            f"{self.NAME} stopped at t = {when} s after {c['answers']} answers "
-            f"({c['repeated']} repeated, {c['malformed']} malformed inputs, "
-            f"{c['failures']} failures)"
+        return self.stopped_line(
+            f"{c['answers']} answers ({c['repeated']} repeated, {c['malformed']} malformed "
+            f"inputs, {c['failures']} failures, {self.join.superseded} superseded)"
         )

@@ -69,21 +69,15 @@ naming the key and exit code 1; Ctrl-C or SIGTERM: exit code 0.
 
 from __future__ import annotations
 
-import sys
 import time
 from collections import deque
 from dataclasses import dataclass
 
 import numpy as np
-from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import Twist, TwistStamped, WrenchStamped
-from rclpy.clock import Clock, ClockType
-from rclpy.exceptions import ParameterException
-from rclpy.node import Node
 from sensor_msgs.msg import Imu, JointState
 from trajectory_msgs.msg import JointTrajectory
 
-from closedloop_walking.core.config import ConfigError, RobotConfig
 from closedloop_walking.core.errors import InvalidInputError
 from closedloop_walking.core.footstep_planner import VelocityCommand
 from closedloop_walking.core.footsteps import Foot
@@ -105,26 +99,35 @@ from closedloop_walking.nodes.command_filter import (
     ScriptedCommand,
     script_from_parameters,
 )
-from closedloop_walking.nodes.process import freeze_parameters, node_main
+from closedloop_walking.nodes.node_base import (
+    BASE_PARAMETERS,
+    POSITIVE_S,
+    ControllerNode,
+    Param,
+    checked_values,
+    run,
+)
 from closedloop_walking.nodes.tick_assembly import BAD, TickAssembler
 
 NODE_NAME = "walking_controller_node"
 WARNING_THROTTLE_S = 1.0
 ABSURD_COMMAND_RATIO = 10.0
 """A /cmd_vel component beyond this multiple of the robot's limit is refused."""
-NODE_PARAMETERS: dict[str, tuple[object, str]] = {
-    "scheme": ("closed-loop", f"pendulum-layer scheme of Sec. VI-B ({', '.join(SCHEMES)})"),
-    "adapt": (True, "step position/timing adaptation (Sec. IV)"),
-    "recovery": (True, "standing step recovery (Sec. IV-E)"),
-    "force_distribution": (True, "force distribution in double support (Sec. V-A)"),
-    "step_in_place": (False, "a live zero command keeps stepping in place"),
-    "robot_file": ("", "model file replacing the packaged one ('' = packaged)"),
-    "cmd_vel_timeout_s": (0.5, "sim time without an accepted /cmd_vel before zero [s]"),
-    "diagnostics_period_s": (1.0, "wall-time period of /diagnostics [s]"),
-    "sensor_timeout_s": (1.0, "wall time without a sensor tick before holding and warning [s]"),
-    **SCRIPT_PARAMETERS,
-}
-"""The node's own parameters: name → (default, description); the rest is the robot file."""
+NODE_PARAMETERS: dict[str, Param] = {
+    "scheme": Param("closed-loop", "pendulum-layer scheme of Sec. VI-B", choices=SCHEMES),
+    "adapt": Param(True, "step position/timing adaptation (Sec. IV)"),
+    "recovery": Param(True, "standing step recovery (Sec. IV-E)"),
+    "force_distribution": Param(True, "force distribution in double support (Sec. V-A)"),
+    "step_in_place": Param(False, "a live zero command keeps stepping in place"),
+    "robot_file": Param("", "model file replacing the packaged one ('' = packaged)"),
+    "cmd_vel_timeout_s": Param(0.5, "sim time without an accepted /cmd_vel before zero [s]",
+                               **POSITIVE_S),
+    "sensor_timeout_s": Param(1.0, "wall time without a sensor tick before holding and "
+                              "warning [s]", **POSITIVE_S),
+    **{name: Param(default, text) for name, (default, text) in SCRIPT_PARAMETERS.items()},
+    **BASE_PARAMETERS,
+}  # fmt: skip
+"""The node's own parameters; the rest is the robot file."""
 COUNTERS = ("ticks", "sensor_gaps", "bad_ticks", "controller_errors", "cmd_vel", "cmd_vel_refused",
             "sensor_timeouts", "held_resends", "relaxed_updates")  # fmt: skip
 WALL_SAMPLES = 2000
@@ -151,19 +154,7 @@ class ControllerNodeSettings:
 def settings_from_parameters(values: dict[str, object]) -> ControllerNodeSettings:
     """:class:`ControllerNodeSettings` of the node's parameter values; ConfigError naming
     the key."""
-    v = {}
-    for name, (default, _) in NODE_PARAMETERS.items():
-        value = values[name]
-        if isinstance(default, float) and type(value) is int:
-            value = float(value)
-        if type(value) is not type(default):
-            raise ConfigError(name, f"expected a {type(default).__name__}, got {value!r}")
-        v[name] = value
-    if v["scheme"] not in SCHEMES:
-        raise ConfigError("scheme", f"expected one of {', '.join(SCHEMES)}, got {v['scheme']!r}")
-    for name in ("cmd_vel_timeout_s", "diagnostics_period_s", "sensor_timeout_s"):
-        if not 0.0 < v[name] < float("inf"):
-            raise ConfigError(name, f"must be finite and > 0, got {v[name]}")
+    v = checked_values(NODE_PARAMETERS, values)
     options = ControllerOptions(
         adapt=v["adapt"], recovery=v["recovery"], force_distribution=v["force_distribution"]
     )
@@ -188,7 +179,7 @@ def _sole_wrench(msg: WrenchStamped) -> SoleWrench:
 # --- the node ---------------------------------------------------------------------------------
 
 
-class WalkingControllerNode(Node):
+class WalkingControllerNode(ControllerNode):
     """``walking_controller_node``: a :class:`WalkingController` behind the topics of the
     module docstring.
 
@@ -202,17 +193,10 @@ class WalkingControllerNode(Node):
     TITLE = "walking controller"
 
     def __init__(self, source_name: str = "", **kwargs) -> None:
-        super().__init__(self.NAME, automatically_declare_parameters_from_overrides=True, **kwargs)
-        source_name = source_name or self.get_fully_qualified_name()
-        try:
-            self.robot, self.settings = self._read_parameters(source_name)
-            s = self.settings
+        super().__init__(source_name, **kwargs)
+        with self.starting():
+            self.settings = s = self._settings(self.values)
             self.controller = WalkingController(self.robot, s.scheme, s.options, s.robot_file)
-        except (ConfigError, InvalidInputError) as error:
-            self.destroy_node()
-            if isinstance(error, ConfigError) and not error.source:
-                raise error.in_file(source_name) from None
-            raise
         r = self.robot
         limits = CommandLimits((1.0, 1.0), 1.0, s.cmd_vel_timeout_s, ABSURD_COMMAND_RATIO)
         self.commands = CommandFilter(limits, r.steps, lambda c: (c, ()))
@@ -222,8 +206,6 @@ class WalkingControllerNode(Node):
         self.started = False
         self.first_tick_ns: int | None = None
         self.last_tick_ns: int | None = None
-        self.last_problem = ""
-        self._problem_now = False
         self._mapping: SensorMap | None = None
         self._held: tuple[tuple[str, ...], np.ndarray] | None = None  # names, full command
         self._posture = np.zeros(0)  # half-sitting, order of the joint states' names
@@ -232,8 +214,7 @@ class WalkingControllerNode(Node):
         (command sent → the next tick's sensors complete: DDS both ways and the bridge)."""
         self._sent_at: float | None = None
         self._create_endpoints()
-        steady = Clock(clock_type=ClockType.STEADY_TIME)
-        self.create_timer(s.diagnostics_period_s, self._publish_diagnostics, clock=steady)
+        steady = self.steady_clock
         self._connection_timer = self.create_timer(0.05, self._check_connection, clock=steady)
         self._tick_wall_s = time.monotonic()
         self._sensors_stale = False
@@ -255,13 +236,13 @@ class WalkingControllerNode(Node):
             self.plan_pub = self.create_publisher(
                 JointTrajectory, m.OPTIMIZED_FOOTSTEPS_TOPIC, m.PLAN_QOS
             )
-        self.diagnostics_pub = self.create_publisher(DiagnosticArray, m.DIAGNOSTICS_TOPIC, qos)
+        sensor_qos = self._sensor_qos()
         self.joint_states_sub = self.create_subscription(
-            JointState, m.JOINT_STATES_TOPIC, self._on_joint_states, qos
+            JointState, m.JOINT_STATES_TOPIC, self._on_joint_states, sensor_qos
         )
         for foot, topic in zip(Foot, m.FOOT_WRENCH_TOPICS, strict=True):
-            self.create_subscription(WrenchStamped, topic, self._wrench_receiver(foot), qos)
-        self.create_subscription(Imu, m.IMU_TOPIC, self._on_imu, qos)
+            self.create_subscription(WrenchStamped, topic, self._wrench_receiver(foot), sensor_qos)
+        self.create_subscription(Imu, m.IMU_TOPIC, self._on_imu, sensor_qos)
         if self.PUBLISHES_PLAN:  # the node follows the commands (wbc_node: the planner node)
             followed_pub = self.create_publisher(
                 TwistStamped, m.FOLLOWED_COMMAND_TOPIC, m.OUTPUT_QOS
@@ -273,22 +254,12 @@ class WalkingControllerNode(Node):
             self.create_subscription(Twist, m.CMD_VEL_TOPIC, self._on_cmd_vel, m.CMD_VEL_QOS)
 
     # ------------------------------------------------------------------ parameters
-    def _read_parameters(self, source_name: str) -> tuple[RobotConfig, ControllerNodeSettings]:
-        """The robot configuration and the node's settings; every parameter becomes read-only."""
-        for name, (default, _) in self.PARAMETERS.items():
-            if not self.has_parameter(name):
-                self.declare_parameter(name, default)
-        flat = {name: p.value for name, p in self.get_parameters_by_prefix("").items()}
-        robot = m.robot_config_from_parameters(flat, source_name, self.PARAMETERS)
-        try:
-            settings = self._settings(flat)
-        except ConfigError as error:
-            raise error.in_file(source_name) from None
-        freeze_parameters(self, self.PARAMETERS, m.NODE_PARAMETERS)
-        return robot, settings
-
     def _settings(self, flat: dict[str, object]) -> ControllerNodeSettings:
         return settings_from_parameters(flat)
+
+    def _sensor_qos(self):
+        """The QoS of the sensor readers: every tick's messages (lockstep)."""
+        return m.OUTPUT_QOS
 
     def _check_connection(self) -> None:
         """Log once that ``/joint_states`` has a publisher and ``/joint_commands`` a
@@ -363,6 +334,7 @@ class WalkingControllerNode(Node):
         self.counters["sensor_gaps"] += skipped
         self.counters["ticks"] += 1
         self.last_tick_ns = stamp_ns
+        self.saw(stamp_ns)
         if sample is None:
             self.counters["bad_ticks"] += 1
             self._send_held(stamp_ns)
@@ -394,7 +366,7 @@ class WalkingControllerNode(Node):
             )
             self._problem_now = True
             self.get_logger().warning(self.last_problem)
-            self._publish_diagnostics()
+            self.publish_diagnostics()
         if now - self._last_resend_s >= timeout and self.last_tick_ns is not None:
             self._last_resend_s = now
             self.counters["held_resends"] += 1
@@ -491,14 +463,11 @@ class WalkingControllerNode(Node):
             self.get_logger().warning(f"{self.last_problem}; holding the last command")
 
     def _note(self, text: str) -> None:
-        self.last_problem = text
-        self._problem_now = True
-        self.get_logger().warning(text, throttle_duration_sec=WARNING_THROTTLE_S)
+        self.problem(text)
 
-    def _publish_diagnostics(self) -> None:
+    def diagnostic_values(self) -> dict[str, object]:
         """WARN while the latest tick was bad or the controller refused it; OK otherwise."""
-        values = {
-            **self.counters,
+        return {
             **{f"bad_{kind}": n for kind, n in self.bad_kinds.items()},
             "first_tick_s": "" if self.first_tick_ns is None else self.first_tick_ns / 1e9,
             "last_tick_s": "" if self.last_tick_ns is None else self.last_tick_ns / 1e9,
@@ -508,13 +477,7 @@ class WalkingControllerNode(Node):
                 f"{key}_ms_median": f"{np.median(ms):.3f}" if ms else ""
                 for key, ms in self.wall_ms.items()
             },
-            "last_problem": self.last_problem,
         }
-        problem = self.last_problem if self._problem_now else None
-        array = m.diagnostics_to_msg(
-            f"{self.NAME}: {self.TITLE}", problem, self.robot.name, values, self.last_tick_ns or 0
-        )
-        self.diagnostics_pub.publish(array)
 
     def _mode(self) -> str:
         return self.controller.layer.mode.value if self.controller.layer else "waiting"
@@ -533,12 +496,8 @@ class WalkingControllerNode(Node):
 def main(args: list[str] | None = None) -> int:
     """Entry point of ``walking_controller_node``: 0 after Ctrl-C or SIGTERM, 1 on bad
     parameters."""
-    fatal = (ConfigError, ParameterException, InvalidInputError)
-    return node_main(
-        NODE_NAME, lambda source: WalkingControllerNode(source_name=source), fatal, args,
-        on_exit=WalkingControllerNode.close,
-    )  # fmt: skip
+    return WalkingControllerNode.main(args)
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    run(WalkingControllerNode)
