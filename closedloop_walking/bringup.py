@@ -1,13 +1,32 @@
 """``closedloop-walking bringup``: the node graph as separate processes, one robot walking.
 
-Starts, each as its own process with the robot's YAML (``--ros-args --params-file``) and
-``use_sim_time``: ``recorder_node`` (with ``--record DIR``), ``walking_controller_node`` and,
+Starts, each as its own process with the robot's YAML (``--ros-args --params-file``):
+``recorder_node`` (with ``--record DIR``, on sim time: its log times), the controller nodes
+(``walking_controller_node``, or the five nodes of the split graph) and,
 once the controller is up and has matched this process's ``/cmd_vel``, ``sim_bridge_node``
 in lockstep (the controller sets the pace: a slow machine gives a slower run, not another
-one). This process is an rclpy node too: it watches ``/clock``, ``/ground_truth/odom`` and
-``/diagnostics``. The children's output
-is streamed line by line, prefixed with their names. The ROS domain is ``ROS_DOMAIN_ID`` if
+one). The controller nodes and the bridge run with ``use_sim_time`` false: they read no
+clock (a ``/clock`` subscription costs every node a message per tick) but run on the stamps
+of their inputs, sim time, in which their ``/diagnostics`` are stamped too. This process is
+an rclpy node too: it watches ``/clock``, ``/ground_truth/odom`` (both read from their bytes)
+and ``/diagnostics``. The children's output is streamed line by line, prefixed with their
+names. The ROS domain is ``ROS_DOMAIN_ID`` if
 set, else one derived from this process's id (so two bringups do not see each other).
+
+**Real time** (``realtime``, ``bringup --realtime``): the bridge runs free at
+``real_time_factor`` (1: the wall clock), publishing the sensors every δ and applying the
+newest command, as a robot driver does; every controller node runs on its own schedule
+from its newest inputs (``schedule:=free_running``: ``wbc_node`` every δ from the newest
+sensors, the pipeline every Δt from the newest state), and the IS-MPC's answers are applied
+with their real latency, compensated by ``latency_compensation``: ``delay`` (the paper's
+way: the stages' ZMP model delay δ_d (19) lengthened by ``latency_s``), ``predict`` (the
+state sent predicted ``latency_s`` ahead, the answer applied then) or ``none``. The first
+update is still waited for (the bridge starts its clock once tick 0 is answered). With
+``measurements`` the bridge writes the on-time ticks and sensor-to-command latencies, and
+``wbc_node`` the answers' latencies, there (``bridge_latency.json``, ``wbc_latency.json``).
+
+**Pushes** (``pushes``): sent to the bridge on ``/push`` once the graph is up, each stamped
+with its start (sim time), so it is applied at the same instant in every run.
 
 **The start.** The bridge runs with ``wait_for_release``: it publishes nothing until
 released. Once every endpoint is seen (:meth:`_Run.wait_for_graph`: the whole-body node's
@@ -66,8 +85,14 @@ from pathlib import Path
 import numpy as np
 
 from closedloop_walking.core.config import RobotConfig
+from closedloop_walking.core.robot_io import BaseState
 from closedloop_walking.humanoid.bag_report import commanded_path, timed_segments
-from closedloop_walking.humanoid.simulate import FALL_HEIGHT_RATIO, FALL_TILT_DEG, SimulationSpec
+from closedloop_walking.humanoid.simulate import (
+    FALL_HEIGHT_RATIO,
+    FALL_TILT_DEG,
+    SimPush,
+    SimulationSpec,
+)
 from sim_bridge.terrain import Terrain
 
 STOP_TIMEOUT_S = 10.0
@@ -113,6 +138,10 @@ PIPELINE_NODES = (
 )  # fmt: skip
 PIPELINE_TOPICS = ("/pendulum/state", "/footsteps", "/footsteps/feasible", "/footsteps/optimized",
                    "/mpc/prediction", "/force_distribution/references")  # fmt: skip
+LATENCY_COMPENSATIONS = ("delay", "predict", "none")
+"""How the real-time graph accounts for the IS-MPC's answer latency (module docstring)."""
+BRIDGE_LATENCY_FILE, WBC_LATENCY_FILE = "bridge_latency.json", "wbc_latency.json"
+"""Files of the real-time measurements, in ``BringupSpec.measurements``."""
 MODULES = {
     "footstep_planner_node": "closedloop_walking.nodes.footstep_planner_node",
     "feasibility_node": "closedloop_walking.nodes.feasibility_node",
@@ -150,6 +179,18 @@ class BringupSpec:
     respawn: tuple[str, ...] = ()
     """Nodes restarted (with the same command line) when they die during the walk, instead of
     ending the run; each restart is reported and counted in the summary."""
+    realtime: bool = False
+    """Nothing waits: the bridge runs free, the nodes on their newest inputs."""
+    real_time_factor: float = 1.0
+    """Real time: sim seconds per wall second of the bridge."""
+    latency_compensation: str = "delay"
+    """Real time: one of :data:`LATENCY_COMPENSATIONS`."""
+    latency_s: float = 0.02
+    """Real time: the IS-MPC's expected answer latency the compensation assumes [s]."""
+    measurements: Path | None = None
+    """Real time: directory of the bridge's and wbc_node's latency files."""
+    pushes: tuple[SimPush, ...] = ()
+    """Pushes sent to the bridge (their durations must be equal: the bridge's parameter)."""
 
     @property
     def controller_nodes(self) -> tuple[str, ...]:
@@ -197,7 +238,7 @@ def _bool(value: bool) -> str:
 
 def node_commands(spec: BringupSpec) -> dict[str, list[str]]:
     """The command line of each child, in start order."""
-    common = ["--ros-args", "--params-file", str(spec.params_file), "-p", "use_sim_time:=true"]
+    common = ["--ros-args", "--params-file", str(spec.params_file), "-p", "use_sim_time:=false"]
     controller = {
         "scheme": spec.scheme, "adapt": _bool(spec.adapt), "recovery": _bool(spec.recovery),
         "force_distribution": _bool(spec.force_distribution),
@@ -206,10 +247,12 @@ def node_commands(spec: BringupSpec) -> dict[str, list[str]]:
     }  # fmt: skip
     bridge = {f"terrain.{f.name}": repr(getattr(spec.terrain, f.name))
               for f in dataclasses.fields(Terrain)}  # fmt: skip
-    bridge |= {"terrain.kind": spec.terrain.kind, "seed": str(spec.seed), "lockstep": "true",
+    bridge |= {"terrain.kind": spec.terrain.kind, "seed": str(spec.seed),
+               "lockstep": _bool(not spec.realtime),
                "command_timeout_s": repr(BRIDGE_COMMAND_TIMEOUT_S), "wait_for_release": "true",
                "min_readers": str(1 + (spec.record is not None))}  # fmt: skip
     bridge["robot_file"] = spec.robot_file or "''"
+    bridge |= _push_parameters(spec) | _realtime_parameters(spec)["sim_bridge_node"]
 
     def params(values: dict[str, str]) -> list[str]:
         return [a for key, value in values.items() for a in ("-p", f"{key}:={value}")]
@@ -237,14 +280,50 @@ def node_commands(spec: BringupSpec) -> dict[str, list[str]]:
             "force_distribution_node": {"scheme": spec.scheme},
             "wbc_node": {"robot_file": spec.robot_file or "''", "scheme": spec.scheme},
         }  # fmt: skip
+        realtime = _realtime_parameters(spec)
         for name in PIPELINE_NODES:
-            commands[name] = [*node_executable(name, MODULES[name]), *common, *params(own[name])]
+            values = own[name] | realtime[name]
+            commands[name] = [*node_executable(name, MODULES[name]), *common, *params(values)]
     commands["sim_bridge_node"] = [
         *node_executable("sim_bridge_node", "sim_bridge.sim_bridge_node"),
         *common,
         *params(bridge),
     ]
     return commands
+
+
+def _realtime_parameters(spec: BringupSpec) -> dict[str, dict[str, str]]:
+    """The parameters of each node for real time (module docstring), none in lockstep."""
+    names = (*PIPELINE_NODES, "sim_bridge_node")
+    if not spec.realtime:
+        return {name: {} for name in names}
+    if spec.graph != "split":
+        raise ValueError("real time runs the split graph")
+    if spec.latency_compensation not in LATENCY_COMPENSATIONS:
+        raise ValueError(f"latency compensation {spec.latency_compensation!r}: expected one of "
+                         f"{', '.join(LATENCY_COMPENSATIONS)}")  # fmt: skip
+    if not (0.0 <= spec.latency_s < spec.robot.mpc.dt_s and spec.real_time_factor > 0.0):
+        raise ValueError("real time needs 0 <= latency < Δt and a real-time factor > 0")
+    values = {name: {"schedule": "free_running"} for name in PIPELINE_NODES}
+    if spec.latency_compensation == "delay":  # the stages' ZMP model: δ_d + latency
+        delay = repr(spec.robot.zmp_model.delay_s + spec.latency_s)
+        for name in PIPELINE_NODES[:-1]:
+            values[name]["zmp_model.delay_s"] = delay
+    if spec.latency_compensation == "predict":
+        values["wbc_node"]["state_prediction_s"] = repr(spec.latency_s)
+    values["sim_bridge_node"] = {"real_time_factor": repr(spec.real_time_factor)}
+    if spec.measurements is not None:
+        values["sim_bridge_node"]["latency_file"] = str(spec.measurements / BRIDGE_LATENCY_FILE)
+        values["wbc_node"]["latency_file"] = str(spec.measurements / WBC_LATENCY_FILE)
+    return values
+
+
+def _push_parameters(spec: BringupSpec) -> dict[str, str]:
+    """The bridge's push duration, the one of every push of the spec."""
+    durations = {push.duration_s for push in spec.pushes}
+    if len(durations) > 1:
+        raise ValueError(f"pushes of different durations {sorted(durations)}: give one")
+    return {"push_duration_s": repr(durations.pop())} if durations else {}
 
 
 PR_SET_PDEATHSIG = 1
@@ -320,6 +399,15 @@ class Child:
         return self.process.returncode
 
 
+def cpu_time_s(pid: int) -> float | None:
+    """User + system CPU time of a running process [s] (Linux ``/proc``; else None)."""
+    try:
+        fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
+    except (OSError, IndexError):
+        return None
+    return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
+
+
 def clean_shared_memory() -> None:
     """``fastdds shm clean`` (shipped with the Fast DDS wheel), if it is there."""
     tool = Path(sys.executable).with_name("fastdds")
@@ -344,20 +432,20 @@ class Observer:
     def __init__(self, spec: BringupSpec, domain_id: int):
         import rclpy
         from diagnostic_msgs.msg import DiagnosticArray
-        from geometry_msgs.msg import Twist, TwistStamped
+        from geometry_msgs.msg import Twist, TwistStamped, WrenchStamped
         from nav_msgs.msg import Odometry
         from rclpy.context import Context
         from rclpy.executors import SingleThreadedExecutor
-        from rclpy.node import Node
         from rosgraph_msgs.msg import Clock
         from sensor_msgs.msg import JointState
 
         from closedloop_walking.nodes import messages as m
+        from closedloop_walking.nodes.node_base import LeanEndpoints
 
         self.spec, self._m = spec, m
         self.context = Context()
         rclpy.init(args=[], context=self.context, domain_id=domain_id)
-        self.node = Node("bringup", context=self.context, start_parameter_services=False)
+        self.node = LeanEndpoints("bringup", context=self.context, start_parameter_services=False)
         self.executor = SingleThreadedExecutor(context=self.context)
         self.executor.add_node(self.node)
         qos = m.OUTPUT_QOS
@@ -367,9 +455,10 @@ class Observer:
             # does not match)
             self.cmd_pub = self.node.create_publisher(Twist, m.CMD_VEL_TOPIC, m.CMD_VEL_QOS)
         self.release_pub = self.node.create_publisher(JointState, m.JOINT_COMMANDS_TOPIC, qos)
-        self.bridge_subscriptions = [
-            self.node.create_subscription(Clock, m.CLOCK_TOPIC, self._on_clock, qos),
-            self.node.create_subscription(Odometry, m.ODOM_TOPIC, self._on_odom, qos),
+        self.push_pub = self.node.create_publisher(WrenchStamped, m.PUSH_TOPIC, qos)
+        self.bridge_subscriptions = [  # raw: read from the bytes, every tick (cheap)
+            self.node.create_subscription(Clock, m.CLOCK_TOPIC, self._on_clock, qos, raw=True),
+            self.node.create_subscription(Odometry, m.ODOM_TOPIC, self._on_odom, qos, raw=True),
         ]
         self.followed_sub = self.node.create_subscription(
             TwistStamped, m.FOLLOWED_COMMAND_TOPIC, self._on_followed, qos
@@ -390,6 +479,18 @@ class Observer:
     def spin(self, seconds: float) -> None:
         self.executor.spin_once(timeout_sec=seconds)
 
+    def send_pushes(self) -> None:
+        """Each push of the spec on ``/push``, stamped with its start (module docstring)."""
+        m, base = self._m, self.spec.robot.model.base_body
+        for push in self.spec.pushes:
+            msg = m.wrench_to_msg(
+                np.array(push.force_n),
+                np.zeros(3),
+                m.nanoseconds_from_seconds(push.start_s),
+                push.body or base,
+            )
+            self.push_pub.publish(msg)  # fmt: skip
+
     def release(self) -> None:
         """Send, every RELEASE_PERIOD_S until the first /clock, the release of the bridge's
         tick 0 (no joints: a copy that arrives after tick 0 went out steps nothing)."""
@@ -405,16 +506,17 @@ class Observer:
         send()
         self.clock_wall_s = time.monotonic()
 
-    def _on_clock(self, msg) -> None:
-        self.clock_ns = self._m.clock_from_msg(msg)
+    def _on_clock(self, data: bytes) -> None:
+        self.clock_ns = self._m.clock_ns_from_cdr(data)
         self.clock_wall_s = time.monotonic()
         if self.first_clock is None:
             self.first_clock = (self.clock_ns, time.monotonic())
         if self.end_wall_s is None and self.clock_ns >= self.duration_ns:
             self.end_wall_s = time.monotonic()
 
-    def _on_odom(self, msg) -> None:
-        stamp_ns, base = self._m.odometry_from_msg(msg)
+    def _on_odom(self, data: bytes) -> None:
+        stamp_ns, position, quat = self._m.odometry_pose_from_cdr(data)
+        base = BaseState(position, quat, np.zeros(3), np.zeros(3))  # the twist is not read
         if self.start_base is None:
             self.start_base = base
         if stamp_ns > self.duration_ns or self.fell_at_s is not None:
@@ -520,14 +622,14 @@ class _Run:
         for name in ("recorder_node", *self.spec.controller_nodes):
             if name in commands:
                 self.start(name, commands[name])
-        if self.spec.external_command:  # /cmd_vel readers: the recorder, the planner (split)
-            # and the whole-body node
-            readers = ("recorder_node" in self.children) + len(
-                {"footstep_planner_node", self.spec.whole_body_node} & set(self.children)
-            )
+        if self.spec.external_command:  # /cmd_vel readers: the recorder and the node that
+            # follows the commands (the planner; walking_controller_node in the single graph)
+            readers = ("recorder_node" in self.children) + 1
             self.wait_for_command_readers(readers)
         self.start("sim_bridge_node", commands["sim_bridge_node"])
         self.wait_for_graph()
+        self.observer.send_pushes()
+        self.cpu_start_s = self.cpu_times()
         self.observer.release()
         self.walking = True
         self.say(f"walking: {self.spec.duration_s:g} s of sim time")
@@ -567,6 +669,7 @@ class _Run:
                 and all(sub.get_publisher_count() >= 1 for sub in o.bridge_subscriptions)
                 and o.followed_sub.get_publisher_count() >= 1
                 and o.release_pub.get_subscription_count() >= 1
+                and (not self.spec.pushes or o.push_pub.get_subscription_count() >= 1)
                 and o.node.count_subscribers(BRIDGE_TOPICS[1]) >= readers
             )
 
@@ -580,12 +683,18 @@ class _Run:
         while time.monotonic() < end:
             o.spin(0.02)
 
+    def cpu_times(self) -> dict[str, float | None]:
+        """Each child's CPU time so far, and this process's [s]."""
+        times = {name: cpu_time_s(child.process.pid) for name, child in self.children.items()}
+        return times | {"bringup": time.process_time()}
+
     def stop(self) -> dict[str, int]:
         """SIGINT to each child, wait, SIGKILL a straggler; the exit codes. Upstream first
         (the bridge, then this process's publishers, the controller, the recorder last), so
         that a node stops while no message is coming in: rclpy can raise from a message take
         interrupted by the SIGINT shutdown and then exits 1."""
         signal.signal(signal.SIGINT, signal.SIG_IGN)  # a second Ctrl-C: no orphans either
+        self.cpu_s = self.cpu_times()
         codes = {}
         controllers = tuple(reversed(self.spec.controller_nodes))
         for name in ("sim_bridge_node", None, *controllers, "recorder_node"):
@@ -627,8 +736,18 @@ def run_bringup(spec: BringupSpec, out=None) -> tuple[int, dict]:
     summary = build_summary(spec, run.observer, codes, run.died, time.monotonic() - wall_start)
     summary["interrupted"], summary["start_failure"] = interrupted, failure
     summary["respawned"] = run.respawned
+    summary["cpu_s"] = walk_cpu_s(getattr(run, "cpu_start_s", {}), getattr(run, "cpu_s", {}))
     code = 1 if run.died or failure else (130 if interrupted else 0)
     return code, summary
+
+
+def walk_cpu_s(start: dict, end: dict) -> dict[str, float]:
+    """CPU time of each process during the walk [s] (from the release to the stop)."""
+    return {
+        name: end[name] - start[name]
+        for name in end
+        if end[name] is not None and start.get(name) is not None
+    }
 
 
 def _raise_interrupt(signum, frame) -> None:
@@ -661,6 +780,13 @@ def build_summary(spec: BringupSpec, observer: Observer, codes, died, wall_s: fl
     if first is not None and end is not None and end > first[1]:
         sim_s = (observer.duration_ns - first[0]) / 1e9
         summary["real_time_factor"] = sim_s / (end - first[1])
+    summary["schedule"] = "free_running" if spec.realtime else "lockstep"
+    if spec.realtime:
+        summary["realtime"] = {"real_time_factor": spec.real_time_factor,
+                               "latency_compensation": spec.latency_compensation,
+                               "latency_s": spec.latency_s}  # fmt: skip
+    summary["pushes"] = [dataclasses.asdict(push) | {"impulse_n_s": push.impulse_n_s}
+                         for push in spec.pushes]  # fmt: skip
     summary |= {
         "first_tick_s": None if first is None else first[0] / 1e9,
         "wall_time_s": wall_s,

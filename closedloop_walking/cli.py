@@ -397,6 +397,7 @@ def cmd_bringup(args) -> int:
     from closedloop_walking.bringup import BringupSpec, run_bringup, write_summary
     from closedloop_walking.core.config import robot_config_path
     from closedloop_walking.core.errors import InvalidInputError
+    from closedloop_walking.humanoid.simulate import SimPush
     from sim_bridge.terrain import Terrain
 
     params_file = Path(args.robot_config) if args.robot_config else robot_config_path(args.robot)
@@ -416,7 +417,13 @@ def cmd_bringup(args) -> int:
         adapt=args.adapt, recovery=args.recovery, force_distribution=args.force_distribution,
         step_in_place=args.step_in_place, robot_file=args.robot_file, record=record,
         graph=args.graph, respawn=tuple(args.respawn), external_command=args.external_cmd_vel,
+        realtime=args.realtime, real_time_factor=args.real_time_factor,
+        latency_compensation=args.latency_compensation, latency_s=args.latency,
+        measurements=Path(args.out).resolve() if args.out and args.realtime else None,
+        pushes=tuple(SimPush.parse(text) for text in args.push or []),
     )  # fmt: skip
+    if spec.measurements is not None:
+        spec.measurements.mkdir(parents=True, exist_ok=True)
     try:
         code, summary = run_bringup(spec)
     except ValueError as error:  # a combination the graph cannot run
@@ -782,6 +789,25 @@ def build_parser() -> argparse.ArgumentParser:
         action="store_true",
         help="follow /cmd_vel (teleop_keyboard or any Twist publisher) instead of --vx/--vy/--wz",
     )
+    p.add_argument(
+        "--realtime",
+        action="store_true",
+        help="nothing waits: the bridge runs free on the wall clock, every node on its newest "
+        "inputs (split graph)",
+    )
+    p.add_argument("--real-time-factor", type=float, default=1.0,
+                   help="--realtime: sim seconds per wall second of the bridge")  # fmt: skip
+    p.add_argument(
+        "--latency-compensation",
+        choices=("delay", "predict", "none"),
+        default="delay",
+        help="--realtime: the IS-MPC answer's latency through the ZMP delay of its model (delay, "
+        "the paper's), by predicting the state sent (predict), or not at all",
+    )
+    p.add_argument("--latency", type=float, default=0.02,
+                   help="--realtime: the answer latency the compensation assumes [s]")  # fmt: skip
+    p.add_argument("--push", action="append", metavar="T:FX,FY,FZ:DUR[:BODY]",
+                   help="a push [s, N, s] on BODY (default: the base; repeatable)")  # fmt: skip
     p.set_defaults(func=cmd_bringup)
 
     p = sub.add_parser("plot", help="the plots of `simulate` from a recorded bag")

@@ -33,7 +33,8 @@ command, advances one tick, logs it (throttled) and counts it (``timeouts``); it
 doing so every ``command_timeout_s`` while no controller answers. A slow machine therefore
 gives a slower run, never a different one, as long as no timeout fires.
 
-**The start** (``wait_for_release: true``, as ``bringup`` runs it): tick 0 is not published
+**The start** (``wait_for_release: true``, as ``bringup`` runs it, in either mode): tick 0 is
+not published
 at start-up (it would go out before anyone has matched, and be lost) but after the
 *release* — a ``/joint_commands`` message with no joints
 (:func:`~closedloop_walking.nodes.messages.release_to_msg`, stamp 0), or the first valid
@@ -43,13 +44,18 @@ loop does. A command repeated before that counts as late. A release commands not
 never steps: its copies that come later (a sender repeats it until it sees ``/clock``) are
 counted (``releases``) and ignored.
 
-**Free running** (``lockstep: false``): a wall-clock timer every δ / ``real_time_factor``
-steps, with the latest valid command, the ticks that sim time owes the wall clock (so
-that timer jitter does not slow the run down); when more than ``MAX_CATCH_UP_TICKS`` are
-owed, the machine is too slow: it counts an ``overrun`` and runs on from there, without a
-burst. ``real_time_factor: 0.0``: one tick per timer call, as fast as the executor can
-(JVRC-1: about 900 ticks/s here). A subscriber that falls 10 messages behind then loses the
-oldest (KEEP_LAST 10); in lockstep the controller sets the pace and nothing is lost.
+**Free running** (``lockstep: false``), as a robot driver runs: a wall-clock timer every
+δ / ``real_time_factor`` steps, with the newest valid command, the ticks that sim time owes
+the wall clock (so that timer jitter does not slow the run down); when more than
+``MAX_CATCH_UP_TICKS`` are owed, the machine is too slow: it counts an ``overrun`` and runs
+on from there, without a burst. ``real_time_factor: 0.0``: one tick per timer call, as fast
+as the executor can (JVRC-1: about 900 ticks/s here). It never waits; ``/diagnostics`` says
+how many ticks were answered before the step past them (``tick_on_time_ratio``) and the
+sensor-to-command latency (wall time from a tick's sensors out to the command stamped with
+it in, median and p99), and ``latency_file`` gets every latency at exit. With
+``wait_for_release`` the clock starts once the command answering tick 0 came (the
+controller's start: its first update, while its solvers warm up). The two behaviours are the
+strategies of :mod:`sim_bridge.stepping`.
 
 **Pushes.** A ``/push`` message is a :class:`~sim_bridge.disturbances.Push` on the body named
 in ``frame_id``: force [N] and torque [N·m] in *world* axes at the body's CoM, constant for
@@ -86,7 +92,6 @@ from __future__ import annotations
 
 import dataclasses
 import sys
-import time
 from dataclasses import dataclass
 
 import numpy as np
@@ -96,7 +101,6 @@ from nav_msgs.msg import Odometry
 from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.clock import Clock, ClockType
 from rclpy.exceptions import ParameterException
-from rclpy.node import Node
 from rosgraph_msgs.msg import Clock as ClockMsg
 from sensor_msgs.msg import Imu, JointState
 
@@ -104,10 +108,12 @@ from closedloop_walking.core.config import ConfigError, RobotConfig
 from closedloop_walking.core.errors import InvalidInputError
 from closedloop_walking.core.footsteps import Foot
 from closedloop_walking.nodes import messages as m
+from closedloop_walking.nodes.node_base import LeanEndpoints
 from closedloop_walking.nodes.process import node_main
 from sim_bridge.disturbances import Push
 from sim_bridge.robot_builder import ModelBuildError
 from sim_bridge.simulator import InvalidCommandError, Observation, Simulator
+from sim_bridge.stepping import FreeRunningStepping, LockstepStepping
 from sim_bridge.terrain import Terrain
 
 NODE_NAME = "sim_bridge_node"
@@ -124,8 +130,6 @@ COUNTERS = (
     "rejected_pushes",
 )
 """Counters on ``/diagnostics`` (besides one per rejection kind and their sum)."""
-MAX_CATCH_UP_TICKS = 10
-"""Free running: most ticks stepped in one timer callback to catch up with the wall clock."""
 PUBLISHED = ("clock", "wrench", "imu", "odom", "joint_states")
 """Publication groups, in publication order (each has a ``<group>_period_s`` parameter)."""
 
@@ -141,9 +145,18 @@ NODE_PARAMETERS: dict[str, tuple[object, str]] = {
     "robot_file": ("", "model file replacing the packaged one ('' = packaged)"),
     "lockstep": (True, "step only when the tick's command came (else free running)"),
     "command_timeout_s": (0.5, "lockstep: wall time to wait for a tick's command [s]"),
-    "wait_for_release": (False, "lockstep: publish tick 0 only after a first command"),
+    "wait_for_release": (
+        False,
+        "publish tick 0 only after a first command (free running: and "
+        "start the clock once it is answered)",
+    ),
     "min_readers": (0, "with wait_for_release: matched readers each sensor topic needs first"),
     "real_time_factor": (1.0, "free running: sim seconds per wall second (0: no limit)"),
+    "latency_file": (
+        "",
+        "free running: at exit, the on-time ticks and sensor-to-command "
+        "latencies as JSON here ('' = none)",
+    ),
     "push_duration_s": (0.1, "duration of a /push [s]"),
     "push_max_force_n": (5000.0, "largest |force| of a /push accepted [N]"),
     "push_max_torque_nm": (1000.0, "largest |torque| of a /push accepted [N m]"),
@@ -183,6 +196,7 @@ class BridgeSettings:
     min_readers: int = 0
     push_max_force_n: float = 5000.0
     push_max_torque_nm: float = 1000.0
+    latency_file: str = ""
 
 
 def _typed(name: str, default: object, value: object) -> object:
@@ -229,6 +243,7 @@ def settings_from_parameters(values: dict[str, object]) -> BridgeSettings:
         push_max_force_n=v["push_max_force_n"],
         push_max_torque_nm=v["push_max_torque_nm"],
         diagnostics_period_s=v["diagnostics_period_s"],
+        latency_file=v["latency_file"],
         periods_s={group: v[f"{group}_period_s"] for group in PUBLISHED},
     )
 
@@ -285,7 +300,7 @@ def check_push_bounds(push: Push, settings: BridgeSettings) -> None:
             )
 
 
-class SimBridgeNode(Node):
+class SimBridgeNode(LeanEndpoints):
     """``sim_bridge_node``: a :class:`Simulator` behind the topics of the module docstring.
 
     ``source_name`` names the parameter file(s) in configuration errors; other keyword
@@ -325,7 +340,7 @@ class SimBridgeNode(Node):
         self._imu_frame = self.robot.model.imu_body or self.robot.model.base_body or m.BASE_FRAME
         self._create_endpoints()
         mode = self._create_timers()
-        self._released = not (s.lockstep and s.wait_for_release)
+        self._released = not s.wait_for_release
         if self._released:
             self._publish(self.sim.observe())
         else:
@@ -355,22 +370,16 @@ class SimBridgeNode(Node):
         self.create_subscription(WrenchStamped, m.PUSH_TOPIC, self._on_push, qos)
 
     def _create_timers(self) -> str:
-        """Diagnostics and the lockstep timeout or the free-running step, on the steady
+        """Diagnostics and the stepping strategy (:mod:`sim_bridge.stepping`), on the steady
         clock; the mode, in words."""
         s = self.settings
         steady = Clock(clock_type=ClockType.STEADY_TIME)
         self.create_timer(s.diagnostics_period_s, self._publish_diagnostics, clock=steady)
-        self._timeout_timer = None
         if s.lockstep:
-            self._timeout_timer = self.create_timer(
-                s.command_timeout_s, self._on_timeout, clock=steady
-            )
-            return f"lockstep (command timeout {s.command_timeout_s:g} s)"
-        factor = s.real_time_factor
-        wall_period_s = self.sim.control_period_ns / 1e9 / factor if factor > 0.0 else 0.0
-        self._anchor: tuple[int, int] | None = None  # (wall, sim) [ns], at the first call
-        self.create_timer(wall_period_s, self._on_free_running_timer, clock=steady)
-        return f"free running ({factor:g}x real time)" if factor else "free running (no limit)"
+            self.stepping = LockstepStepping(self, s.command_timeout_s)
+        else:
+            self.stepping = FreeRunningStepping(self, s.real_time_factor, s.wait_for_release)
+        return self.stepping.describe()
 
     # ------------------------------------------------------------------ parameters
     def _declare(self, name: str, default: object, description: str) -> object:
@@ -408,46 +417,15 @@ class SimBridgeNode(Node):
         return robot
 
     # ------------------------------------------------------------------ stepping
-    def _advance(self) -> None:
+    def advance(self) -> None:
         """One control period with the command in force, then publish what is due."""
         observation = self.sim.step(self._command)
         self.counters["ticks"] += 1
         self._publish(observation)
-        if self._timeout_timer is not None:
-            self._timeout_timer.reset()
 
-    def _on_free_running_timer(self) -> None:
-        """Step the ticks due at ``real_time_factor`` (one with no limit), at most
-        :data:`MAX_CATCH_UP_TICKS`; further behind, start counting from now (no burst)."""
-        factor = self.settings.real_time_factor
-        if factor == 0.0:
-            self._advance()
-            return
-        if self._anchor is None:
-            self._anchor = (time.monotonic_ns(), self.sim.time_ns)
-        wall_ns, sim_ns = self._anchor
-        due_ns = sim_ns + (time.monotonic_ns() - wall_ns) * factor
-        for _ in range(MAX_CATCH_UP_TICKS):
-            if self.sim.time_ns + self.sim.control_period_ns > due_ns:
-                return
-            self._advance()
-        self.counters["overruns"] += 1
-        self._anchor = (time.monotonic_ns(), self.sim.time_ns)
-
-    def _on_timeout(self) -> None:
-        if not self._released or self._release_timer_active():
-            return  # tick 0 not out yet: there is nothing to answer
-        self.counters["timeouts"] += 1
-        self._note_problem(
-            f"no command for t = {self.sim.time_ns / 1e9:.3f} s within "
-            f"{self.settings.command_timeout_s:g} s"
-        )
-        self.get_logger().warning(
-            f"{self.last_problem}: holding the last command and advancing "
-            f"({self.counters['timeouts']} timeouts so far)",
-            throttle_duration_sec=WARNING_THROTTLE_S,
-        )
-        self._advance()
+    def started(self) -> bool:
+        """Tick 0 is out (after the release, once the readers matched)."""
+        return self._released and not self._release_timer_active()
 
     def _publish(self, observation: Observation) -> None:
         """The topics due at this tick, ``/joint_states`` last (module docstring)."""
@@ -467,6 +445,7 @@ class SimBridgeNode(Node):
             self.odom_pub.publish(m.odometry_to_msg(observation.base, stamp_ns))
         if "joint_states" in due:
             self.joint_states_pub.publish(m.joint_state_to_msg(stamp_ns, readings.joints))
+        self.stepping.published(stamp_ns)
 
     # ------------------------------------------------------------------ commands
     def command_from_msg(self, msg: JointState) -> np.ndarray:
@@ -496,7 +475,7 @@ class SimBridgeNode(Node):
     def _on_command(self, msg: JointState) -> None:
         if m.is_release(msg):
             self.counters["releases"] += 1
-            if self.settings.lockstep and not self._released:
+            if not self._released:
                 self._released = True
                 self._release_timer.reset()
             return
@@ -504,7 +483,7 @@ class SimBridgeNode(Node):
             self._command = self.command_from_msg(msg)
         except RejectedCommandError as error:
             self.rejected[error.kind] += 1
-            self._note_problem(f"{m.JOINT_COMMANDS_TOPIC} rejected ({error.kind}): {error}")
+            self.note_problem(f"{m.JOINT_COMMANDS_TOPIC} rejected ({error.kind}): {error}")
             self.get_logger().warning(
                 f"{self.last_problem}; holding the last valid command",
                 throttle_duration_sec=WARNING_THROTTLE_S,
@@ -513,8 +492,6 @@ class SimBridgeNode(Node):
             return
         self.counters["commands"] += 1
         self._problem_now = False
-        if not self.settings.lockstep:
-            return
         if not self._released:  # the release: publish tick 0 once the readers are matched
             self._released = True
             self._release_timer.reset()
@@ -522,11 +499,7 @@ class SimBridgeNode(Node):
         if self._release_timer_active():
             self.counters["late_commands"] += 1  # a release repeated before tick 0 went out
             return
-        stamp_ns = m.time_from_msg(msg.header.stamp)
-        if stamp_ns == 0 or stamp_ns >= self.sim.time_ns:
-            self._advance()
-        else:
-            self.counters["late_commands"] += 1
+        self.stepping.command(m.time_from_msg(msg.header.stamp))
 
     def _release_timer_active(self) -> bool:
         timer = getattr(self, "_release_timer", None)
@@ -542,8 +515,6 @@ class SimBridgeNode(Node):
             return
         self._release_timer.cancel()
         self._publish(self.sim.observe())
-        if self._timeout_timer is not None:
-            self._timeout_timer.reset()
         self.get_logger().info("released: tick 0 published")
 
     # ------------------------------------------------------------------ pushes
@@ -558,7 +529,7 @@ class SimBridgeNode(Node):
             self.sim.schedule_push(push)
         except InvalidInputError as error:
             self.counters["rejected_pushes"] += 1
-            self._note_problem(f"{m.PUSH_TOPIC} rejected: {error}")
+            self.note_problem(f"{m.PUSH_TOPIC} rejected: {error}")
             self.get_logger().warning(self.last_problem, throttle_duration_sec=WARNING_THROTTLE_S)
             self._publish_diagnostics()
             return
@@ -569,9 +540,12 @@ class SimBridgeNode(Node):
         )
 
     # ------------------------------------------------------------------ diagnostics
-    def _note_problem(self, text: str) -> None:
+    def note_problem(self, text: str) -> None:
         self.last_problem = text
         self._problem_now = True
+
+    def warn(self, text: str) -> None:
+        self.get_logger().warning(text, throttle_duration_sec=WARNING_THROTTLE_S)
 
     def _publish_diagnostics(self) -> None:
         """WARN while the latest command was refused or the latest tick timed out, or MuJoCo
@@ -580,8 +554,9 @@ class SimBridgeNode(Node):
         warn = self._problem_now or bool(warnings)
         values = {
             "sim_time_s": f"{self.sim.time_ns / 1e9:.9f}",
-            "mode": "lockstep" if self.settings.lockstep else "free_running",
+            "mode": self.stepping.name,
             **self.counters,
+            **self.stepping.values(),
             "rejected_commands": sum(self.rejected.values()),
             **self.rejected,
             "last_problem": self.last_problem,
@@ -601,11 +576,14 @@ class SimBridgeNode(Node):
     def close(self) -> str:
         """Close the simulator; one line summing up the run."""
         self.sim.close()
+        self.stepping.close(self.settings.latency_file)
         c = self.counters
+        timing = self.stepping.values()
+        on_time = f", on time {timing['tick_on_time_ratio']}" if timing else ""
         return (
             f"{NODE_NAME} stopped at t = {self.sim.time_ns / 1e9:.3f} s after {c['ticks']} ticks "
             f"({c['commands']} commands, {sum(self.rejected.values())} rejected, "
-            f"{c['timeouts']} timeouts, {c['pushes']} pushes)"
+            f"{c['timeouts']} timeouts, {c['pushes']} pushes{on_time})"
         )
 
 

@@ -137,7 +137,7 @@ def test_the_bag_has_one_message_per_tick_on_every_topic(walk):
         assert stamps[topic][: len(ticks)] == ticks, topic
         assert np.all(np.diff(stamps[topic]) == TICK_NS), topic
     # no stamp before t = 0 on any topic (rclpy's Time.from_msg refuses one), and every
-    # node's /diagnostics in sim time, as the node's clock (use_sim_time) is
+    # node's /diagnostics in sim time (the stamps of its inputs)
     assert min(min(topic_stamps) for topic_stamps in stamps.values()) >= 0
     assert max(stamps[m.DIAGNOSTICS_TOPIC]) <= stamps[m.CLOCK_TOPIC][-1]
     # the controller's answer to each tick, after bringup's release of tick 0 (no joints,
@@ -477,10 +477,11 @@ def test_the_command_goes_to_the_node_that_follows_commands_as_its_script():
     assert list(commands) == [*PIPELINE_NODES, "sim_bridge_node"]
     for name in commands:
         assert str(robot_config_path("jvrc1")) in commands[name]
-    for graph in GRAPHS:  # every node on sim time, as the README says (/diagnostics too)
+    for graph in GRAPHS:  # no node but the recorder reads /clock, as the README says: they
+        # run on their inputs' stamps (sim time, in which /diagnostics are stamped too)
         for name, command in node_commands(dataclasses.replace(spec, graph=graph)).items():
-            assert "use_sim_time:=true" in command, name
-            assert "use_sim_time:=false" not in command, name
+            assert "use_sim_time:=false" in command, name
+            assert "use_sim_time:=true" not in command, name
     for name in ("footstep_planner_node", "mpc_node"):  # both run as pipeline stages
         assert "pipeline:=true" in commands[name]
     single = node_commands(dataclasses.replace(spec, graph="single"))

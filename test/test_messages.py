@@ -709,3 +709,26 @@ def test_a_malformed_gait_intent_is_refused():
     msg.name, msg.position = ["stopping"], [1.0]
     with pytest.raises(m.MessageError, match="channels"):
         m.gait_intent_from_msg(msg)
+
+
+@pytest.mark.parametrize("frame", ["", "w", "world", "odom_frame"])
+def test_the_serialized_odometry_and_clock_readers_match_the_deserialized_messages(frame):
+    """An observer of every tick reads /clock and the odometry's pose from the bytes of a raw
+    subscription: exactly what deserializing gives, whatever the frames' lengths (CDR
+    alignment)."""
+    from closedloop_walking.core.robot_io import BaseState
+
+    base = BaseState(
+        np.array([0.1, -2.5, 0.83]), np.array([0.9, 0.1, -0.3, 0.2]) / np.sqrt(0.95),
+        np.array([0.2, 0.0, -0.1]), np.array([0.0, 0.3, 0.1]),
+    )  # fmt: skip
+    msg = m.odometry_to_msg(base, 12_345_678_901)
+    expected_ns, expected = m.odometry_from_msg(over_the_wire(msg))
+    msg.header.frame_id, msg.child_frame_id = frame, frame[::-1] + "xy"
+    stamp_ns, position, quat = m.odometry_pose_from_cdr(serialize_message(msg))
+    assert stamp_ns == expected_ns == 12_345_678_901
+    assert np.array_equal(position, expected.position_m)
+    assert np.array_equal(quat, expected.quat_wxyz)
+    assert m.clock_ns_from_cdr(serialize_message(m.clock_to_msg(7_000_000_123))) == 7_000_000_123
+    with pytest.raises(m.MessageError):
+        m.clock_ns_from_cdr(b"\x00\x00\x00\x00")

@@ -127,6 +127,7 @@ is where every stamp of the graph lies. ``builtin_interfaces/Time`` and ``Durati
 from __future__ import annotations
 
 import math
+import struct
 from collections.abc import Collection, Mapping, Sequence
 from dataclasses import dataclass
 from fractions import Fraction
@@ -835,6 +836,43 @@ def odometry_from_msg(msg: Odometry) -> tuple[int, BaseState]:
         linear_velocity_mps=world_from_base @ _array3(twist.linear),
         angular_velocity_radps=world_from_base @ _array3(twist.angular),
     )
+
+
+# --- serialized readers (an observer of every tick) --------------------------------------------
+
+_CDR_LE = 1
+"""Byte 1 of the CDR encapsulation header of little-endian plain CDR (ROS 2's default)."""
+
+
+def _cdr_le(data: bytes, what: str) -> None:
+    if len(data) < 12 or data[1] != _CDR_LE:
+        raise MessageError(f"{what}: not a little-endian CDR message")
+
+
+def clock_ns_from_cdr(data: bytes) -> int:
+    """The time [ns] of a serialized ``/clock`` message (rosgraph_msgs/Clock), read from its
+    bytes: the same as :func:`clock_from_msg` of the deserialized message, without building
+    it (a raw subscription)."""
+    _cdr_le(data, CLOCK_TOPIC)
+    sec, nanosec = struct.unpack_from("<iI", data, 4)
+    return sec * _NS_PER_S + nanosec
+
+
+def odometry_pose_from_cdr(data: bytes) -> tuple[int, np.ndarray, np.ndarray]:
+    """``(stamp [ns], base position [m], orientation (w, x, y, z))`` of a serialized
+    ``/ground_truth/odom`` message (nav_msgs/Odometry), read from its bytes: the pose of
+    :func:`odometry_from_msg`, exactly, without building the message. CDR aligns each field
+    to its size, counted from the payload after the 4-byte encapsulation header."""
+    _cdr_le(data, ODOM_TOPIC)
+    sec, nanosec, frame_length = struct.unpack_from("<iII", data, 4)
+    offset = 12 + frame_length  # payload offset of child_frame_id, before alignment
+    offset += -offset % 4
+    (child_length,) = struct.unpack_from("<I", data, 4 + offset)
+    offset += 4 + child_length
+    offset += -offset % 8
+    values = np.frombuffer(data, dtype="<f8", count=7, offset=4 + offset)
+    x, y, z, w = values[3:]
+    return sec * _NS_PER_S + nanosec, values[:3].copy(), np.array([w, x, y, z])
 
 
 # --- robot parameters -----------------------------------------------------------------------

@@ -2,10 +2,16 @@
 
 Exit codes: 0 after Ctrl-C or SIGTERM (also when one arrives while the node is being built),
 1 when building the node raises one of the errors that mean bad input (one FATAL line).
+
+Profiling: with the environment variable :data:`PROFILE_VARIABLE` naming a directory, the
+node's spin runs under cProfile and ``<directory>/<node name>.prof`` is written when it stops
+(read it with ``pstats``; CONTRIBUTING.md, "Benchmark and profile").
 """
 
 from __future__ import annotations
 
+import cProfile
+import os
 import signal
 import sys
 from collections.abc import Callable, Sequence
@@ -16,6 +22,9 @@ import yaml
 from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
+
+PROFILE_VARIABLE = "CLOSEDLOOP_WALKING_PROFILE"
+"""Names the directory of the nodes' profiles (module docstring); unset: no profiling."""
 
 
 def params_files(argv: Sequence[str]) -> list[str]:
@@ -103,9 +112,13 @@ def run_node(
             raise
         return 0  # SIGTERM while starting up: the context was shut down under us
     executor = None
+    profile_dir = os.environ.get(PROFILE_VARIABLE)
+    profile = cProfile.Profile() if profile_dir else None
     try:  # a signal right after the node is up (its ready line is out) lands here too
         executor = SingleThreadedExecutor()
         executor.add_node(node)
+        if profile is not None:
+            profile.enable()
         executor.spin()
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
@@ -116,6 +129,9 @@ def run_node(
         # stopping: a second SIGINT must not cut the finalization short (a double Ctrl-C;
         # bringup's parent-death signal comes once per exiting thread of bringup)
         signal.signal(signal.SIGINT, signal.SIG_IGN)
+        if profile is not None:
+            profile.disable()
+            profile.dump_stats(os.path.join(profile_dir, f"{name}.prof"))
         line = on_exit(node) if on_exit is not None else ""
         if executor is not None:
             executor.shutdown()

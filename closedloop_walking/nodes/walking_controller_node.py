@@ -250,7 +250,7 @@ class WalkingControllerNode(ControllerNode):
             self.followed = FollowedCommand(
                 lambda c, t_ns: followed_pub.publish(m.followed_command_to_msg(c, t_ns))
             )
-        if self.settings.script is None:
+        if self.settings.script is None and self.PUBLISHES_PLAN:
             self.create_subscription(Twist, m.CMD_VEL_TOPIC, self._on_cmd_vel, m.CMD_VEL_QOS)
 
     # ------------------------------------------------------------------ parameters

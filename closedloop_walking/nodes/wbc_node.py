@@ -57,9 +57,11 @@ prediction.
 
 from __future__ import annotations
 
+import json
 import time
 from collections import deque
 from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
@@ -111,6 +113,7 @@ NODE_PARAMETERS = {
         0.0, "free running: the state sent is predicted this far ahead (the answers' expected "
         "latency) and stamped then [s]; 0: as measured", low=0.0, high=1.0,
     ),
+    "latency_file": Param("", "at exit, the answers' latencies as JSON here ('' = none)"),
 }  # fmt: skip
 FIRST_UPDATE_LINE = "the pendulum pipeline answered its first update"
 """Logged once (with the wall time it took: the stages' solvers warm up), then the walk runs."""
@@ -535,6 +538,21 @@ class WbcNode(WalkingControllerNode):
             "applied_after_ms_p99": f"{np.percentile(applied, 99):.3f}" if len(applied) else "",
         }
         return values
+
+    def close(self) -> str:
+        """The stop line; the answers' latencies to ``latency_file`` (JSON) if given."""
+        path = self.values["latency_file"]
+        if path:
+            record = {
+                "answer_latency_ms": list(self.wall_ms["pipeline"]),
+                "applied_after_ms": list(self.applied_after_ms),
+                **{
+                    key: self.counters[key]
+                    for key in ("updates", "late_answers", "missing_answers", "held_updates")
+                },
+            }
+            Path(path).write_text(json.dumps(record) + "\n", encoding="utf-8")  # fmt: skip
+        return super().close()
 
 
 ANSWERS_KEPT = 64
