@@ -440,7 +440,7 @@ class Observer:
         from sensor_msgs.msg import JointState
 
         from closedloop_walking.nodes import messages as m
-        from closedloop_walking.nodes.node_base import LeanEndpoints
+        from closedloop_walking.nodes.executor import LeanEndpoints
 
         self.spec, self._m = spec, m
         self.context = Context()

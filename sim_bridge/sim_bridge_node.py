@@ -7,19 +7,21 @@ every other node runs with ``use_sim_time``. Field layouts and frames of every m
 
 Topics (all reliable, volatile, depth 10; stamped in sim time; δ = the control period)::
 
-    /clock               rosgraph_msgs/Clock           out  every clock_period_s (δ)
     /left_foot/wrench    geometry_msgs/WrenchStamped   out  every wrench_period_s (δ), left_sole
     /right_foot/wrench   geometry_msgs/WrenchStamped   out  every wrench_period_s (δ), right_sole
     /imu                 sensor_msgs/Imu               out  every imu_period_s (δ), IMU frame
-    /ground_truth/odom   nav_msgs/Odometry             out  every odom_period_s (δ), world/base_link
     /joint_states        sensor_msgs/JointState        out  every joint_states_period_s (δ)
+    /clock               rosgraph_msgs/Clock           out  every clock_period_s (δ)
+    /ground_truth/odom   nav_msgs/Odometry             out  every odom_period_s (δ), world/base_link
     /diagnostics         diagnostic_msgs/DiagnosticArray out every diagnostics_period_s (wall
                                                             time) and on each rejected message
     /joint_commands      sensor_msgs/JointState        in   positions by name
     /push                geometry_msgs/WrenchStamped   in   frame_id = body name
 
-After each tick the topics due go out in the order above, ``/joint_states`` last, so a
-controller that answers ``/joint_states`` has the tick's other sensors on their way already.
+After each tick the topics due go out in the order above: the robot driver's first,
+``/joint_states`` last of them, so a controller that answers ``/joint_states`` has the tick's
+other sensors on their way already, then the simulator's own (``/clock``, the ground truth)
+while the controller already works on the tick.
 
 **Lockstep** (``lockstep: true``, the default). After publishing the observation of tick
 t_k the node does not step until a valid ``/joint_commands`` message *answers* t_k: its
@@ -108,7 +110,7 @@ from closedloop_walking.core.config import ConfigError, RobotConfig
 from closedloop_walking.core.errors import InvalidInputError
 from closedloop_walking.core.footsteps import Foot
 from closedloop_walking.nodes import messages as m
-from closedloop_walking.nodes.node_base import LeanEndpoints
+from closedloop_walking.nodes.executor import LeanEndpoints
 from closedloop_walking.nodes.process import node_main
 from sim_bridge.disturbances import Push
 from sim_bridge.robot_builder import ModelBuildError
@@ -130,7 +132,7 @@ COUNTERS = (
     "rejected_pushes",
 )
 """Counters on ``/diagnostics`` (besides one per rejection kind and their sum)."""
-PUBLISHED = ("clock", "wrench", "imu", "odom", "joint_states")
+PUBLISHED = ("wrench", "imu", "joint_states", "clock", "odom")
 """Publication groups, in publication order (each has a ``<group>_period_s`` parameter)."""
 
 _TERRAIN_DEFAULTS = {f"terrain.{f.name}": f.default for f in dataclasses.fields(Terrain)}
@@ -428,24 +430,25 @@ class SimBridgeNode(LeanEndpoints):
         return self._released and not self._release_timer_active()
 
     def _publish(self, observation: Observation) -> None:
-        """The topics due at this tick, ``/joint_states`` last (module docstring)."""
+        """The topics due at this tick, the driver's first, ``/joint_states`` last of them
+        (module docstring)."""
         readings = self.sim.readings(observation)  # what a robot driver publishes
         stamp_ns = readings.stamp_ns
         tick = stamp_ns // self.sim.control_period_ns
         due = {group for group, every in self.every.items() if tick % every == 0}
-        if "clock" in due:
-            self.clock_pub.publish(m.clock_to_msg(stamp_ns))
         if "wrench" in due:
             for pub, foot, frame in zip(self.wrench_pubs, Foot, m.SOLE_FRAMES, strict=True):
                 wrench = readings.wrenches[foot]
                 pub.publish(m.wrench_to_msg(wrench.force_n, wrench.torque_nm, stamp_ns, frame))
         if "imu" in due:
             self.imu_pub.publish(m.imu_to_msg(readings.imu, stamp_ns, self._imu_frame))
-        if "odom" in due:  # ground truth, for evaluation
-            self.odom_pub.publish(m.odometry_to_msg(observation.base, stamp_ns))
         if "joint_states" in due:
             self.joint_states_pub.publish(m.joint_state_to_msg(stamp_ns, readings.joints))
-        self.stepping.published(stamp_ns)
+        self.stepping.published(stamp_ns)  # the sensors are out
+        if "clock" in due:
+            self.clock_pub.publish(m.clock_to_msg(stamp_ns))
+        if "odom" in due:  # ground truth, for evaluation
+            self.odom_pub.publish(m.odometry_to_msg(observation.base, stamp_ns))
 
     # ------------------------------------------------------------------ commands
     def command_from_msg(self, msg: JointState) -> np.ndarray:

@@ -18,15 +18,14 @@ says only what it computes:
   problem (:meth:`problem`), OK once one went well (:meth:`ok`). Stamped in the time of the
   node's inputs — the newest stamp it worked on (:meth:`saw`): sim time in simulation, the
   driver's clock on a robot — so a node needs no ``/clock`` subscription to report in sim
-  time.
+  time; with ``use_sim_time`` the node's clock if that is later, and nothing is published
+  before sim time has started (no ``/clock`` and no input yet: time 0).
 * **Warnings**, throttled to one per :data:`WARNING_THROTTLE_S` per call site
   (:meth:`problem`, :meth:`warn`).
 * **Clean shutdown.** :meth:`close` gives the line logged when the process stops (Ctrl-C,
   SIGTERM: exit code 0; :mod:`~closedloop_walking.nodes.process`).
-* **Lean endpoints** (:class:`LeanEndpoints`): publishers and subscriptions without rclpy's
-  default QoS event handlers (a log line on an incompatible QoS or type), which the executor
-  adds to its wait set at every wait: with them one publish + ``spin_once`` of a node with
-  16 endpoints took 1.03 ms of CPU here, without them 0.40 ms.
+* **Lean endpoints** (:class:`~closedloop_walking.nodes.executor.LeanEndpoints`), served by
+  the :class:`~closedloop_walking.nodes.executor.LeanExecutor`.
 """
 
 from __future__ import annotations
@@ -41,13 +40,12 @@ from typing import ClassVar
 from diagnostic_msgs.msg import DiagnosticArray
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
 from rclpy.clock import Clock, ClockType
-from rclpy.event_handler import PublisherEventCallbacks, SubscriptionEventCallbacks
 from rclpy.exceptions import ParameterException
-from rclpy.node import Node
 
 from closedloop_walking.core.config import ConfigError, RobotConfig
 from closedloop_walking.core.errors import InvalidInputError
 from closedloop_walking.nodes import messages as m
+from closedloop_walking.nodes.executor import LeanEndpoints
 from closedloop_walking.nodes.process import node_main
 
 WARNING_THROTTLE_S = 1.0
@@ -127,21 +125,6 @@ BASE_PARAMETERS: dict[str, Param] = {
 """The parameters every controller node has."""
 FATAL = (ConfigError, ParameterException, InvalidInputError)
 """Errors that end a node while it is built with one line and exit code 1 (bad input)."""
-
-
-class LeanEndpoints(Node):
-    """A node whose publishers and subscriptions have no default QoS event handlers
-    (module docstring), unless ``event_callbacks`` are given."""
-
-    def create_publisher(self, *args, **kwargs):
-        kwargs.setdefault("event_callbacks", PublisherEventCallbacks(use_default_callbacks=False))
-        return super().create_publisher(*args, **kwargs)
-
-    def create_subscription(self, *args, **kwargs):
-        kwargs.setdefault(
-            "event_callbacks", SubscriptionEventCallbacks(use_default_callbacks=False)
-        )
-        return super().create_subscription(*args, **kwargs)
 
 
 class ControllerNode(LeanEndpoints):
@@ -248,12 +231,21 @@ class ControllerNode(LeanEndpoints):
     def publish_diagnostics(self) -> None:
         values = {**self.counters, **self.diagnostic_values(), "last_problem": self.last_problem}
         problem = self.last_problem if self._problem_now else None
+        stamp_ns = self.stamp_ns()
+        if stamp_ns == 0 and self.get_parameter("use_sim_time").value:
+            return  # sim time has not started
         self.diagnostics_pub.publish(
             m.diagnostics_to_msg(
-                f"{self.NAME}: {self.TITLE}", problem, self.robot.name, values,
-                self.latest_stamp_ns or 0,
+                f"{self.NAME}: {self.TITLE}", problem, self.robot.name, values, stamp_ns
             )
-        )  # fmt: skip
+        )
+
+    def stamp_ns(self) -> int:
+        """The node's time [ns] (module docstring: diagnostics)."""
+        stamp = self.latest_stamp_ns or 0
+        if self.get_parameter("use_sim_time").value:
+            stamp = max(stamp, self.get_clock().now().nanoseconds)
+        return stamp
 
     # ------------------------------------------------------------------ shutdown
     def stopped_line(self, what: str) -> str:

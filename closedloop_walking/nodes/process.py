@@ -1,4 +1,9 @@
-"""The life of a node process: start, spin on a SingleThreadedExecutor, end cleanly.
+"""The life of a node process: start, spin, end cleanly.
+
+A node with lean endpoints (:class:`~closedloop_walking.nodes.executor.LeanEndpoints`: every
+controller node and the bridge) spins on the
+:class:`~closedloop_walking.nodes.executor.LeanExecutor`, any other on rclpy's
+``SingleThreadedExecutor``.
 
 Exit codes: 0 after Ctrl-C or SIGTERM (also when one arrives while the node is being built),
 1 when building the node raises one of the errors that mean bad input (one FATAL line).
@@ -22,6 +27,8 @@ import yaml
 from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
+
+from closedloop_walking.nodes.executor import LeanEndpoints, LeanExecutor
 
 PROFILE_VARIABLE = "CLOSEDLOOP_WALKING_PROFILE"
 """Names the directory of the nodes' profiles (module docstring); unset: no profiling."""
@@ -115,8 +122,11 @@ def run_node(
     profile_dir = os.environ.get(PROFILE_VARIABLE)
     profile = cProfile.Profile() if profile_dir else None
     try:  # a signal right after the node is up (its ready line is out) lands here too
-        executor = SingleThreadedExecutor()
-        executor.add_node(node)
+        if isinstance(node, LeanEndpoints):
+            executor = LeanExecutor(node)
+        else:
+            executor = SingleThreadedExecutor()
+            executor.add_node(node)
         if profile is not None:
             profile.enable()
         executor.spin()
