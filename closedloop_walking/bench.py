@@ -7,6 +7,9 @@ started), replayed on the inputs recorded from a closed-loop pendulum walk.
 in a random direction (timed when the four QPs run); the feasible fast path apart.
 ``physics``: one MuJoCo step of the robot standing, and the Simulator's own rate.
 ``wbc``: one whole-body QP tick while stepping in place (:mod:`closedloop_walking.wbc_bench`).
+``graph``: the walk's real-time factor in process and over DDS (lockstep).
+``realtime``: the split graph running free at 1× wall clock: ticks on time, sensor-to-command
+and IS-MPC answer latencies (:mod:`closedloop_walking.realtime_bench`).
 """
 
 from __future__ import annotations
@@ -23,7 +26,7 @@ from closedloop_walking.core.schemes import PendulumController
 from closedloop_walking.core.zmp_dynamics import ZmpModel
 from closedloop_walking.pendulum.episode import EpisodeSpec, run_episode
 
-COMPONENTS = ("mpc", "force_distribution", "feasibility", "physics", "wbc", "graph")
+COMPONENTS = ("mpc", "force_distribution", "feasibility", "physics", "wbc", "graph", "realtime")
 
 
 def record_mpc_inputs(robot, duration_s: float = 20.0) -> list[tuple]:
@@ -215,6 +218,12 @@ def _bench_wbc(robot) -> dict:
     return bench_wbc(robot)
 
 
+def _bench_realtime(robot, out_dir: Path) -> dict:
+    from closedloop_walking.realtime_bench import bench_realtime
+
+    return bench_realtime(robot, out_dir)
+
+
 def run_bench(component: str, robot, out_dir: Path) -> dict:
     if component not in COMPONENTS:
         raise ValueError(f"unknown component {component!r}; expected one of {COMPONENTS}")
@@ -225,6 +234,7 @@ def run_bench(component: str, robot, out_dir: Path) -> dict:
         "physics": bench_physics,
         "wbc": _bench_wbc,
         "graph": bench_graph,
+        "realtime": lambda robot: _bench_realtime(robot, out_dir),
     }[component]
     result = bench(robot)
     out_dir.mkdir(parents=True, exist_ok=True)

@@ -189,6 +189,10 @@ class BringupSpec:
     """Real time: the IS-MPC's expected answer latency the compensation assumes [s]."""
     measurements: Path | None = None
     """Real time: directory of the bridge's and wbc_node's latency files."""
+    realtime_nice: int = -10
+    """Real time: the nice value of the bridge and the controller nodes (a robot's control
+    processes run at a raised priority; lowering it needs root or CAP_SYS_NICE, and without
+    it they run at the default 0, which the summary says)."""
     pushes: tuple[SimPush, ...] = ()
     """Pushes sent to the bridge (their durations must be equal: the bridge's parameter)."""
 
@@ -571,6 +575,7 @@ class _Run:
         self.respawned: list[dict] = []
         self.commands: dict[str, list[str]] = {}
         self.observer = Observer(spec, int(self.env["ROS_DOMAIN_ID"]))
+        self.niceness: dict[str, int] = {}
 
     def say(self, text: str) -> None:
         print(f"[bringup] {text}", file=self.out, flush=True)
@@ -578,6 +583,8 @@ class _Run:
     def start(self, name: str, command: list[str]) -> None:
         self.children[name] = child = Child(name, command, self.env, self.out)
         self.say(f"started {name} (pid {child.process.pid})")
+        if self.spec.realtime and name != "recorder_node":
+            self.raise_priority(name, child.process.pid)
         deadline = time.monotonic() + START_TIMEOUT_S
         while not child.ready.is_set():
             self.check_children()
@@ -586,6 +593,17 @@ class _Run:
             if time.monotonic() > deadline:
                 raise StartError(f"{name} not ready after {START_TIMEOUT_S:g} s")
             self.observer.spin(0.02)
+
+    def raise_priority(self, name: str, pid: int) -> None:
+        """Real time: the child's nice value (``BringupSpec.realtime_nice``), set while it
+        is still starting, so that the threads it makes later inherit it; said and kept in
+        :attr:`niceness`."""
+        try:
+            os.setpriority(os.PRIO_PROCESS, pid, self.spec.realtime_nice)
+        except OSError as error:
+            self.say(f"{name}: nice {self.spec.realtime_nice} refused ({error.strerror}); "
+                     "running at the default priority")  # fmt: skip
+        self.niceness[name] = os.getpriority(os.PRIO_PROCESS, pid)
 
     def wait_for_command_readers(self, count: int) -> None:
         """Until ``count`` subscriptions matched /cmd_vel, plus a margin (discovery)."""
@@ -736,6 +754,7 @@ def run_bringup(spec: BringupSpec, out=None) -> tuple[int, dict]:
     summary = build_summary(spec, run.observer, codes, run.died, time.monotonic() - wall_start)
     summary["interrupted"], summary["start_failure"] = interrupted, failure
     summary["respawned"] = run.respawned
+    summary["niceness"] = run.niceness
     summary["cpu_s"] = walk_cpu_s(getattr(run, "cpu_start_s", {}), getattr(run, "cpu_s", {}))
     code = 1 if run.died or failure else (130 if interrupted else 0)
     return code, summary

@@ -211,6 +211,12 @@ def cmd_bench(args) -> int:
             f"{result['simulator_steps_per_s']:.0f} steps/s "
             f"({result['simulator_real_time_factor']:.1f}x)"
         )
+    if "tick_on_time_ratio" in result:
+        ratio, load = result["tick_on_time_ratio"], result["load_average"]["before"][0]
+        print(f"ticks on time {ratio:.4f}; sensor-to-command latency p99 "
+              f"{result['latency_ms']['p99']:.2f} ms; IS-MPC answer latency median "
+              f"{result['mpc_latency_ms']['median']:.2f} ms, p99 "
+              f"{result['mpc_latency_ms']['p99']:.2f} ms; load average {load:.2f}")  # fmt: skip
     if "real_time_factor_medians" in result:
         medians = result["real_time_factor_medians"]
         print("real-time factor (median): " + ", ".join(f"{k} {v:.2f}" for k, v in medians.items()))

@@ -49,7 +49,7 @@ from closedloop_walking.core.robot_model import RobotModel, frame_yaw_rad, model
 from closedloop_walking.core.schemes import PendulumMeasurement
 from closedloop_walking.core.swing import tilt_of
 from closedloop_walking.core.walking import LayerOutput, Mode, WalkingLayer
-from closedloop_walking.core.wbc import WbcConfig, WholeBodyController
+from closedloop_walking.core.wbc import WbcConfig, WholeBodyController, elapsed_periods
 from closedloop_walking.core.wbc_io import SwingStep, WbcInput, WbcOutput
 
 
@@ -209,6 +209,7 @@ class WalkingController:
         self._sent = deque([zmp.copy()] * (delay_ticks + 1), maxlen=delay_ticks + 1)
         self._reference = np.stack([estimate.com_m[:2], estimate.com_velocity_mps[:2], zmp])
         self.last = None
+        self._reference_t_s = math.nan  # the tick the CoM reference was last advanced at
         return estimate
 
     # ------------------------------------------------------------------ one tick
@@ -290,7 +291,9 @@ class WalkingController:
         if pendulum.solved:  # restart the model where the scheme says
             scheme = self.layer.controller.scheme
             self._reference = scheme.restart_state(pendulum.mpc_state, self._reference)
-        com = self._com_reference(pendulum.zmp_command_xy_m)
+        ticks = elapsed_periods(estimate.t_s, self._reference_t_s, self.period_s)
+        self._reference_t_s = estimate.t_s
+        com = self._com_reference(pendulum.zmp_command_xy_m, ticks)
         references = self._reference_wrenches(pendulum, estimate)
         self._update_ground_normal(estimate)
         swing = self._swing_step(pendulum.plan, estimate.t_s)
@@ -329,15 +332,20 @@ class WalkingController:
         )  # fmt: skip
 
     # ------------------------------------------------------------------ CoM reference
-    def _com_reference(self, zmp_command: np.ndarray) -> np.ndarray:
+    def _com_reference(self, zmp_command: np.ndarray, ticks: int = 1) -> np.ndarray:
         """(3, 3): CoM position, velocity, acceleration references (world) for this tick, then
-        the model advanced by δ under the command sent δ_d ago (19)-(20)."""
+        the model advanced by δ under the command sent δ_d ago (19)-(20). ``ticks`` > 1: that
+        many periods passed since the last tick (a free-running controller that missed some),
+        in which the command in force was held: the model first catches up over them."""
+        a, b = self._transition
+        for _ in range(ticks - 1):
+            self._sent.append(self._sent[-1].copy())
+            self._reference = a @ self._reference + np.outer(b, self._sent[0])
         omega_sq = self.robot.omega_per_s**2
         c, cd, z = self._reference
         height = self._ground_under_com_m(c) + self.com_height_m
         reference = np.array([[*c, height], [*cd, 0.0], [*(omega_sq * (c - z)), 0.0]])
         self._sent.append(np.asarray(zmp_command, dtype=float).copy())
-        a, b = self._transition
         self._reference = a @ self._reference + np.outer(b, self._sent[0])
         return reference
 

@@ -189,6 +189,25 @@ class _Swing:
     trajectory: SwingTrajectory
 
 
+MAX_INTEGRATED_PERIODS = 2
+"""Most periods δ one update integrates the control robot over; after a longer gap it lags
+the time that passed. In process, JVRC-1 at 0.2 m/s answering only every third tick: with 3δ
+per update the QP failed 70 times in 6 s (a failed QP runs to its iteration limit: a slow
+tick, then a longer gap), with at most 2δ once; answering every tick but two ticks late, or
+every second tick, it walks either way."""
+
+
+def elapsed_periods(t_s: float, last_t_s: float, period_s: float) -> int:
+    """Whole periods δ from the last update at ``last_t_s`` to ``t_s`` [s], at least one (one
+    before the first update, NaN): a controller that runs free and missed sensor ticks
+    integrates its control robot and references over the time that passed, not over δ, or it
+    falls behind the robot (in process, answering every second tick with δ per update fell
+    at 3.3 s, walking at 0.2 m/s)."""
+    if math.isnan(last_t_s):
+        return 1
+    return max(round((t_s - last_t_s) / period_s), 1)
+
+
 class WholeBodyController:
     """The QP of the module docstring on ``model``; one :meth:`step` per period δ.
 
@@ -208,6 +227,7 @@ class WholeBodyController:
             raise ValueError(f"whole-body period must be > 0 s (got {period_s})")
         self.model = model
         self.period_s = float(period_s)
+        self._dt = self.period_s  # this tick's integration step: the periods since the last
         self.admittance_gain = float(admittance_gain)
         self.ffdc_gain = float(ffdc_gain)
         self.config = config or WbcConfig()
@@ -282,6 +302,8 @@ class WholeBodyController:
         nothing changes and :attr:`last_output` still holds the last valid command."""
         inputs = validated(inputs)
         m = self.model
+        periods = elapsed_periods(inputs.t_s, self.last_output.t_s, self.period_s)
+        self._dt = self.period_s * min(periods, MAX_INTEGRATED_PERIODS)
         m.update(self.q, self.v)
         feet, landed, touchdown, early_s = self._contact_transitions(inputs)
         rows, posture_acc, equalities, errors = self._tasks(inputs, feet)
@@ -302,7 +324,7 @@ class WholeBodyController:
     def _integrated(self, a: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """q ⊕ δ (v + ½ δ a), v + δ a; joints clipped into their limits (the QP meets them
         to its tolerance; a joint that started beyond one is kept where it was)."""
-        m, dt = self.model, self.period_s
+        m, dt = self.model, self._dt
         q = m.integrate(self.q, dt * (self.v + 0.5 * dt * a))
         joints, index = self.q[m.joint_q_index], m.joint_q_index
         low, high = np.minimum(self._lower_rad, joints), np.maximum(self._upper_rad, joints)
@@ -494,7 +516,7 @@ class WholeBodyController:
             eq_rows.append(jacobian[hard])
             eq_targets.append(hold[hard] - drift[hard])
             normals.append((jacobian[_NORMAL], hold[_NORMAL] - drift[_NORMAL]))
-            feet[foot] = _Support(_moved(feet[foot].pose, reference_velocity[foot], self.period_s))
+            feet[foot] = _Support(_moved(feet[foot].pose, reference_velocity[foot], self._dt))
         if double:  # FFDC moves the feet apart only: their mean height is held
             eq_rows.append(normals[0][0] + normals[1][0])
             eq_targets.append(np.array([normals[0][1] + normals[1][1]]))
@@ -528,7 +550,7 @@ class WholeBodyController:
         posture = (self._posture_weight * self._cost_scale) * posture_acc
         g = -(weighted @ targets) - self._selection.T @ posture
         joints, speeds = m.joint_positions(self.q), self.v[m.joint_v_index]
-        rho, dt = c.joint_limit_approach, self.period_s
+        rho, dt = c.joint_limit_approach, self._dt
         # q⁺ − q = δ v + ½ δ² a within ρ of the distance to each limit (a joint already
         # beyond one may stay, not go further); |v + δ a| <= speed limit
         step_up = np.maximum(rho * (self._upper_rad - joints), 0.0)

@@ -170,12 +170,13 @@ def resend_due(
 
 SENSOR_QOS_FREE_RUNNING = QoSProfile(
     history=HistoryPolicy.KEEP_LAST,
-    depth=4,
+    depth=1,
     reliability=ReliabilityPolicy.RELIABLE,
     durability=DurabilityPolicy.VOLATILE,
 )
-"""Free running: the sensor readers keep only the newest few ticks, so that a node that fell
-behind answers the newest tick next, not a queue of old ones."""
+"""Free running: the sensor readers keep only the newest message of each topic, so that a
+node that fell behind answers the newest tick next, not a queue of old ones (with 4 kept,
+loaded, it answered ticks 40-200 ms old)."""
 LATENCY_SAMPLES = 2000
 """Answers over which the latency statistics of /diagnostics are taken."""
 
