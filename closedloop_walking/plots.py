@@ -10,6 +10,7 @@ from matplotlib.figure import Figure
 from matplotlib.patches import Polygon
 
 from closedloop_walking.core.footsteps import FootstepPlan
+from closedloop_walking.core.schemes import SCHEMES
 from closedloop_walking.core.support_polygon import rectangle_corners
 
 _DCM_ZMP_CURVES = (
@@ -32,17 +33,26 @@ def plot_dcm_zmp(series: dict[str, np.ndarray], title: str, path: Path) -> Path:
     """Fig. 11 style: x and y of the measured DCM, measured ZMP, the ZMP reference sent and
     the MPC's reference, with the ZMP rectangle's bounds along each world axis. A curve
     whose series is absent (a run recorded without it) is left out."""
-    t = series["t_s"]
-    fig = Figure(figsize=(10, 6.5), layout="constrained")
-    axes = fig.subplots(2, 1, sharex=True)
-    for a, (ax, name) in enumerate(zip(axes, ("x", "y"), strict=True)):
-        for key, style in _DCM_ZMP_CURVES:
-            if key in series:
-                ax.plot(t, series[key][:, a], **style)
-        ax.set_ylabel(f"{name} [m]")
-        ax.grid(alpha=0.3)
-    axes[0].legend(loc="upper left", fontsize=8, ncols=2)
-    axes[-1].set_xlabel("time [s]")
+    return plot_dcm_zmp_columns({"": series}, title, path)
+
+
+def plot_dcm_zmp_columns(runs: dict[str, dict[str, np.ndarray]], title: str, path: Path) -> Path:
+    """:func:`plot_dcm_zmp` of several runs side by side (one column each, titled by its
+    key), as Fig. 11 (a) and (b) compare two schemes; the axes are shared."""
+    fig = Figure(figsize=(10 if len(runs) == 1 else 6 * len(runs), 6.5), layout="constrained")
+    axes = fig.subplots(2, len(runs), sharex=True, sharey="row", squeeze=False)
+    for column, (name, series) in enumerate(runs.items()):
+        t = series["t_s"]
+        for a, (ax, axis) in enumerate(zip(axes[:, column], ("x", "y"), strict=True)):
+            for key, style in _DCM_ZMP_CURVES:
+                if key in series:
+                    ax.plot(t, series[key][:, a], **style)
+            ax.grid(alpha=0.3)
+            if column == 0:
+                ax.set_ylabel(f"{axis} [m]")
+        axes[0, column].set_title(name)
+        axes[-1, column].set_xlabel("time [s]")
+    axes[0, 0].legend(loc="upper left", fontsize=8, ncols=2)
     fig.suptitle(title)
     fig.savefig(path, dpi=110)
     return path
@@ -118,17 +128,58 @@ def plot_terrain_sweep(table: dict, title: str, path: Path) -> Path:
     return path
 
 
-def plot_sweep(results: dict[str, float], title: str, path: Path) -> Path:
-    """Bar chart of the largest survived impulse per scheme [N s]."""
-    fig = Figure(figsize=(7, 4), layout="constrained")
+_SCHEME_COLOURS = dict(zip(SCHEMES, ("tab:green", "tab:orange", "tab:red"), strict=True))
+"""The colour of each scheme in sweep plots."""
+
+
+def plot_push_phases(table: dict, title: str, path: Path) -> Path:
+    """The largest survived impulse [N s] per push phase, one panel per direction and one
+    curve per scheme, its median dashed (``{direction: {scheme: threshold_summary}}`` of
+    :mod:`closedloop_walking.push_phases`); pushes at one instant each (standing) are
+    grouped bars, one group per direction."""
+    rows = [row for schemes in table.values() for row in schemes.values()]
+    if all(p["phase"] is None for row in rows for p in row["per_phase"]):
+        return _plot_push_bars(table, title, path)
+    directions = list(table)
+    fig = Figure(figsize=(4.2 * len(directions), 4), layout="constrained")
+    axes = fig.subplots(1, len(directions), sharey=True, squeeze=False)[0]
+    for ax, direction in zip(axes, directions, strict=True):
+        for scheme, row in table[direction].items():
+            colour = _SCHEME_COLOURS.get(scheme, "0.4")
+            phases = [p["phase"] for p in row["per_phase"]]
+            impulses = [p["impulse_Ns"] for p in row["per_phase"]]
+            label = f"{scheme} (median {row['median_Ns']:.1f}, min {row['min_Ns']:.1f})"
+            ax.plot(phases, impulses, "o-", color=colour, label=label)
+            ax.axhline(row["median_Ns"], color=colour, ls="--", lw=0.8)
+        ax.set_xlim(-0.02, 1.0)
+        ax.set_xlabel("push phase (fraction of the gait cycle)")
+        ax.set_title(direction)
+        ax.grid(alpha=0.3)
+        ax.legend(loc="lower left", fontsize=7)
+    axes[0].set_ylabel("largest survived impulse [N s]")
+    axes[0].set_ylim(bottom=0.0)
+    fig.suptitle(title)
+    fig.savefig(path, dpi=110)
+    return path
+
+
+def _plot_push_bars(table: dict, title: str, path: Path) -> Path:
+    """One group of bars per direction, one bar per scheme, labelled with its impulse."""
+    schemes = list(dict.fromkeys(s for rows in table.values() for s in rows))
+    fig = Figure(figsize=(2 + 1.6 * len(table), 4), layout="constrained")
     ax = fig.subplots()
-    names = list(results)
-    values = [results[n] for n in names]
-    bars = ax.bar(names, values, color=["tab:green", "tab:orange", "tab:red"][: len(names)])
-    for bar, v in zip(bars, values, strict=True):
-        ax.annotate(f"{v:.1f}", (bar.get_x() + bar.get_width() / 2, v), ha="center", va="bottom")
+    width = 0.8 / len(schemes)
+    for i, scheme in enumerate(schemes):
+        x = [k + (i - (len(schemes) - 1) / 2) * width for k in range(len(table))]
+        values = [rows.get(scheme, {"median_Ns": 0.0})["median_Ns"] for rows in table.values()]
+        bars = ax.bar(x, values, width, color=_SCHEME_COLOURS.get(scheme, "0.4"), label=scheme)
+        for bar, v in zip(bars, values, strict=True):
+            ax.annotate(f"{v:.1f}", (bar.get_x() + bar.get_width() / 2, v), ha="center",
+                        va="bottom", fontsize=8)  # fmt: skip
+    ax.set_xticks(range(len(table)), list(table))
     ax.set_ylabel("largest survived impulse [N s]")
     ax.set_title(title)
     ax.grid(axis="y", alpha=0.3)
+    ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.1), ncols=len(schemes), fontsize=8)
     fig.savefig(path, dpi=110)
     return path
