@@ -48,6 +48,7 @@ ALLOWED_TOPICS = {
     m.OPTIMIZED_FOOTSTEPS_TOPIC,
     m.PREDICTION_TOPIC,
     m.FOOT_REFERENCES_TOPIC,
+    m.GAIT_TOPIC,
 }
 """Every topic a controller node may subscribe: the driver's, the pipeline's, the clock."""
 TIMEOUT_S = 120.0
