@@ -32,6 +32,7 @@ from closedloop_walking.core.footsteps import (
     SolePose,
     Stance,
 )
+from closedloop_walking.core.gait_mode import GaitIntent
 from closedloop_walking.core.ismpc import IsMpc, MpcState
 from closedloop_walking.core.zmp_dynamics import ZmpModel
 from closedloop_walking.nodes import messages as m
@@ -689,3 +690,45 @@ def test_the_followed_command_round_trips_with_its_stamp_and_the_base_frame():
     assert isinstance(msg, TwistStamped) and msg.header.frame_id == m.BASE_FRAME
     assert (msg.header.stamp.sec, msg.header.stamp.nanosec) == (2, 475_000_001)
     assert m.followed_command_from_msg(msg) == (2_475_000_001, command)
+
+
+@pytest.mark.parametrize(
+    "intent", [GaitIntent(), GaitIntent(7.35, False), GaitIntent(stopping=True)]
+)
+def test_the_gait_intent_round_trips_with_its_stamp(intent):
+    msg = over_the_wire(m.gait_intent_to_msg(intent, 3_050_000_000))
+    assert msg.header.frame_id == m.WORLD_FRAME and list(msg.name) == list(m.GAIT_CHANNELS)
+    assert m.gait_intent_from_msg(msg) == (3_050_000_000, intent)
+
+
+def test_a_malformed_gait_intent_is_refused():
+    msg = m.gait_intent_to_msg(GaitIntent(stopping=True), 0)
+    msg.position = [1.0, 0.5]
+    with pytest.raises(m.MessageError, match="stopping must be 0 or 1"):
+        m.gait_intent_from_msg(msg)
+    msg.name, msg.position = ["stopping"], [1.0]
+    with pytest.raises(m.MessageError, match="channels"):
+        m.gait_intent_from_msg(msg)
+
+
+@pytest.mark.parametrize("frame", ["", "w", "world", "odom_frame"])
+def test_the_serialized_odometry_and_clock_readers_match_the_deserialized_messages(frame):
+    """An observer of every tick reads /clock and the odometry's pose from the bytes of a raw
+    subscription: exactly what deserializing gives, whatever the frames' lengths (CDR
+    alignment)."""
+    from closedloop_walking.core.robot_io import BaseState
+
+    base = BaseState(
+        np.array([0.1, -2.5, 0.83]), np.array([0.9, 0.1, -0.3, 0.2]) / np.sqrt(0.95),
+        np.array([0.2, 0.0, -0.1]), np.array([0.0, 0.3, 0.1]),
+    )  # fmt: skip
+    msg = m.odometry_to_msg(base, 12_345_678_901)
+    expected_ns, expected = m.odometry_from_msg(over_the_wire(msg))
+    msg.header.frame_id, msg.child_frame_id = frame, frame[::-1] + "xy"
+    stamp_ns, position, quat = m.odometry_pose_from_cdr(serialize_message(msg))
+    assert stamp_ns == expected_ns == 12_345_678_901
+    assert np.array_equal(position, expected.position_m)
+    assert np.array_equal(quat, expected.quat_wxyz)
+    assert m.clock_ns_from_cdr(serialize_message(m.clock_to_msg(7_000_000_123))) == 7_000_000_123
+    with pytest.raises(m.MessageError):
+        m.clock_ns_from_cdr(b"\x00\x00\x00\x00")
