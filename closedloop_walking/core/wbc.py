@@ -234,7 +234,7 @@ class WholeBodyController:
             raise ValueError(f"whole-body period must be > 0 s (got {period_s})")
         self.model = model
         self.period_s = float(period_s)
-        self._dt = self.period_s  # this tick's integration step: the periods since the last
+        self._dt = self.period_s  # this tick's integration step [s]: the time since the last tick
         self.admittance_gain = float(admittance_gain)
         self.ffdc_gain = float(ffdc_gain)
         self.config = config or WbcConfig()
