@@ -289,6 +289,8 @@ def cmd_simulate(args) -> int:
     from closedloop_walking.core.walking_controller import ControllerOptions
     from closedloop_walking.humanoid.report import summary_line, write_run
     from closedloop_walking.humanoid.simulate import SimPush, SimulationSpec, run_simulation
+    from closedloop_walking.humanoid.video import VideoSpec, ViewerUnavailableError
+    from sim_bridge.gl_backend import GlBackendError
     from sim_bridge.robot_builder import ModelBuildError
     from sim_bridge.terrain import Terrain
 
@@ -303,11 +305,17 @@ def cmd_simulate(args) -> int:
                                       force_distribution=args.force_distribution),
             robot_file=args.robot_file, step_in_place=args.step_in_place,
         )  # fmt: skip
-        result = run_simulation(spec, progress=True)
-    except (ModelBuildError, InvalidInputError) as error:
+        video = VideoSpec(Path(args.video)) if args.video else None
+        result = run_simulation(spec, progress=True, video=video, viewer=args.viewer)
+    except (ModelBuildError, InvalidInputError, GlBackendError, ViewerUnavailableError) as error:
         print(f"closedloop-walking simulate: {error}", file=sys.stderr)
         return 2
     paths = write_run(result, robot, Path(args.out))
+    if "video" in result.summary:
+        entry = result.summary["video"]
+        paths["video"] = entry["path"]
+        print(f"video: {entry['frames']} frames at {entry['fps']} fps, rendering "
+              f"{100 * entry['render_fraction']:.0f} % of the run's wall time")  # fmt: skip
     print(summary_line(result.summary))
     print(f"wrote {', '.join(str(p) for p in paths.values())}")
     return 0
@@ -841,6 +849,10 @@ def build_parser() -> argparse.ArgumentParser:
         action="append",
         help="T:FX,FY,FZ:DUR[:BODY] force [N] at the body's CoM (default: base)",
     )
+    p.add_argument("--video", metavar="FILE.mp4",
+                   help="write an MP4 of the run (640x480, 30 fps, headless)")  # fmt: skip
+    p.add_argument("--viewer", action="store_true",
+                   help="open MuJoCo's viewer on the run (needs a display)")  # fmt: skip
     p.add_argument("--out", required=True)
     p.set_defaults(func=cmd_simulate)
 

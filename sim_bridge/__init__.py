@@ -8,4 +8,10 @@
   :class:`~sim_bridge.simulator.Observation`.
 - :mod:`sim_bridge.contacts`: ground truth from MuJoCo's contact forces.
 - :mod:`sim_bridge.sim_check`: ``closedloop-walking sim-check``.
+- :mod:`sim_bridge.gl_backend`, :mod:`sim_bridge.scene_renderer`, :mod:`sim_bridge.video_writer`:
+  offscreen pictures and MP4 videos of a run.
 """
+
+from sim_bridge.gl_backend import prefer_egl
+
+prefer_egl()  # before any module of the package imports mujoco (it reads MUJOCO_GL once)

@@ -162,9 +162,14 @@ def run_simulation(
     spec: SimulationSpec,
     progress: bool = False,
     on_tick: Callable[[ControllerOutput], None] | None = None,
+    video=None,
+    viewer: bool = False,
 ) -> SimulationResult:
     """Run the spec; see the module docstring. ``on_tick`` is called with every tick's
-    controller output (to look inside the controller without recording it)."""
+    controller output (to look inside the controller without recording it). ``video`` (a
+    :class:`~closedloop_walking.humanoid.video.VideoSpec`) writes an MP4 of the run,
+    ``viewer`` opens MuJoCo's viewer on it (:mod:`closedloop_walking.humanoid.video`; the
+    summary gets their entries; ViewerUnavailableError without a display)."""
     robot = spec.robot
     sim = Simulator(robot, terrain=spec.terrain, seed=spec.seed, robot_file=spec.robot_file)
     controller = WalkingController(robot, spec.scheme, spec.options, spec.robot_file)
@@ -184,6 +189,9 @@ def run_simulation(
     errors: list[str] = []
     fell, touchdowns, relaxed = False, 0, 0
     n_ticks = round(spec.duration_s / controller.period_s)
+    observers = _observers(sim, spec, video, viewer)
+    for observer in observers:
+        observer.observe(obs, None, _true_zmp(obs, list(_feet(obs)), robot.feet)[0])
     wall_start, next_report = time.perf_counter(), 5.0
     for _ in range(n_ticks):
         sensors = mapping.sensors(sim.readings(obs))
@@ -209,6 +217,8 @@ def run_simulation(
         tilt = _tilt_deg(obs.base.quat_wxyz)
         zmp_true, outside = _true_zmp(obs, contacts, robot.feet)
         _record(rows, obs, out, sim, zmp_true, outside, tilt)
+        for observer in observers:
+            observer.observe(obs, out, zmp_true)
         if is_fall(obs.base.position_m[2], start_z, tilt):
             fell = True
             break
@@ -238,9 +248,21 @@ def run_simulation(
         "controller_errors": errors[:20],
         "relaxed_updates": relaxed,  # solved with (36) relaxed (IsMpc._relaxed)
         "mujoco_warnings": sim.warnings(),
+        **{observer.name: observer.close() for observer in observers},
     }
     sim.close()
     return SimulationResult(summary, series, soles)
+
+
+def _observers(sim: Simulator, spec: SimulationSpec, video, viewer: bool) -> list:
+    """The video and the viewer of a run, as asked."""
+    if video is None and not viewer:
+        return []
+    from closedloop_walking.humanoid.video import SimulationVideo, SimulationViewer
+
+    return ([SimulationVideo(video, sim, spec)] if video is not None else []) + (
+        [SimulationViewer(sim)] if viewer else []
+    )
 
 
 _SERIES = (
