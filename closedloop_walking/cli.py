@@ -8,8 +8,8 @@ humanoid's largest survived push per scheme, direction and gait phase), ``cadenc
 (Sec. VI-B: shorter and shorter steps until each scheme falls), ``tune-stabilizer`` (the
 baselines' stabilizer gains by coordinate search), ``terrain-sweep`` (how many seeded uneven
 floors it walks, per obstacle height), ``bringup`` (the node graph as processes over DDS),
-``plot`` and ``summary`` (the plots and the summary of ``simulate`` from a recorded bag),
-``demo`` (what ``make run`` runs).
+``plot``, ``summary`` and ``video`` (the plots, the summary and the MP4 of ``simulate`` from a
+recorded bag), ``demo`` (what ``make run`` runs).
 """
 
 from __future__ import annotations
@@ -579,15 +579,19 @@ _BRINGUP_LINE = ("robot", "fell", "duration_s", "distance_m", "final_base_xy", "
 
 
 # ------------------------------------------------------------------------ plot, summary
+def _bag_robot(args):
+    """The RobotConfig of ``--robot-config``/``--robot``; None: the one the bag names."""
+    if args.robot_config or args.robot:
+        return load_robot_config(args.robot_config or args.robot)
+    return None
+
+
 def _bag_run(args, command: str):
     """``(robot, result)`` of the bag ``args.bag``; None after a one-line error."""
     from closedloop_walking.humanoid.bag_report import BagReportError, load_bag_run
 
-    robot = None
-    if args.robot_config or args.robot:
-        robot = load_robot_config(args.robot_config or args.robot)
     try:
-        return load_bag_run(Path(args.bag), robot, args.until, args.robot_file)
+        return load_bag_run(Path(args.bag), _bag_robot(args), args.until, args.robot_file)
     except BagReportError as error:
         print(f"closedloop-walking {command}: {error}", file=sys.stderr)
         return None
@@ -622,6 +626,27 @@ def cmd_summary(args) -> int:
         print(f"wrote {write_summary(summary, Path(args.out))}")
     else:
         print(json.dumps(summary, indent=2))
+    return 0
+
+
+def cmd_video(args) -> int:
+    """The MP4 of a recorded bag, through the renderer of ``simulate --video``."""
+    from closedloop_walking.core.errors import InvalidInputError
+    from closedloop_walking.humanoid.bag_report import BagReportError
+    from closedloop_walking.humanoid.bag_video import write_bag_video
+    from closedloop_walking.humanoid.video import VideoSpec
+    from sim_bridge.gl_backend import GlBackendError
+    from sim_bridge.terrain import Terrain
+
+    try:
+        entry = write_bag_video(args.bag, VideoSpec(Path(args.out)), _bag_robot(args),
+                                args.robot_file,
+                                Terrain.parse(args.terrain), args.seed, args.until)  # fmt: skip
+    except (BagReportError, InvalidInputError, GlBackendError) as error:
+        print(f"closedloop-walking video: {error}", file=sys.stderr)
+        return 1
+    print(f"wrote {entry['path']}: {entry['frames']} frames at {entry['fps']} fps from "
+          f"{entry['ticks']} ticks{' (fell)' if entry['fell'] else ''}")  # fmt: skip
     return 0
 
 
@@ -732,7 +757,7 @@ def _add_humanoid_walk(p: argparse.ArgumentParser, duration_help: str) -> None:
 
 
 def _add_bag(p: argparse.ArgumentParser) -> None:
-    """The bag and its robot, for ``plot`` and ``summary``."""
+    """The bag and its robot, for ``plot``, ``summary`` and ``video``."""
     p.add_argument("bag", help="the bag directory (rosbag2, MCAP), e.g. of bringup --record")
     p.add_argument("--robot", help="robot name (default: the one the bag's /diagnostics name)")
     p.add_argument("--robot-config", help="path to a robot YAML (overrides --robot)")
@@ -990,6 +1015,13 @@ def build_parser() -> argparse.ArgumentParser:
     _add_bag(p)
     p.add_argument("--out", help="directory of summary.json (default: print it)")
     p.set_defaults(func=cmd_summary)
+
+    p = sub.add_parser("video", help="the MP4 of a recorded bag (the renderer of simulate)")
+    _add_bag(p)
+    p.add_argument("--out", required=True, metavar="FILE.mp4", help="the video to write")
+    p.add_argument("--terrain", default="flat", help=f"the floor drawn: {TERRAIN_HELP}")
+    p.add_argument("--seed", type=int, default=0, help="terrain seed")
+    p.set_defaults(func=cmd_video)
 
     p = sub.add_parser(
         "demo", help="what `make run` runs: toy example, pendulum comparison, JVRC-1 walking"
