@@ -45,7 +45,8 @@ import numpy as np
 from closedloop_walking.core.footsteps import Foot, SolePose
 from sim_bridge.gl_backend import offscreen_context
 
-ROBOT_RGBA = (0.72, 0.74, 0.78, 1.0)
+ROBOT_RGBA = (0.6, 0.7, 0.9, 1.0)
+"""Light blue-grey: bluer than the floor (0.5, 0.5, 0.45) and the black background."""
 FOOT_RGBA = {Foot.LEFT: (0.2, 0.45, 1.0, 0.55), Foot.RIGHT: (1.0, 0.3, 0.2, 0.55)}
 ZMP_RGBA = (0.1, 0.85, 0.2, 1.0)
 DCM_RGBA = (1.0, 0.85, 0.0, 1.0)

@@ -81,7 +81,8 @@ class RunVideo:
         self.renderer = SceneRenderer(model, base_body_id, sole_size_m, spec.width,
                                       spec.height, spec.camera)  # fmt: skip
         self.wall_s = time.perf_counter() - start
-        self.first_frame: np.ndarray | None = None
+        self.frame_ms: list[float] = []
+        """Wall time of each rendered picture, drawing and handing it to ffmpeg [ms]."""
 
     def due(self, t_ns: int) -> int:
         """Frames the sample at ``t_ns`` [ns] shows (see FrameClock.due)."""
@@ -90,11 +91,10 @@ class RunVideo:
     def add(self, data, annotations: FrameAnnotations, repeat: int) -> None:
         """Render ``data`` (an ``MjData`` with positions computed) ``repeat`` times."""
         start = time.perf_counter()
-        rgb = self.renderer.render(data, annotations)
-        if self.first_frame is None:
-            self.first_frame = rgb
-        self.writer.add(rgb, repeat)
-        self.wall_s += time.perf_counter() - start
+        self.writer.add(self.renderer.render(data, annotations), repeat)
+        elapsed_s = time.perf_counter() - start
+        self.frame_ms.append(1e3 * elapsed_s)
+        self.wall_s += elapsed_s
 
     def close(self) -> dict:
         """Finish the file; the video's entry of a summary."""
@@ -104,7 +104,10 @@ class RunVideo:
         self.wall_s += time.perf_counter() - start
         return {"path": str(path), "frames": self.writer.frames, "fps": self.spec.fps,
                 "width": self.spec.width, "height": self.spec.height,
-                "gl_backend": self.renderer.backend, "render_wall_s": self.wall_s}  # fmt: skip
+                "gl_backend": self.renderer.backend, "render_wall_s": self.wall_s,
+                "frame_ms_median": float(np.median(self.frame_ms)) if self.frame_ms else None,
+                "frame_ms_p95": float(np.percentile(self.frame_ms, 95)) if self.frame_ms else None,
+                }  # fmt: skip
 
 
 class SimulationVideo:
