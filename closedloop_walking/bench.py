@@ -23,7 +23,7 @@ from closedloop_walking.core.schemes import PendulumController
 from closedloop_walking.core.zmp_dynamics import ZmpModel
 from closedloop_walking.pendulum.episode import EpisodeSpec, run_episode
 
-COMPONENTS = ("mpc", "force_distribution", "feasibility", "physics", "wbc", "graph")
+COMPONENTS = ("mpc", "force_distribution", "feasibility", "physics", "wbc", "graph", "video")
 
 
 def record_mpc_inputs(robot, duration_s: float = 20.0) -> list[tuple]:
@@ -196,6 +196,40 @@ def bench_graph(robot, repeat: int = 3, duration_s: float = 10.0) -> dict:
     return result
 
 
+def bench_video(robot, repeat: int = 2, duration_s: float = 6.0) -> dict:
+    """What ``simulate --video`` (640x480, 30 fps) costs: the walk (0.2 m/s, ``duration_s``
+    of sim time) without and with the video, alternated ``repeat`` times on the same
+    machine. ``median_ms``: the median over the video runs of their median wall time per
+    rendered frame (drawing it and handing it to ffmpeg); ``render_fractions``: the share
+    of each video run's wall time spent so; ``wall_overheads``: each video run's wall time
+    over the plain run before it, minus 1."""
+    import tempfile
+
+    from closedloop_walking.humanoid.simulate import SimulationSpec, run_simulation
+    from closedloop_walking.humanoid.video import VideoSpec
+
+    spec = SimulationSpec(robot=robot, vx_mps=0.2, duration_s=duration_s)
+    frame_ms: list[float] = []
+    fractions, overheads = [], []
+    with tempfile.TemporaryDirectory() as scratch:
+        for i in range(repeat):
+            start = time.perf_counter()
+            run_simulation(spec)
+            plain_s = time.perf_counter() - start
+            start = time.perf_counter()
+            video = VideoSpec(Path(scratch) / f"walk{i}.mp4")
+            entry = run_simulation(spec, video=video).summary["video"]
+            overheads.append((time.perf_counter() - start) / plain_s - 1.0)
+            fractions.append(entry["render_fraction"])
+            frame_ms.append(entry["frame_ms"]["median"])
+    return timings("video", robot, frame_ms) | {
+        "width": video.width, "height": video.height, "fps": video.fps,
+        "duration_s": duration_s, "render_fractions": fractions,
+        "render_fraction_median": float(np.median(fractions)),
+        "wall_overheads": overheads, "gl_backend": entry["gl_backend"],
+    }  # fmt: skip
+
+
 def timings(component: str, robot, samples_ms: list[float]) -> dict:
     a = np.array(samples_ms)
     return {
@@ -225,6 +259,7 @@ def run_bench(component: str, robot, out_dir: Path) -> dict:
         "physics": bench_physics,
         "wbc": _bench_wbc,
         "graph": bench_graph,
+        "video": bench_video,
     }[component]
     result = bench(robot)
     out_dir.mkdir(parents=True, exist_ok=True)

@@ -242,6 +242,11 @@ def cmd_bench(args) -> int:
             f"{result['simulator_steps_per_s']:.0f} steps/s "
             f"({result['simulator_real_time_factor']:.1f}x)"
         )
+    if "render_fraction_median" in result:
+        print(
+            f"video {result['width']}x{result['height']} at {result['fps']} fps: rendering "
+            f"{100 * result['render_fraction_median']:.0f} % of the run's wall time (median)"
+        )
     if "real_time_factor_medians" in result:
         medians = result["real_time_factor_medians"]
         print("real-time factor (median): " + ", ".join(f"{k} {v:.2f}" for k, v in medians.items()))
@@ -671,11 +676,13 @@ def cmd_demo(args) -> int:
         _print_summary(summary)
     from closedloop_walking.humanoid.report import summary_line, write_run
     from closedloop_walking.humanoid.simulate import SimulationSpec, run_simulation
+    from closedloop_walking.humanoid.video import VideoSpec
 
     humanoid = load_robot_config("jvrc1")
     print(f"\n== JVRC-1 in MuJoCo, closed loop, 0.2 m/s for 12 s -> {out / 'humanoid'}")
+    video = VideoSpec(out / "humanoid" / "walk.mp4")
     result = run_simulation(
-        SimulationSpec(robot=humanoid, vx_mps=0.2, duration_s=12.0), progress=True
+        SimulationSpec(robot=humanoid, vx_mps=0.2, duration_s=12.0), progress=True, video=video
     )
     write_run(result, humanoid, out / "humanoid")
     print(summary_line(result.summary))
@@ -683,7 +690,7 @@ def cmd_demo(args) -> int:
     print(f"\n== JVRC-1 over DDS (bringup: bridge, five controller nodes, recorder), 10 s -> {bag}")
     code = _demo_bringup(bag)
     print(f"\nwrote summaries and plots under {out}/<scheme>/, {out}/toy/, {out}/humanoid/ "
-          f"and {out}/bringup_plots/, and the MCAP bag {bag}")  # fmt: skip
+          f"(and its video walk.mp4) and {out}/bringup_plots/, and the MCAP bag {bag}")  # fmt: skip
     print("largest survived push per scheme: closedloop-walking lipm-sweep --robot rhps1 --out DIR")
     return code
 

@@ -105,9 +105,14 @@ class RunVideo:
         return {"path": str(path), "frames": self.writer.frames, "fps": self.spec.fps,
                 "width": self.spec.width, "height": self.spec.height,
                 "gl_backend": self.renderer.backend, "render_wall_s": self.wall_s,
-                "frame_ms_median": float(np.median(self.frame_ms)) if self.frame_ms else None,
-                "frame_ms_p95": float(np.percentile(self.frame_ms, 95)) if self.frame_ms else None,
-                }  # fmt: skip
+                "frame_ms": _stats(self.frame_ms)}  # fmt: skip
+
+
+def _stats(samples_ms: list[float]) -> dict:
+    if not samples_ms:
+        return {"median": None, "p95": None, "rendered": 0}
+    return {"median": float(np.median(samples_ms)),
+            "p95": float(np.percentile(samples_ms, 95)), "rendered": len(samples_ms)}  # fmt: skip
 
 
 class SimulationVideo:
