@@ -1051,6 +1051,12 @@ def main(argv: list[str] | None = None) -> int:
     except KeyboardInterrupt:
         print("closedloop-walking: interrupted", file=sys.stderr)
         return 130
+    except Exception as exc:
+        gl = sys.modules.get("sim_bridge.gl_backend")  # loaded with sim_bridge, never before
+        if gl is not None and isinstance(exc, gl.GlBackendError):
+            print(f"closedloop-walking: {exc}", file=sys.stderr)
+            return 2
+        raise
 
 
 if __name__ == "__main__":

@@ -12,6 +12,7 @@
   offscreen pictures and MP4 videos of a run.
 """
 
-from sim_bridge.gl_backend import prefer_egl
+from sim_bridge.gl_backend import import_mujoco, prefer_egl
 
 prefer_egl()  # before any module of the package imports mujoco (it reads MUJOCO_GL once)
+import_mujoco()

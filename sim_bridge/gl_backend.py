@@ -6,7 +6,9 @@ imports ``mujoco``) sets it to ``egl`` when it is unset: EGL renders without a d
 (Debian's mesa). :func:`offscreen_context` then makes a context of the backend that
 ``MUJOCO_GL`` names (the user's choice is respected), or tries :data:`OFFSCREEN_BACKENDS` in
 turn when it names none, and raises :class:`GlBackendError`, one line naming every backend
-tried and why it failed, when none works.
+tried and why it failed, when none works. A ``MUJOCO_GL`` that breaks ``import mujoco`` itself
+(``osmesa`` without an OSMesa library: PyOpenGL fails while mujoco loads) is reported the same
+way by :func:`import_mujoco`.
 """
 
 from __future__ import annotations
@@ -29,6 +31,20 @@ def prefer_egl() -> None:
     choice is made and changing the variable would only mislead)."""
     if "mujoco" not in sys.modules:
         os.environ.setdefault(GL_ENVIRONMENT_VARIABLE, "egl")
+
+
+def import_mujoco() -> None:
+    """Import ``mujoco``; GlBackendError in one line if it fails with a ``MUJOCO_GL`` set."""
+    try:
+        import mujoco  # noqa: F401
+    except Exception as error:
+        chosen = os.environ.get(GL_ENVIRONMENT_VARIABLE)
+        if not chosen:
+            raise
+        raise GlBackendError(
+            f"mujoco cannot be imported with {GL_ENVIRONMENT_VARIABLE}={chosen} "
+            f"({_one_line(error)}); tried {chosen} only: unset it to render with EGL"
+        ) from None
 
 
 def backends_to_try() -> tuple[str, ...]:

@@ -83,19 +83,25 @@ def test_the_backend_named_by_mujoco_gl_is_the_only_one_tried(monkeypatch):
     assert gl_backend.backends_to_try() == ("egl", "osmesa", "glfw")
 
 
-def test_no_working_backend_is_one_line_naming_what_was_tried(tmp_path):
+@pytest.mark.parametrize(
+    "pyopengl_platform, says",
+    [(None, "cannot be imported with MUJOCO_GL=osmesa"), ("egl", "tried osmesa (")],
+)
+def test_no_working_backend_is_one_line_naming_what_was_tried(pyopengl_platform, says, tmp_path):
     """osmesa does not work on this machine (NOTES.md): asked for it, simulate --video says
-    so in one line and exits 2."""
-    env = {**os.environ, "MUJOCO_GL": "osmesa"}
+    so in one line and exits 2, whether mujoco's import fails (a bare environment) or only
+    the context (PyOpenGL already bound to EGL)."""
+    env = {k: v for k, v in os.environ.items() if k != "PYOPENGL_PLATFORM"}
+    env |= {"MUJOCO_GL": "osmesa"} | ({"PYOPENGL_PLATFORM": pyopengl_platform}
+                                      if pyopengl_platform else {})  # fmt: skip
     done = subprocess.run(
         [sys.executable, "-m", "closedloop_walking.cli", "simulate", "--duration", "0.1",
          "--video", "walk.mp4", "--out", "."],
-        cwd=tmp_path, env=env,
-        capture_output=True, text=True, timeout=300,
+        cwd=tmp_path, env=env, capture_output=True, text=True, timeout=300,
     )  # fmt: skip
-    lines = [line for line in done.stderr.splitlines() if line.startswith("closedloop-walking")]
+    lines = done.stderr.strip().splitlines()
     assert done.returncode == 2, done.stderr[-2000:]
-    assert len(lines) == 1 and "tried osmesa (" in lines[0], done.stderr[-2000:]
+    assert len(lines) == 1 and says in lines[0], done.stderr[-2000:]
 
 
 def test_the_viewer_without_a_display_says_so_in_one_line(monkeypatch):

@@ -76,10 +76,10 @@ class RunVideo:
     def __init__(self, spec: VideoSpec, model, base_body_id: int, sole_size_m, end_s: float):
         self.spec = spec
         self.clock = FrameClock(spec.fps, end_s)
-        self.writer = VideoWriter(spec.path, spec.width, spec.height, spec.fps)
         start = time.perf_counter()
         self.renderer = SceneRenderer(model, base_body_id, sole_size_m, spec.width,
                                       spec.height, spec.camera)  # fmt: skip
+        self.writer = VideoWriter(spec.path, spec.width, spec.height, spec.fps)  # no GL: no file
         self.wall_s = time.perf_counter() - start
         self.frame_ms: list[float] = []
         """Wall time of each rendered picture, drawing and handing it to ffmpeg [ms]."""
