@@ -21,8 +21,11 @@ visuals).
 **Cost.** Rendering is software OpenGL here (mesa's llvmpipe behind EGL), where each drawn
 geom costs, not the pixels: the renderer sets the model's visual quality to no multisampling
 (``offsamples = 0``) and one quad per plane (``numquads = 1``), and draws no skeleton
-(capsules between bodies cost ~0.25 ms each and hide inside the boxes). These settings only
-change pictures, never the physics.
+(capsules between bodies cost ~0.25 ms each and hide inside the boxes). MuJoCo draws a plane
+as a fine grid of quads (12 ms of the 18 ms of a JVRC-1 frame here): the model's planes are
+moved to geom group :data:`PLANE_GROUP`, which the scene does not show, and each is drawn as
+one thin box of its colour under its surface. These settings only change pictures, never the
+physics (a geom's group only filters what is drawn).
 
 **Markers** (scene geoms added after ``mjv_updateScene``, :class:`FrameAnnotations`):
 the planned footsteps as flat sole rectangles on the ground (left blue, right red), the
@@ -58,6 +61,10 @@ PUSH_ARROW_M_PER_N = 0.01
 PUSH_ARROW_LIMITS_M = (0.3, 1.0)
 GRID_SPACING_M = 1.0
 GRID_HALF_EXTENT_M = 4.0
+PLANE_GROUP = 5
+"""Geom group of the model's planes while a renderer exists (hidden; drawn as boxes)."""
+PLANE_THICKNESS_M = 0.01
+INFINITE_PLANE_HALF_SIZE_M = 50.0
 
 
 @dataclass(frozen=True)
@@ -107,12 +114,15 @@ class SceneRenderer:
         model.vis.rgba.inertia = ROBOT_RGBA
         model.vis.quality.offsamples = 0
         model.vis.quality.numquads = 1
+        self._planes = np.flatnonzero(model.geom_type == mujoco.mjtGeom.mjGEOM_PLANE)
+        model.geom_group[self._planes] = PLANE_GROUP
         self._gl, self.backend = offscreen_context(width, height)
         self._context = mujoco.MjrContext(model, mujoco.mjtFontScale.mjFONTSCALE_150)
         mujoco.mjr_setBuffer(mujoco.mjtFramebuffer.mjFB_OFFSCREEN, self._context)
         self.scene = mujoco.MjvScene(model, maxgeom=model.ngeom + model.nbody * 3 + 200)
         self._option = mujoco.MjvOption()
         self._option.flags[mujoco.mjtVisFlag.mjVIS_INERTIA] = True
+        self._option.geomgroup[PLANE_GROUP] = False
         self._camera = mujoco.MjvCamera()
         self._camera.type = mujoco.mjtCamera.mjCAMERA_FREE
         self._camera.distance = self.camera_settings.distance_m
@@ -128,6 +138,7 @@ class SceneRenderer:
         self._camera.lookat[:] = data.xpos[self.base_body_id]
         mujoco.mjv_updateScene(self.model, data, self._option, None, self._camera,
                                mujoco.mjtCatBit.mjCAT_ALL, self.scene)  # fmt: skip
+        self._add_planes(data)
         self._add_grid(data.xpos[self.base_body_id])
         self._add_annotations(annotations)
         mujoco.mjr_render(self._viewport, self.scene, self._context)
@@ -186,6 +197,16 @@ class SceneRenderer:
         mujoco.mjv_connector(geom, kind, width_m, np.asarray(start, float),
                              np.asarray(end, float))  # fmt: skip
         scene.ngeom += 1
+
+    def _add_planes(self, data: mujoco.MjData) -> None:
+        """Each plane of the model as a box whose top face is the plane (module docstring)."""
+        for plane in self._planes:
+            half_x, half_y = (float(v) or INFINITE_PLANE_HALF_SIZE_M
+                              for v in self.model.geom_size[plane, :2])  # fmt: skip
+            mat = data.geom_xmat[plane].reshape(3, 3)
+            centre = data.geom_xpos[plane] - 0.5 * PLANE_THICKNESS_M * mat[:, 2]
+            size = (half_x, half_y, 0.5 * PLANE_THICKNESS_M)
+            self._geom(mujoco.mjtGeom.mjGEOM_BOX, size, centre, mat, self.model.geom_rgba[plane])
 
     def _add_grid(self, centre_m: np.ndarray) -> None:
         """Ground lines every GRID_SPACING_M [m] over ±GRID_HALF_EXTENT_M around the robot."""
