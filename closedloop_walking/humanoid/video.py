@@ -27,7 +27,12 @@ import numpy as np
 
 from closedloop_walking.core.footstep_planner import VelocityCommand
 from closedloop_walking.core.footsteps import FootstepPlan
-from sim_bridge.scene_renderer import CameraSettings, FrameAnnotations, SceneRenderer
+from sim_bridge.scene_renderer import (
+    PLANE_GROUP,
+    CameraSettings,
+    FrameAnnotations,
+    SceneRenderer,
+)
 from sim_bridge.video_writer import FrameClock, VideoWriter
 
 
@@ -191,6 +196,7 @@ class SimulationViewer:
                                     f"({' '.join(str(error).split())})") from None  # fmt: skip
         with self.handle.lock():
             self.handle.opt.flags[mujoco.mjtVisFlag.mjVIS_INERTIA] = True  # the robot's bodies
+            self.handle.opt.geomgroup[PLANE_GROUP] = True  # the floor, with a video too
 
     def observe(self, obs, out, zmp_xy_m) -> None:
         if self.handle.is_running():
