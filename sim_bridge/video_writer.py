@@ -1,7 +1,8 @@
 """MP4 files from RGB frames, and which frames a run's samples owe the video.
 
 :class:`VideoWriter` pipes raw RGB frames to the ffmpeg binary that ``imageio-ffmpeg`` ships
-(H.264, yuv420p: what browsers and players read). :class:`FrameClock` says how many frames
+(H.264, yuv420p: what browsers and players read; :data:`ENCODER_OPTIONS`). :class:`FrameClock`
+says how many frames
 are due at each sample time: frame k shows time t_k = k / fps [s] and is taken from the first
 sample at or after t_k, for t_k < ``end_s``; so a run of ``end_s`` seconds with a sample at
 t = 0 gives ``round(end_s * fps)`` frames, whatever the sample period (samples farther apart
@@ -18,6 +19,11 @@ import numpy as np
 from closedloop_walking.core.errors import InvalidInputError
 
 NS_PER_S = 1_000_000_000
+ENCODER_OPTIONS = ("-preset", "veryfast", "-threads", "1")
+"""x264's ``veryfast`` preset on one thread: 11-13 ms of CPU per 640x480 frame here against
+22-23 ms for its default ``medium`` (files ~20 % larger; ``ultrafast``: 5.5 ms, 3.6x larger).
+The encoder is a separate process; on a shared machine its CPU slows the run as rendering
+does."""
 
 
 class FrameClock:
@@ -60,6 +66,7 @@ class VideoWriter:
         self._pipe = imageio_ffmpeg.write_frames(
             str(self.path), self.size, fps=fps, codec="libx264", pix_fmt_out="yuv420p",
             quality=7, macro_block_size=16, ffmpeg_log_level="error",
+            output_params=list(ENCODER_OPTIONS),
         )  # fmt: skip
         self._pipe.send(None)
 
