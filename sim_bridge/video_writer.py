@@ -2,11 +2,11 @@
 
 :class:`VideoWriter` pipes raw RGB frames to the ffmpeg binary that ``imageio-ffmpeg`` ships
 (H.264, yuv420p: what browsers and players read; :data:`ENCODER_OPTIONS`). :class:`FrameClock`
-says how many frames
-are due at each sample time: frame k shows time t_k = k / fps [s] and is taken from the first
-sample at or after t_k, for t_k < ``end_s``; so a run of ``end_s`` seconds with a sample at
-t = 0 gives ``round(end_s * fps)`` frames, whatever the sample period (samples farther apart
-than a frame repeat the picture). The arithmetic is on integer nanoseconds.
+says how many frames are due at each sample time: frame k shows time t_k = k / fps [s] and is
+taken from the first sample at or after t_k, for t_k < ``end_s``; so a run of ``end_s``
+seconds with a sample at t = 0 gives ``round(end_s * fps)`` frames, whatever the sample
+period (samples farther apart than a frame repeat the picture). The arithmetic is on integer
+nanoseconds.
 """
 
 from __future__ import annotations
