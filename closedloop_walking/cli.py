@@ -535,6 +535,15 @@ def cmd_terrain_sweep(args) -> int:
         print(f"{100 * float(height):6.1f} cm {row['walked']:7d}/{row['seeds']:<3d}"
               f"{row['not_fallen']:7d}/{row['seeds']:<3d}  {fall:>12s}")  # fmt: skip
     print(f"wrote {out / 'terrain_sweep.json'} and {out / 'terrain_sweep.png'}")
+    if args.video_failures:
+        from closedloop_walking.humanoid.video import failure_videos
+
+        failed = [(f"{args.kind}_{1000 * r.height_m:g}mm_seed{r.seed}",
+                   setup.spec(r.height_m, r.seed)) for r in runs if not r.walked]  # fmt: skip
+        print(f"videos of the {len(failed)} floors not walked -> {out / 'failure_videos'}")
+        for entry in failure_videos(failed, out / "failure_videos"):
+            outcome = f"fell at {entry['duration_s']:.2f} s" if entry["fell"] else "did not fall"
+            print(f"  {entry['video']}: {outcome}")
     return 0
 
 
@@ -986,6 +995,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--vx", type=float, default=0.2, help="forward velocity [m/s]")
     p.add_argument("--duration", type=float, default=20.0, help="walk length [s]")
     p.add_argument("--jobs", type=int, default=2, help="processes")
+    p.add_argument("--video-failures", action="store_true",
+                   help="rerun each floor not walked, with a video")  # fmt: skip
     p.add_argument("--out", required=True)
     p.set_defaults(func=cmd_terrain_sweep)
 

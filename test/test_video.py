@@ -252,3 +252,19 @@ def test_the_video_of_a_recorded_bringup_starts_as_the_in_process_video(walk_vid
     difference = np.abs(from_bag[0, OVERLAY_ROWS:].astype(int) - in_process[0, OVERLAY_ROWS:])
     assert difference.mean() <= 2.0, difference.mean()
     assert is_robot(from_bag[0, 240, 320])
+
+
+@pytest.mark.slow
+def test_a_failure_video_shows_the_run_up_to_its_fall(tmp_path):
+    """A standing robot pushed far beyond what it survives (400 N for 0.2 s at 0.3 s,
+    80 N s sideways) falls; its video holds every frame up to the fall, frame k at
+    k / fps: floor(t_fall fps) + 1 frames."""
+    from closedloop_walking.humanoid.simulate import SimPush
+    from closedloop_walking.humanoid.video import failure_videos
+
+    push = SimPush(0.3, (0.0, 400.0, 0.0), 0.2)
+    spec = SimulationSpec(robot=ROBOT, duration_s=3.0, pushes=(push,))
+    (entry,) = failure_videos([("pushed", spec)], tmp_path)
+    assert entry["fell"] and entry["video"] == str(tmp_path / "pushed.mp4")
+    frames, fps = read_video(entry["video"])
+    assert len(frames) == math.floor(entry["duration_s"] * fps + 1e-9) + 1

@@ -161,6 +161,21 @@ class SimulationVideo:
                         "render_fraction": entry["render_wall_s"] / run_wall_s}  # fmt: skip
 
 
+def failure_videos(named_specs, out_dir: Path) -> list[dict]:
+    """Run each ``(name, SimulationSpec)`` again, one after the other, with a video at
+    ``out_dir/name.mp4`` (a sweep's failures: runs repeat to ~1e-7, so a failure repeats;
+    each entry says whether the rerun fell, and when, so that a difference shows)."""
+    from closedloop_walking.humanoid.simulate import run_simulation
+
+    entries = []
+    for name, spec in named_specs:
+        summary = run_simulation(spec, video=VideoSpec(Path(out_dir) / f"{name}.mp4")).summary
+        entries.append({"name": name, "fell": summary["fell"],
+                        "duration_s": summary["duration_s"],
+                        "video": summary["video"]["path"]})  # fmt: skip
+    return entries
+
+
 class ViewerUnavailableError(RuntimeError):
     """MuJoCo's interactive viewer cannot open here (no display)."""
 
