@@ -247,6 +247,12 @@ def cmd_bench(args) -> int:
             f"video {result['width']}x{result['height']} at {result['fps']} fps: rendering "
             f"{100 * result['render_fraction_median']:.0f} % of the run's wall time (median)"
         )
+    if "tick_on_time_ratio" in result:
+        ratio, load = result["tick_on_time_ratio"], result["load_average"]["before"][0]
+        print(f"ticks on time {ratio:.4f}; sensor-to-command latency p99 "
+              f"{result['latency_ms']['p99']:.2f} ms; IS-MPC answer latency median "
+              f"{result['mpc_latency_ms']['median']:.2f} ms, p99 "
+              f"{result['mpc_latency_ms']['p99']:.2f} ms; load average {load:.2f}")  # fmt: skip
     if "real_time_factor_medians" in result:
         medians = result["real_time_factor_medians"]
         print("real-time factor (median): " + ", ".join(f"{k} {v:.2f}" for k, v in medians.items()))
@@ -553,6 +559,7 @@ def cmd_bringup(args) -> int:
     from closedloop_walking.bringup import BringupSpec, run_bringup, write_summary
     from closedloop_walking.core.config import robot_config_path
     from closedloop_walking.core.errors import InvalidInputError
+    from closedloop_walking.humanoid.simulate import SimPush
     from sim_bridge.terrain import Terrain
 
     params_file = Path(args.robot_config) if args.robot_config else robot_config_path(args.robot)
@@ -572,7 +579,13 @@ def cmd_bringup(args) -> int:
         adapt=args.adapt, recovery=args.recovery, force_distribution=args.force_distribution,
         step_in_place=args.step_in_place, robot_file=args.robot_file, record=record,
         graph=args.graph, respawn=tuple(args.respawn), external_command=args.external_cmd_vel,
+        realtime=args.realtime, real_time_factor=args.real_time_factor,
+        latency_compensation=args.latency_compensation, latency_s=args.latency,
+        measurements=Path(args.out).resolve() if args.out and args.realtime else None,
+        pushes=tuple(SimPush.parse(text) for text in args.push or []),
     )  # fmt: skip
+    if spec.measurements is not None:
+        spec.measurements.mkdir(parents=True, exist_ok=True)
     try:
         code, summary = run_bringup(spec)
     except ValueError as error:  # a combination the graph cannot run
@@ -749,12 +762,25 @@ def _add_walk(p: argparse.ArgumentParser, duration: float = 20.0) -> None:
     p.add_argument("--seed", type=int, default=0)
 
 
+DEFAULT_VX_MPS = 0.2
+"""``simulate`` and ``bringup`` walk forward at this speed [m/s] unless told another motion."""
+
+
+def _default_forward_velocity(args: argparse.Namespace) -> None:
+    """Set a humanoid walk's unset ``--vx``: 0 when another motion is asked (``--vy``,
+    ``--wz``, ``--step-in-place``), else :data:`DEFAULT_VX_MPS`."""
+    if hasattr(args, "step_in_place") and args.vx is None:
+        other_motion = args.step_in_place or args.vy != 0.0 or args.wz != 0.0
+        args.vx = 0.0 if other_motion else DEFAULT_VX_MPS
+
+
 def _add_humanoid_walk(p: argparse.ArgumentParser, duration_help: str) -> None:
     """The options a humanoid walk shares between ``simulate`` and ``bringup``."""
     _add_robot(p)
     _add_robot_file(p)
     p.add_argument("--scheme", choices=SCHEMES, default="closed-loop")
-    p.add_argument("--vx", type=float, default=0.2, help="forward velocity command [m/s]")
+    p.add_argument("--vx", type=float, help=f"forward velocity command [m/s] (default "
+                   f"{DEFAULT_VX_MPS:g}; 0 with --vy, --wz or --step-in-place)")  # fmt: skip
     p.add_argument("--vy", type=float, default=0.0, help="lateral velocity command [m/s]")
     p.add_argument("--wz", type=float, default=0.0, help="yaw rate command [rad/s]")
     p.add_argument("--duration", type=float, default=10.0, help=duration_help)
@@ -1022,6 +1048,25 @@ def build_parser() -> argparse.ArgumentParser:
         action="store_true",
         help="follow /cmd_vel (teleop_keyboard or any Twist publisher) instead of --vx/--vy/--wz",
     )
+    p.add_argument(
+        "--realtime",
+        action="store_true",
+        help="nothing waits: the bridge runs free on the wall clock, every node on its newest "
+        "inputs (split graph)",
+    )
+    p.add_argument("--real-time-factor", type=float, default=1.0,
+                   help="--realtime: sim seconds per wall second of the bridge")  # fmt: skip
+    p.add_argument(
+        "--latency-compensation",
+        choices=("delay", "predict", "none"),
+        default="delay",
+        help="--realtime: the IS-MPC answer's latency through the ZMP delay of its model (delay, "
+        "the paper's), by predicting the state sent (predict), or not at all",
+    )
+    p.add_argument("--latency", type=float, default=0.02,
+                   help="--realtime: the answer latency the compensation assumes [s]")  # fmt: skip
+    p.add_argument("--push", action="append", metavar="T:FX,FY,FZ:DUR[:BODY]",
+                   help="a push [s, N, s] on BODY (default: the base; repeatable)")  # fmt: skip
     p.set_defaults(func=cmd_bringup)
 
     p = sub.add_parser("plot", help="the plots of `simulate` from a recorded bag")
@@ -1054,6 +1099,7 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     args.argv = list(sys.argv[1:] if argv is None else argv)  # the provenance of results
+    _default_forward_velocity(args)
     try:
         return args.func(args)
     except ConfigError as exc:
