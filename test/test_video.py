@@ -223,7 +223,7 @@ def test_the_video_of_a_recorded_bringup_starts_as_the_in_process_video(walk_vid
 
     from closedloop_walking.humanoid.bag_report import plant_stamps, read_bag, recording_of
 
-    env = {**os.environ, **dds_settings(220, tmp_path / "ros_log")}
+    env = {**os.environ, **dds_settings(55, tmp_path / "ros_log")}
     bag, video = tmp_path / "bag", tmp_path / "bag.mp4"
     cli = [sys.executable, "-m", "closedloop_walking.cli"]
     done = subprocess.run(
