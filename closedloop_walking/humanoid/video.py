@@ -5,7 +5,8 @@ A run's video is rendered at the video's frame rate, not at every tick: the fram
 k / fps), drawn by :class:`~sim_bridge.scene_renderer.SceneRenderer` (a camera following the
 pelvis) with the walking markers of :func:`frame_annotations`: the planned footsteps still to
 land, the measured ZMP (the soles' F/T wrenches at their true poses, the summary's
-``zmp_xy_m``), the estimated DCM (ξ = c + ċ/ω, the estimator's), an arrow while a push acts,
+``zmp_xy_m``), the estimated DCM (x_u = x_c + ẋ_c / ω, (2), as the estimator computes it),
+an arrow while a push acts,
 and the time, command and scheme. The same renderer replays a bag
 (:mod:`closedloop_walking.humanoid.bag_video`).
 
