@@ -6,8 +6,7 @@ k / fps), drawn by :class:`~sim_bridge.scene_renderer.SceneRenderer` (a camera f
 pelvis) with the walking markers of :func:`frame_annotations`: the planned footsteps still to
 land, the measured ZMP (the soles' F/T wrenches at their true poses, the summary's
 ``zmp_xy_m``), the estimated DCM (x_u = x_c + ẋ_c / ω, (2), as the estimator computes it),
-an arrow while a push acts,
-and the time, command and scheme. The same renderer replays a bag
+an arrow while a push acts, and the time, command and scheme. The same renderer replays a bag
 (:mod:`closedloop_walking.humanoid.bag_video`).
 
 :class:`SimulationVideo` and :class:`SimulationViewer` are the observers ``run_simulation``
