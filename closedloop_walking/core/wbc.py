@@ -65,7 +65,7 @@ from closedloop_walking.core.force_control import (
 )
 from closedloop_walking.core.qp import DenseQp, QpProblem
 from closedloop_walking.core.robot_model import RobotModel, frame_yaw_rad
-from closedloop_walking.core.swing import SwingTrajectory, tilt_of
+from closedloop_walking.core.swing import SwingTrajectory, sole_rotation, tilt_of
 from closedloop_walking.core.wbc_io import (
     SwingStep,
     TaskErrors,
@@ -73,6 +73,12 @@ from closedloop_walking.core.wbc_io import (
     WbcOutput,
     validated,
 )
+
+_max_reduce = np.maximum.reduce  # np.max without its Python wrapper (the same reduction)
+_any = np.logical_or.reduce  # ndarray.any without its Python wrapper
+_FEET = frozenset(Foot)
+_CENTRED = SoleWrench(np.zeros(3), np.zeros(3))  # no force, CoP at the sole centre
+_CENTRED.force_n.flags.writeable = _CENTRED.torque_nm.flags.writeable = False
 
 __all__ = ["SwingStep", "TaskErrors", "TaskGains", "WbcConfig", "WbcInput", "WbcOutput",
            "WholeBodyController"]  # fmt: skip
@@ -83,6 +89,7 @@ _HARD_SINGLE = np.array([0, 1, 2, 5])  # x, y, normal, yaw
 _HARD_DOUBLE = np.array([0, 1, 5])
 _SOFT_SINGLE = np.array([_ROLL, _PITCH])
 _SOFT_DOUBLE = np.array([_NORMAL, _ROLL, _PITCH])
+_REPORTED = np.array([_ROLL, _PITCH, _NORMAL])  # the admittance velocities reported per foot
 _SETTLING_MIN_LOAD = 0.03
 """Fraction of the weight below which an early-landed sole's CoP is not trusted (no
 compliance; see :meth:`WholeBodyController._contact_rows`)."""
@@ -227,7 +234,7 @@ class WholeBodyController:
             raise ValueError(f"whole-body period must be > 0 s (got {period_s})")
         self.model = model
         self.period_s = float(period_s)
-        self._dt = self.period_s  # this tick's integration step: the periods since the last
+        self._dt = self.period_s  # this tick's integration step [s]: the time since the last tick
         self.admittance_gain = float(admittance_gain)
         self.ffdc_gain = float(ffdc_gain)
         self.config = config or WbcConfig()
@@ -260,8 +267,18 @@ class WholeBodyController:
         self._hessian_constant = (self._selection.T * self._posture_weight) @ self._selection
         self._hessian_constant += c.regularization * np.eye(nv)
         self._hessian_constant *= self._cost_scale
+        self._posture_gradient_weight = self._posture_weight * self._cost_scale
         self._lower_rad, self._upper_rad = m.lower_limits_rad, m.upper_limits_rad
         self._speed_radps = m.velocity_limits_radps
+        # the bounds of _problem, upper row then lower row (joint position limits, speeds)
+        self._limits_rad = np.stack([self._upper_rad, self._lower_rad])
+        self._speeds_radps = np.stack([self._speed_radps, -self._speed_radps])
+        self._weights_memo: dict[tuple, np.ndarray] = {}  # task rows' sizes and weights -> w
+        self._half_sitting_joints = m.joint_positions(m.half_sitting_q)
+        # (11)'s gains for a support sole's CoP task and for the stiff hold of its contact
+        k_p = c.contact_stiffness_per_s2
+        self._contact_damping = np.array([[c.cop.damping_per_s], [2.0 * math.sqrt(k_p)]])
+        self._contact_stiffness = np.array([[c.cop.stiffness_per_s2], [k_p]])
         m.update(m.half_sitting_q, np.zeros(nv))
         self._chest_rest = m.placement(m.chest_frame).rotation.copy()  # soles' yaw: 0
         self._pelvis_rest = m.placement(m.base_frame).rotation.copy()
@@ -306,13 +323,14 @@ class WholeBodyController:
         self._dt = self.period_s * min(periods, MAX_INTEGRATED_PERIODS)
         m.update(self.q, self.v)
         feet, landed, touchdown, early_s = self._contact_transitions(inputs)
-        rows, posture_acc, equalities, errors = self._tasks(inputs, feet)
-        problem = self._problem(rows, posture_acc, equalities)
+        joints, speeds = m.joint_positions(self.q), self.v[m.joint_v_index]
+        rows, posture_acc, equalities, errors = self._tasks(inputs, feet, joints, speeds)
+        problem = self._problem(rows, posture_acc, equalities, joints, speeds)
         n_eq = len(equalities[1])
         if n_eq not in self._qps:
             self._qps[n_eq] = DenseQp(m.nv, n_eq, len(self._lower_rad))
         a = self._qps[n_eq].solve(problem, "whole-body QP")
-        self.q, self.v = self._integrated(a)
+        self.q, self.v = self._integrated(a, joints)
         self._feet, self._landed = feet, landed
         if touchdown is not None:
             self._touchdowns[touchdown] = (inputs.t_s, early_s)
@@ -321,14 +339,15 @@ class WholeBodyController:
         )
         return self.last_output
 
-    def _integrated(self, a: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    def _integrated(self, a: np.ndarray, joints: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """q ⊕ δ (v + ½ δ a), v + δ a; joints clipped into their limits (the QP meets them
-        to its tolerance; a joint that started beyond one is kept where it was)."""
+        to its tolerance; a joint that started beyond one, ``joints`` of q, is kept where it
+        was)."""
         m, dt = self.model, self._dt
         q = m.integrate(self.q, dt * (self.v + 0.5 * dt * a))
-        joints, index = self.q[m.joint_q_index], m.joint_q_index
+        index = m.joint_q_index
         low, high = np.minimum(self._lower_rad, joints), np.maximum(self._upper_rad, joints)
-        q[index] = np.clip(q[index], low, high)
+        q[index] = np.minimum(np.maximum(q[index], low), high)  # np.clip, without its wrapper
         return q, self.v + dt * a
 
     # ---------------------------------------------------------------------------- contacts
@@ -341,7 +360,8 @@ class WholeBodyController:
         for foot, state in self._feet.items():
             if not isinstance(state, _Swing):
                 continue
-            if step is not None and _same_step(step, state.step) and step != state.step:
+            replanned = step is not None and step is not state.step
+            if replanned and _same_step(step, state.step) and step != state.step:
                 moved = state.trajectory.retargeted(
                     inputs.t_s,
                     _target_m(step),
@@ -378,18 +398,21 @@ class WholeBodyController:
         return _Swing(step, trajectory)
 
     # ---------------------------------------------------------------------------- tasks
-    def _tasks(self, inputs: WbcInput, feet: dict):
+    def _tasks(self, inputs: WbcInput, feet: dict, joints: np.ndarray, speeds: np.ndarray):
         """Rows (J, ẍ − J̇v, w) of every task but the posture, the posture's desired joint
-        accelerations (its rows are constant), the equality rows, the errors."""
+        accelerations (its rows are constant), the equality rows, the errors; ``joints``
+        [rad] and ``speeds`` [rad/s] of the control robot's q and v."""
         m, c = self.model, self.config
         rows = []
         com_error = inputs.com_reference_m - m.com_m
         com_acc = inputs.com_acceleration_reference_mps2 + c.com.stiffness_per_s2 * com_error
         com_acc += c.com.damping_per_s * (inputs.com_velocity_reference_mps - m.com_velocity_mps)
         rows.append((m.com_jacobian, com_acc - m.com_drift_mps2, c.com.weight))
-        chest_error = self._upright_error(m.chest_frame, self._chest_rest)
+        yaws = [frame_yaw_rad(m.sole_placement(f)) for f in (Foot.LEFT, Foot.RIGHT)]
+        heading = pin.rpy.rpyToMatrix(0.0, 0.0, mean_angle(*yaws))  # the soles' mean heading
+        chest_error = self._upright_error(m.chest_frame, self._chest_rest, heading)
         rows.append(self._orientation_row(m.chest_frame, chest_error, c.chest))
-        pelvis_error = self._upright_error(m.base_frame, self._pelvis_rest)
+        pelvis_error = self._upright_error(m.base_frame, self._pelvis_rest, heading)
         rows.append(self._orientation_row(m.base_frame, pelvis_error, c.pelvis))
         swing_error = None
         for foot, state in feet.items():
@@ -397,23 +420,20 @@ class WholeBodyController:
                 swing_error, row = self._swing_row(foot, state.trajectory, inputs.t_s)
                 rows.append(row)
         equalities, moment_errors, velocities, v_df = self._contact_rows(inputs, feet, rows)
-        joints = m.joint_positions(self.q)
-        posture_error = m.joint_positions(m.half_sitting_q) - joints
+        posture_error = self._half_sitting_joints - joints
         posture_acc = self._posture_kp * posture_error
-        posture_acc -= self._posture_kd * self.v[m.joint_v_index]
+        posture_acc -= self._posture_kd * speeds
         errors = TaskErrors(
-            com_error, chest_error, float(np.max(np.abs(posture_error))), swing_error,
+            com_error, chest_error, float(_max_reduce(np.abs(posture_error))), swing_error,
             moment_errors, velocities, v_df,
         )  # fmt: skip
         return rows, posture_acc, equalities, errors
 
-    def _upright_error(self, frame: int, rest: np.ndarray) -> np.ndarray:
+    def _upright_error(self, frame: int, rest: np.ndarray, heading: np.ndarray) -> np.ndarray:
         """Rotation vector from ``frame`` to its half-sitting orientation ``rest`` turned to
-        the soles' mean heading [rad], world frame."""
-        m = self.model
-        yaws = [frame_yaw_rad(m.sole_placement(f)) for f in (Foot.LEFT, Foot.RIGHT)]
-        heading = pin.rpy.rpyToMatrix(0.0, 0.0, mean_angle(*yaws))
-        return pin.log3(heading @ rest @ m.placement(frame).rotation.T)
+        ``heading`` (the rotation about the vertical to the soles' mean yaw) [rad], world
+        frame."""
+        return pin.log3(heading @ rest @ self.model.placement(frame).rotation.T)
 
     def _orientation_row(self, frame: int, error_rad: np.ndarray, gains: TaskGains):
         m = self.model
@@ -426,17 +446,20 @@ class WholeBodyController:
         m, g = self.model, self.config.swing_foot
         frame = m.sole_frames[foot]
         sole, velocity = m.placement(frame), m.velocity(frame)
-        ref = trajectory.sample(t_s)
-        error = ref.position_m - sole.translation
-        acc = np.empty(6)
-        acc[:3] = ref.acceleration_mps2 + g.stiffness_per_s2 * error
-        acc[:3] += g.damping_per_s * (ref.velocity_mps - velocity[:3])
-        rotation_error = pin.log3(ref.rotation @ sole.rotation.T)
-        acc[3:] = g.stiffness_per_s2 * rotation_error - g.damping_per_s * velocity[3:]
-        acc[5] += ref.yaw_acceleration_radps2 + g.damping_per_s * ref.yaw_rate_radps
-        # small tilts: the tilt's rates are the angular velocity's horizontal part
-        acc[3:5] += ref.tilt_acceleration_radps2 + g.damping_per_s * ref.tilt_rate_radps
-        return error, (m.jacobian(frame), acc - m.drift(frame), g.weight)
+        position, linear, acceleration, yaw, tilt = trajectory.sample_floats(t_s)
+        error = np.array(position) - sole.translation
+        rotation_error = pin.log3(sole_rotation(yaw[0], tilt[0]) @ sole.rotation.T)
+        # ẍ_r + K_d (ẋ_r − ẋ) + K_p (x_r − x), on floats (the same IEEE operations per
+        # component as on arrays); small tilts: the tilt's rates are the angular velocity's
+        # horizontal part, the yaw's its vertical one
+        kp, kd = g.stiffness_per_s2, g.damping_per_s
+        v, e, r = velocity.tolist(), error.tolist(), rotation_error.tolist()
+        acc = [acceleration[i] + kp * e[i] + kd * (linear[i] - v[i]) for i in range(3)]
+        acc += [kp * r[i] - kd * v[3 + i] for i in range(3)]
+        for i, (rate, acceleration_i) in enumerate(zip(tilt[1], tilt[2], strict=True)):
+            acc[3 + i] += acceleration_i + kd * rate
+        acc[5] += yaw[2] + kd * yaw[1]
+        return error, (m.jacobian(frame), np.array(acc) - m.drift(frame), g.weight)
 
     def _contact_rows(self, inputs: WbcInput, feet: dict, rows: list):
         """Admittance (11)-(13) and FFDC (14)-(16) rows of each support sole (appended to
@@ -468,11 +491,13 @@ class WholeBodyController:
         c = self.config
         support = [f for f in (Foot.LEFT, Foot.RIGHT) if isinstance(feet[f], _Support)]
         double = len(support) == 2
-        reference_velocity = {f: np.zeros(6) for f in support}
+        # per foot: row 0 the velocity reference of the CoP task (13)-(15), row 1 the contact
+        # hold's (zero)
+        reference_velocity = {f: np.zeros((2, 6)) for f in support}
         moment_errors, v_df = {}, 0.0
         references = dict(inputs.reference_wrenches)
         weight = sum(w.normal_force_n for w in references.values())
-        centred = SoleWrench(np.zeros(3), np.zeros(3))  # no force, CoP at the sole centre
+        centred = _CENTRED
         early = [f for f in support if references and f not in references]
         admittance = dict.fromkeys(support, self.admittance_gain)
         compliant = set()  # touched down early: (13) to a centred CoP, no force control
@@ -490,38 +515,38 @@ class WholeBodyController:
             if reference is not None:
                 measured = inputs.measured_wrenches[foot]
                 moment_errors[foot] = measured.torque_nm[:2] - reference.torque_nm[:2]
-                reference_velocity[foot][_ROLL : _PITCH + 1] = admittance_angular_velocity(
+                reference_velocity[foot][0, _ROLL : _PITCH + 1] = admittance_angular_velocity(
                     admittance[foot], measured, reference
                 )
-        if double and all(f in references for f in Foot):
+        if double and references.keys() >= _FEET:
             ref, meas = references, inputs.measured_wrenches
             v_df = ffdc_velocity_difference(
                 self.ffdc_gain, ref[Foot.LEFT].normal_force_n, ref[Foot.RIGHT].normal_force_n,
                 meas[Foot.LEFT].normal_force_n, meas[Foot.RIGHT].normal_force_n,
             )  # fmt: skip
             left, right = ffdc_vertical_velocities(v_df)
-            reference_velocity[Foot.LEFT][_NORMAL] = left
-            reference_velocity[Foot.RIGHT][_NORMAL] = right
+            reference_velocity[Foot.LEFT][0, _NORMAL] = left
+            reference_velocity[Foot.RIGHT][0, _NORMAL] = right
         hard, soft = (_HARD_DOUBLE, _SOFT_DOUBLE) if double else (_HARD_SINGLE, _SOFT_SINGLE)
-        k_p = c.contact_stiffness_per_s2
         eq_rows, eq_targets, normals = [], [], []
         for foot in support:
             jacobian, drift, velocity, error = self._sole_state(foot, feet[foot].pose)
-            acc = tracking_acceleration(
-                c.cop.damping_per_s, velocity, reference_velocity[foot],
-                c.cop.stiffness_per_s2, error,
-            )  # fmt: skip
-            rows.append((jacobian[soft], acc[soft] - drift[soft], c.cop.weight))
-            hold = tracking_acceleration(2.0 * math.sqrt(k_p), velocity, 0.0, k_p, error)
+            # (11) for the CoP task (row 0) and the stiff hold of the contact (row 1)
+            targets = tracking_acceleration(
+                self._contact_damping, velocity, reference_velocity[foot],
+                self._contact_stiffness, error,
+            ) - drift  # fmt: skip
+            rows.append((jacobian[soft], targets[0, soft], c.cop.weight))
             eq_rows.append(jacobian[hard])
-            eq_targets.append(hold[hard] - drift[hard])
-            normals.append((jacobian[_NORMAL], hold[_NORMAL] - drift[_NORMAL]))
-            feet[foot] = _Support(_moved(feet[foot].pose, reference_velocity[foot], self._dt))
+            eq_targets.append(targets[1, hard])
+            normals.append((jacobian[_NORMAL], targets[1, _NORMAL]))
+            moved = _moved(feet[foot].pose, reference_velocity[foot][0], self._dt)
+            feet[foot] = _Support(moved)
         if double:  # FFDC moves the feet apart only: their mean height is held
-            eq_rows.append(normals[0][0] + normals[1][0])
+            eq_rows.append((normals[0][0] + normals[1][0])[None])
             eq_targets.append(np.array([normals[0][1] + normals[1][1]]))
-        velocities = {f: reference_velocity[f][[_ROLL, _PITCH, _NORMAL]] for f in support}
-        equalities = (np.vstack(eq_rows), np.concatenate(eq_targets))
+        velocities = {f: reference_velocity[f][0, _REPORTED] for f in support}
+        equalities = (np.concatenate(eq_rows), np.concatenate(eq_targets))
         return equalities, moment_errors, velocities, v_df
 
     def _sole_state(self, foot: Foot, contact: pin.SE3):
@@ -531,43 +556,54 @@ class WholeBodyController:
         frame = m.sole_frames[foot]
         sole = m.placement(frame)
         rotation = sole.rotation
-        stacked = np.column_stack((m.jacobian(frame), m.drift(frame), m.velocity(frame)))
-        in_sole = np.empty_like(stacked)
-        in_sole[:3], in_sole[3:] = rotation.T @ stacked[:3], rotation.T @ stacked[3:]
+        stacked = np.empty((6, m.nv + 2))  # J, drift, velocity side by side
+        stacked[:, :-2] = m.jacobian(frame)
+        stacked[:, -2], stacked[:, -1] = m.drift(frame), m.velocity(frame)
+        in_sole = np.matmul(rotation.T, stacked.reshape(2, 3, -1)).reshape(6, -1)
         relative = contact.actInv(sole)
         error = np.concatenate((relative.translation, pin.log3(relative.rotation)))
         return in_sole[:, :-2], in_sole[:, -2], in_sole[:, -1], error
 
     # ---------------------------------------------------------------------------- QP
-    def _problem(self, rows: list, posture_acc: np.ndarray, equalities: tuple) -> QpProblem:
-        """H = Σ w JᵀJ + posture + ε I, g = −Σ w Jᵀ b; joint bounds on a (see module doc)."""
-        m, c = self.model, self.config
-        jacobians = np.vstack([r[0] for r in rows])
+    def _weights(self, rows: list) -> np.ndarray:
+        """The rows' weights times the cost scale, by the tasks' sizes and weights (a few
+        combinations: the support and swing states), read only."""
+        key = tuple((len(r[1]), r[2]) for r in rows)
+        weights = self._weights_memo.get(key)
+        if weights is None:
+            weights = np.concatenate([np.full(len(r[1]), r[2]) for r in rows]) * self._cost_scale
+            weights.flags.writeable = False
+            self._weights_memo[key] = weights
+        return weights
+
+    def _problem(self, rows: list, posture_acc, equalities: tuple, joints, speeds) -> QpProblem:
+        """H = Σ w JᵀJ + posture + ε I, g = −Σ w Jᵀ b; joint bounds on a (see module doc)
+        from the control robot's ``joints`` [rad] and ``speeds`` [rad/s]."""
+        c = self.config
+        jacobians = np.concatenate([r[0] for r in rows])
         targets = np.concatenate([r[1] for r in rows])
-        weights = np.concatenate([np.full(len(r[1]), r[2]) for r in rows]) * self._cost_scale
-        weighted = jacobians.T * weights
+        weighted = jacobians.T * self._weights(rows)
         H = weighted @ jacobians + self._hessian_constant
-        posture = (self._posture_weight * self._cost_scale) * posture_acc
+        posture = self._posture_gradient_weight * posture_acc
         g = -(weighted @ targets) - self._selection.T @ posture
-        joints, speeds = m.joint_positions(self.q), self.v[m.joint_v_index]
         rho, dt = c.joint_limit_approach, self._dt
         # q⁺ − q = δ v + ½ δ² a within ρ of the distance to each limit (a joint already
-        # beyond one may stay, not go further); |v + δ a| <= speed limit
-        step_up = np.maximum(rho * (self._upper_rad - joints), 0.0)
-        step_down = np.minimum(rho * (self._lower_rad - joints), 0.0)
-        upper = np.minimum(
-            (self._speed_radps - speeds) / dt, (step_up - dt * speeds) / (0.5 * dt * dt)
-        )
-        lower = np.maximum(
-            (-self._speed_radps - speeds) / dt, (step_down - dt * speeds) / (0.5 * dt * dt)
-        )
+        # beyond one may stay, not go further); |v + δ a| <= speed limit. Row 0: the upper
+        # bounds, row 1: the lower ones.
+        steps = rho * (self._limits_rad - joints)
+        np.maximum(steps[0], 0.0, out=steps[0])
+        np.minimum(steps[1], 0.0, out=steps[1])
+        by_speed = (self._speeds_radps - speeds) / dt
+        by_position = (steps - dt * speeds) / (0.5 * dt * dt)
+        upper = np.minimum(by_speed[0], by_position[0])
+        lower = np.maximum(by_speed[1], by_position[1])
         lower = np.minimum(lower, upper)
         return QpProblem(H, g, equalities[0], equalities[1], self._selection, lower, upper)
 
 
 def _moved(pose: pin.SE3, velocity_in_sole: np.ndarray, dt_s: float) -> pin.SE3:
     """``pose`` moved for ``dt_s`` at the sole-frame velocity (linear, angular)."""
-    if not velocity_in_sole.any():
+    if not _any(velocity_in_sole):
         return pose
     return pose * pin.exp6(pin.Motion(velocity_in_sole[:3], velocity_in_sole[3:]) * dt_s)
 
