@@ -48,6 +48,7 @@ ALLOWED_TOPICS = {
     m.OPTIMIZED_FOOTSTEPS_TOPIC,
     m.PREDICTION_TOPIC,
     m.FOOT_REFERENCES_TOPIC,
+    m.GAIT_TOPIC,
 }
 """Every topic a controller node may subscribe: the driver's, the pipeline's, the clock."""
 TIMEOUT_S = 120.0
@@ -113,8 +114,8 @@ def running_nodes(tmp_path_factory):
     start = next(launcher)
     common = ["--ros-args", "--params-file", str(robot_config_path("jvrc1")),
               "-p", "use_sim_time:=true"]  # fmt: skip
-    lockstep = {"footstep_planner_node": ["-p", "lockstep:=true"],
-                "mpc_node": ["-p", "lockstep:=true"]}  # fmt: skip
+    lockstep = {"footstep_planner_node": ["-p", "pipeline:=true"],
+                "mpc_node": ["-p", "pipeline:=true"]}  # fmt: skip
     processes = {
         name: start(
             [
