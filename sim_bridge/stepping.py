@@ -125,8 +125,9 @@ class FreeRunningStepping:
             self.running = True
 
     def _on_timer(self) -> None:
-        """Step the ticks due at ``real_time_factor`` (one with no limit), at most
-        :data:`MAX_CATCH_UP_TICKS`; further behind, start counting from now (no burst)."""
+        """Step the ticks due at ``real_time_factor`` (one with no limit; a tick is due at
+        the call nearest its time), at most :data:`MAX_CATCH_UP_TICKS`; further behind, start
+        counting from now (no burst)."""
         if not self.running:
             return
         if self.factor == 0.0:
@@ -136,7 +137,10 @@ class FreeRunningStepping:
         if self._anchor is None:
             self._anchor = (time.monotonic_ns(), sim.time_ns)
         wall_ns, sim_ns = self._anchor
-        due_ns = sim_ns + (time.monotonic_ns() - wall_ns) * self.factor
+        # a tick is due at the timer call nearest its time: a call a little earlier than the
+        # first one (the anchor) was does not skip its tick and burst two at the next call
+        half_ns = sim.control_period_ns // 2
+        due_ns = sim_ns + (time.monotonic_ns() - wall_ns) * self.factor + half_ns
         for _ in range(MAX_CATCH_UP_TICKS):
             if sim.time_ns + sim.control_period_ns > due_ns:
                 return
