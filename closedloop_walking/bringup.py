@@ -18,9 +18,12 @@ set, else one derived from this process's id (so two bringups do not see each ot
 newest command, as a robot driver does; every controller node runs on its own schedule
 from its newest inputs (``schedule:=free_running``: ``wbc_node`` every δ from the newest
 sensors, the pipeline every Δt from the newest state), and the IS-MPC's answers are applied
-with their real latency, compensated by ``latency_compensation``: ``delay`` (the paper's
-way: the stages' ZMP model delay δ_d (19) lengthened by ``latency_s``), ``predict`` (the
-state sent predicted ``latency_s`` ahead, the answer applied then) or ``none``. The first
+with their real latency, compensated by ``latency_compensation``: ``predict`` (the
+default: the state sent predicted ``latency_s`` ahead by the model (20), the answer applied
+then), ``delay`` (the paper's way: the stages' ZMP model delay δ_d (19) lengthened by
+``latency_s``) or ``none``. Measured (docs/realtime.md; JVRC-1, 0.2 m/s, 10 N s lateral push
+at 8 s, bridge at 0.1× on the loaded 2-core machine, one run each): ``predict`` 10 ms walked
+20 s, ``none`` fell at 10.8 s (after the push), ``delay`` 20 ms fell at 0.27 s. The first
 update is still waited for (the bridge starts its clock once tick 0 is answered). With
 ``measurements`` the bridge writes the on-time ticks and sensor-to-command latencies, and
 ``wbc_node`` the answers' latencies, there (``bridge_latency.json``, ``wbc_latency.json``).
@@ -138,7 +141,7 @@ PIPELINE_NODES = (
 )  # fmt: skip
 PIPELINE_TOPICS = ("/pendulum/state", "/footsteps", "/footsteps/feasible", "/footsteps/optimized",
                    "/mpc/prediction", "/force_distribution/references")  # fmt: skip
-LATENCY_COMPENSATIONS = ("delay", "predict", "none")
+LATENCY_COMPENSATIONS = ("predict", "delay", "none")
 """How the real-time graph accounts for the IS-MPC's answer latency (module docstring)."""
 BRIDGE_LATENCY_FILE, WBC_LATENCY_FILE = "bridge_latency.json", "wbc_latency.json"
 """Files of the real-time measurements, in ``BringupSpec.measurements``."""
@@ -183,7 +186,7 @@ class BringupSpec:
     """Nothing waits: the bridge runs free, the nodes on their newest inputs."""
     real_time_factor: float = 1.0
     """Real time: sim seconds per wall second of the bridge."""
-    latency_compensation: str = "delay"
+    latency_compensation: str = "predict"
     """Real time: one of :data:`LATENCY_COMPENSATIONS`."""
     latency_s: float = 0.02
     """Real time: the IS-MPC's expected answer latency the compensation assumes [s]."""

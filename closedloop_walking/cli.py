@@ -1003,10 +1003,10 @@ def build_parser() -> argparse.ArgumentParser:
                    help="--realtime: sim seconds per wall second of the bridge")  # fmt: skip
     p.add_argument(
         "--latency-compensation",
-        choices=("delay", "predict", "none"),
-        default="delay",
-        help="--realtime: the IS-MPC answer's latency through the ZMP delay of its model (delay, "
-        "the paper's), by predicting the state sent (predict), or not at all",
+        choices=("predict", "delay", "none"),
+        default="predict",
+        help="--realtime: the IS-MPC answer's latency compensated by predicting the state sent "
+        "(predict, default), through the ZMP delay of its model (delay, the paper's), or not",
     )
     p.add_argument("--latency", type=float, default=0.02,
                    help="--realtime: the answer latency the compensation assumes [s]")  # fmt: skip

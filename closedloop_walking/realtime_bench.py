@@ -27,7 +27,7 @@ HISTOGRAM_FILE = "latency_histogram.png"
 
 def bench_realtime(
     robot, out_dir: Path, duration_s: float = 20.0, vx_mps: float = 0.2,
-    real_time_factor: float = 1.0, latency_compensation: str = "delay",
+    real_time_factor: float = 1.0, latency_compensation: str = "predict",
     latency_s: float = 0.02,
 ) -> dict:  # fmt: skip
     """The real-time run and its figures (module docstring); ``out_dir`` gets the
