@@ -218,13 +218,16 @@ def _bench_wbc(robot) -> dict:
     return bench_wbc(robot)
 
 
-def _bench_realtime(robot, out_dir: Path) -> dict:
+def _bench_realtime(robot, out_dir: Path, **realtime) -> dict:
     from closedloop_walking.realtime_bench import bench_realtime
 
-    return bench_realtime(robot, out_dir)
+    return bench_realtime(robot, out_dir, **realtime)
 
 
-def run_bench(component: str, robot, out_dir: Path) -> dict:
+def run_bench(component: str, robot, out_dir: Path, realtime: dict | None = None) -> dict:
+    """``component``'s figures, also written to ``out_dir``/bench.json; ``realtime``: keyword
+    arguments of :func:`~closedloop_walking.realtime_bench.bench_realtime` (its rate and
+    latency compensation) for the ``realtime`` component."""
     if component not in COMPONENTS:
         raise ValueError(f"unknown component {component!r}; expected one of {COMPONENTS}")
     bench = {
@@ -234,7 +237,7 @@ def run_bench(component: str, robot, out_dir: Path) -> dict:
         "physics": bench_physics,
         "wbc": _bench_wbc,
         "graph": bench_graph,
-        "realtime": lambda robot: _bench_realtime(robot, out_dir),
+        "realtime": lambda robot: _bench_realtime(robot, out_dir, **(realtime or {})),
     }[component]
     result = bench(robot)
     out_dir.mkdir(parents=True, exist_ok=True)

@@ -230,7 +230,12 @@ def cmd_feasibility_plot(args) -> int:
 def cmd_bench(args) -> int:
     from closedloop_walking.bench import run_bench
 
-    result = run_bench(args.component, _robot(args), Path(args.out))
+    realtime = {
+        "real_time_factor": args.real_time_factor,
+        "latency_compensation": args.latency_compensation,
+        "latency_s": args.latency,
+    }
+    result = run_bench(args.component, _robot(args), Path(args.out), realtime)
     print(
         f"{result['component']} on {result['robot']}: median {result['median_ms']:.3f} ms, "
         f"p95 {result['p95_ms']:.3f} ms over {result['samples']} updates"
@@ -725,6 +730,21 @@ def _default_forward_velocity(args: argparse.Namespace) -> None:
         args.vx = 0.0 if other_motion else DEFAULT_VX_MPS
 
 
+def _add_realtime_options(p: argparse.ArgumentParser, when: str) -> None:
+    """The real-time graph's rate and latency compensation (``bringup``, ``bench``)."""
+    p.add_argument("--real-time-factor", type=float, default=1.0,
+                   help=f"{when}: sim seconds per wall second of the bridge")  # fmt: skip
+    p.add_argument(
+        "--latency-compensation",
+        choices=("predict", "delay", "none"),
+        default="predict",
+        help=f"{when}: the IS-MPC answer's latency compensated by predicting the state sent "
+        "(predict, default), through the ZMP delay of its model (delay, the paper's), or not",
+    )
+    p.add_argument("--latency", type=float, default=0.02,
+                   help=f"{when}: the answer latency the compensation assumes [s]")  # fmt: skip
+
+
 def _add_humanoid_walk(p: argparse.ArgumentParser, duration_help: str) -> None:
     """The options a humanoid walk shares between ``simulate`` and ``bringup``."""
     _add_robot(p)
@@ -847,6 +867,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--component", choices=COMPONENTS, default="mpc")
     _add_robot(p)
     p.add_argument("--out", required=True)
+    _add_realtime_options(p, "--component realtime")
     p.set_defaults(func=cmd_bench)
 
     p = sub.add_parser("sim-check", help="MuJoCo: 5 s standing in half-sitting under PD")
@@ -999,17 +1020,7 @@ def build_parser() -> argparse.ArgumentParser:
         help="nothing waits: the bridge runs free on the wall clock, every node on its newest "
         "inputs (split graph)",
     )
-    p.add_argument("--real-time-factor", type=float, default=1.0,
-                   help="--realtime: sim seconds per wall second of the bridge")  # fmt: skip
-    p.add_argument(
-        "--latency-compensation",
-        choices=("predict", "delay", "none"),
-        default="predict",
-        help="--realtime: the IS-MPC answer's latency compensated by predicting the state sent "
-        "(predict, default), through the ZMP delay of its model (delay, the paper's), or not",
-    )
-    p.add_argument("--latency", type=float, default=0.02,
-                   help="--realtime: the answer latency the compensation assumes [s]")  # fmt: skip
+    _add_realtime_options(p, "--realtime")
     p.add_argument("--push", action="append", metavar="T:FX,FY,FZ:DUR[:BODY]",
                    help="a push [s, N, s] on BODY (default: the base; repeatable)")  # fmt: skip
     p.set_defaults(func=cmd_bringup)
