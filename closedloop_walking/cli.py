@@ -8,8 +8,8 @@ humanoid's largest survived push per scheme, direction and gait phase), ``cadenc
 (Sec. VI-B: shorter and shorter steps until each scheme falls), ``tune-stabilizer`` (the
 baselines' stabilizer gains by coordinate search), ``terrain-sweep`` (how many seeded uneven
 floors it walks, per obstacle height), ``bringup`` (the node graph as processes over DDS),
-``plot`` and ``summary`` (the plots and the summary of ``simulate`` from a recorded bag),
-``demo`` (what ``make run`` runs).
+``plot``, ``summary`` and ``video`` (the plots, the summary and the MP4 of ``simulate`` from a
+recorded bag), ``demo`` (what ``make run`` runs).
 """
 
 from __future__ import annotations
@@ -247,6 +247,11 @@ def cmd_bench(args) -> int:
             f"{result['simulator_steps_per_s']:.0f} steps/s "
             f"({result['simulator_real_time_factor']:.1f}x)"
         )
+    if "render_fraction_median" in result:
+        print(
+            f"video {result['width']}x{result['height']} at {result['fps']} fps: rendering "
+            f"{100 * result['render_fraction_median']:.0f} % of the run's wall time (median)"
+        )
     if "tick_on_time_ratio" in result:
         ratio, load = result["tick_on_time_ratio"], result["load_average"]["before"][0]
         print(f"ticks on time {ratio:.4f}; sensor-to-command latency p99 "
@@ -300,6 +305,8 @@ def cmd_simulate(args) -> int:
     from closedloop_walking.core.walking_controller import ControllerOptions
     from closedloop_walking.humanoid.report import summary_line, write_run
     from closedloop_walking.humanoid.simulate import SimPush, SimulationSpec, run_simulation
+    from closedloop_walking.humanoid.video import VideoSpec, ViewerUnavailableError
+    from sim_bridge.gl_backend import GlBackendError
     from sim_bridge.robot_builder import ModelBuildError
     from sim_bridge.terrain import Terrain
 
@@ -314,11 +321,17 @@ def cmd_simulate(args) -> int:
                                       force_distribution=args.force_distribution),
             robot_file=args.robot_file, step_in_place=args.step_in_place,
         )  # fmt: skip
-        result = run_simulation(spec, progress=True)
-    except (ModelBuildError, InvalidInputError) as error:
+        video = VideoSpec(Path(args.video)) if args.video else None
+        result = run_simulation(spec, progress=True, video=video, viewer=args.viewer)
+    except (ModelBuildError, InvalidInputError, GlBackendError, ViewerUnavailableError) as error:
         print(f"closedloop-walking simulate: {error}", file=sys.stderr)
         return 2
     paths = write_run(result, robot, Path(args.out))
+    if "video" in result.summary:
+        entry = result.summary["video"]
+        paths["video"] = entry["path"]
+        print(f"video: {entry['frames']} frames at {entry['fps']} fps, rendering "
+              f"{100 * entry['render_fraction']:.0f} % of the run's wall time")  # fmt: skip
     print(summary_line(result.summary))
     print(f"wrote {', '.join(str(p) for p in paths.values())}")
     return 0
@@ -533,6 +546,15 @@ def cmd_terrain_sweep(args) -> int:
         print(f"{100 * float(height):6.1f} cm {row['walked']:7d}/{row['seeds']:<3d}"
               f"{row['not_fallen']:7d}/{row['seeds']:<3d}  {fall:>12s}")  # fmt: skip
     print(f"wrote {out / 'terrain_sweep.json'} and {out / 'terrain_sweep.png'}")
+    if args.video_failures:
+        from closedloop_walking.humanoid.video import failure_videos
+
+        failed = [(f"{args.kind}_{1000 * r.height_m:g}mm_seed{r.seed}",
+                   setup.spec(r.height_m, r.seed)) for r in runs if not r.walked]  # fmt: skip
+        print(f"videos of the {len(failed)} floors not walked -> {out / 'failure_videos'}")
+        for entry in failure_videos(failed, out / "failure_videos"):
+            outcome = f"fell at {entry['duration_s']:.2f} s" if entry["fell"] else "did not fall"
+            print(f"  {entry['video']}: {outcome}")
     return 0
 
 
@@ -589,15 +611,19 @@ _BRINGUP_LINE = ("robot", "fell", "duration_s", "distance_m", "final_base_xy", "
 
 
 # ------------------------------------------------------------------------ plot, summary
+def _bag_robot(args):
+    """The RobotConfig of ``--robot-config``/``--robot``; None: the one the bag names."""
+    if args.robot_config or args.robot:
+        return load_robot_config(args.robot_config or args.robot)
+    return None
+
+
 def _bag_run(args, command: str):
     """``(robot, result)`` of the bag ``args.bag``; None after a one-line error."""
     from closedloop_walking.humanoid.bag_report import BagReportError, load_bag_run
 
-    robot = None
-    if args.robot_config or args.robot:
-        robot = load_robot_config(args.robot_config or args.robot)
     try:
-        return load_bag_run(Path(args.bag), robot, args.until, args.robot_file)
+        return load_bag_run(Path(args.bag), _bag_robot(args), args.until, args.robot_file)
     except BagReportError as error:
         print(f"closedloop-walking {command}: {error}", file=sys.stderr)
         return None
@@ -635,6 +661,27 @@ def cmd_summary(args) -> int:
     return 0
 
 
+def cmd_video(args) -> int:
+    """The MP4 of a recorded bag, through the renderer of ``simulate --video``."""
+    from closedloop_walking.core.errors import InvalidInputError
+    from closedloop_walking.humanoid.bag_report import BagReportError
+    from closedloop_walking.humanoid.bag_video import write_bag_video
+    from closedloop_walking.humanoid.video import VideoSpec
+    from sim_bridge.gl_backend import GlBackendError
+    from sim_bridge.terrain import Terrain
+
+    try:
+        entry = write_bag_video(args.bag, VideoSpec(Path(args.out)), _bag_robot(args),
+                                args.robot_file,
+                                Terrain.parse(args.terrain), args.seed, args.until)  # fmt: skip
+    except (BagReportError, InvalidInputError, GlBackendError) as error:
+        print(f"closedloop-walking video: {error}", file=sys.stderr)
+        return 1
+    print(f"wrote {entry['path']}: {entry['frames']} frames at {entry['fps']} fps from "
+          f"{entry['ticks']} ticks{' (fell)' if entry['fell'] else ''}")  # fmt: skip
+    return 0
+
+
 # --------------------------------------------------------------------------------- demo
 def cmd_demo(args) -> int:
     """The toy example of Sec. III-A, the scheme comparison of Sec. VI-B, JVRC-1 walking in
@@ -656,11 +703,13 @@ def cmd_demo(args) -> int:
         _print_summary(summary)
     from closedloop_walking.humanoid.report import summary_line, write_run
     from closedloop_walking.humanoid.simulate import SimulationSpec, run_simulation
+    from closedloop_walking.humanoid.video import VideoSpec
 
     humanoid = load_robot_config("jvrc1")
     print(f"\n== JVRC-1 in MuJoCo, closed loop, 0.2 m/s for 12 s -> {out / 'humanoid'}")
+    video = VideoSpec(out / "humanoid" / "walk.mp4")
     result = run_simulation(
-        SimulationSpec(robot=humanoid, vx_mps=0.2, duration_s=12.0), progress=True
+        SimulationSpec(robot=humanoid, vx_mps=0.2, duration_s=12.0), progress=True, video=video
     )
     write_run(result, humanoid, out / "humanoid")
     print(summary_line(result.summary))
@@ -668,7 +717,7 @@ def cmd_demo(args) -> int:
     print(f"\n== JVRC-1 over DDS (bringup: bridge, five controller nodes, recorder), 10 s -> {bag}")
     code = _demo_bringup(bag)
     print(f"\nwrote summaries and plots under {out}/<scheme>/, {out}/toy/, {out}/humanoid/ "
-          f"and {out}/bringup_plots/, and the MCAP bag {bag}")  # fmt: skip
+          f"(and its video walk.mp4) and {out}/bringup_plots/, and the MCAP bag {bag}")  # fmt: skip
     print("largest survived push per scheme: closedloop-walking lipm-sweep --robot rhps1 --out DIR")
     return code
 
@@ -770,7 +819,7 @@ def _add_humanoid_walk(p: argparse.ArgumentParser, duration_help: str) -> None:
 
 
 def _add_bag(p: argparse.ArgumentParser) -> None:
-    """The bag and its robot, for ``plot`` and ``summary``."""
+    """The bag and its robot, for ``plot``, ``summary`` and ``video``."""
     p.add_argument("bag", help="the bag directory (rosbag2, MCAP), e.g. of bringup --record")
     p.add_argument("--robot", help="robot name (default: the one the bag's /diagnostics name)")
     p.add_argument("--robot-config", help="path to a robot YAML (overrides --robot)")
@@ -888,6 +937,10 @@ def build_parser() -> argparse.ArgumentParser:
         action="append",
         help="T:FX,FY,FZ:DUR[:BODY] force [N] at the body's CoM (default: base)",
     )
+    p.add_argument("--video", metavar="FILE.mp4",
+                   help="write an MP4 of the run (640x480, 30 fps, headless)")  # fmt: skip
+    p.add_argument("--viewer", action="store_true",
+                   help="open MuJoCo's viewer on the run (needs a display)")  # fmt: skip
     p.add_argument("--out", required=True)
     p.set_defaults(func=cmd_simulate)
 
@@ -989,6 +1042,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--vx", type=float, default=0.2, help="forward velocity [m/s]")
     p.add_argument("--duration", type=float, default=20.0, help="walk length [s]")
     p.add_argument("--jobs", type=int, default=2, help="processes")
+    p.add_argument("--video-failures", action="store_true",
+                   help="rerun each floor not walked, with a video")  # fmt: skip
     p.add_argument("--out", required=True)
     p.set_defaults(func=cmd_terrain_sweep)
 
@@ -1035,6 +1090,13 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", help="directory of summary.json (default: print it)")
     p.set_defaults(func=cmd_summary)
 
+    p = sub.add_parser("video", help="the MP4 of a recorded bag (the renderer of simulate)")
+    _add_bag(p)
+    p.add_argument("--out", required=True, metavar="FILE.mp4", help="the video to write")
+    p.add_argument("--terrain", default="flat", help=f"the floor drawn: {TERRAIN_HELP}")
+    p.add_argument("--seed", type=int, default=0, help="terrain seed")
+    p.set_defaults(func=cmd_video)
+
     p = sub.add_parser(
         "demo", help="what `make run` runs: toy example, pendulum comparison, JVRC-1 walking"
     )
@@ -1057,6 +1119,12 @@ def main(argv: list[str] | None = None) -> int:
     except KeyboardInterrupt:
         print("closedloop-walking: interrupted", file=sys.stderr)
         return 130
+    except Exception as exc:
+        gl = sys.modules.get("sim_bridge.gl_backend")  # loaded with sim_bridge, never before
+        if gl is not None and isinstance(exc, gl.GlBackendError):
+            print(f"closedloop-walking: {exc}", file=sys.stderr)
+            return 2
+        raise
 
 
 if __name__ == "__main__":
