@@ -19,7 +19,6 @@ import pytest
 from closedloop_walking.core.config import ConfigError, load_robot_config
 from closedloop_walking.core.errors import InvalidInputError
 from closedloop_walking.core.feasibility import (
-    _STEP_WEIGHT_MIN_T_S,
     FeasibilityError,
     FeasibilityParams,
     FeasibilitySolver,
@@ -29,6 +28,7 @@ from closedloop_walking.core.feasibility import (
     mu_from_timings,
     timings_from_mu,
 )
+from closedloop_walking.core.feasibility_solver import _STEP_WEIGHT_MIN_T_S
 from closedloop_walking.core.footsteps import Footstep, FootstepPlan, SolePose
 from closedloop_walking.core.ismpc import IsMpc, MpcState
 from closedloop_walking.core.qp import ActiveSetQp, InfeasibleQpError
