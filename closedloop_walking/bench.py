@@ -67,12 +67,12 @@ def bench_force_distribution(robot, repeat: int = 3) -> dict:
     """Replay a recorded walk: each IS-MPC update (not timed) feeds one force-distribution
     update (timed, double support only; single support has no QP), state carried across Δt."""
     from closedloop_walking.core.force_distribution import (
-        ContactModelState,
         ContactPhase,
         ForceDistribution,
         ForceDistributionInput,
         planned_zmp_samples,
     )
+    from closedloop_walking.core.force_distribution_models import ContactModelState
 
     model = ZmpModel(robot.zmp_model.lambda_per_s, robot.zmp_model.delay_s)
     mpc = IsMpc(robot.mpc, robot.omega_per_s, model, robot.feet, robot.steps)

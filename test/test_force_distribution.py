@@ -14,16 +14,18 @@ from closedloop_walking.core.config import GRAVITY_MPS2, load_robot_config
 from closedloop_walking.core.errors import InvalidInputError
 from closedloop_walking.core.footsteps import Foot, Footstep, FootstepPlan, SolePose, Stance
 from closedloop_walking.core.force_distribution import (
-    ContactModelState,
     ContactPhase,
-    FootModelState,
     ForceDistribution,
     ForceDistributionInput,
+    planned_zmp_samples,
+)
+from closedloop_walking.core.force_distribution_models import (
+    ContactModelState,
+    FootModelState,
     delayed_first_order_coefficients,
     delayed_first_order_response,
     delayed_first_order_samples,
     force_references,
-    planned_zmp_samples,
     references_from_samples,
     vertical_forces,
 )

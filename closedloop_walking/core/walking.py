@@ -27,13 +27,13 @@ from closedloop_walking.core.footstep_planner import (
 )
 from closedloop_walking.core.footsteps import FootstepPlan
 from closedloop_walking.core.force_distribution import (
-    ContactModelState,
     ContactPhase,
     ForceDistribution,
     ForceDistributionInput,
     ForceDistributionSolution,
     planned_zmp_samples,
 )
+from closedloop_walking.core.force_distribution_models import ContactModelState
 from closedloop_walking.core.gait_mode import GaitIntent, Mode, gait_mode
 from closedloop_walking.core.ismpc import ExternalForce, MpcSolution
 from closedloop_walking.core.schemes import PendulumController, PendulumMeasurement
