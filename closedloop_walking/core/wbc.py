@@ -11,7 +11,8 @@ QP layout, one solve per tick:
 
     Variables    a (nv): base (6, in the base frame) and joint accelerations
     Objective    Σ_k w_k ‖J_k a + J̇_k v − ẍ_k‖² + ε ‖a‖² (divided by the largest w_k),
-                 tasks k of Table IV with
+                 tasks k of Table IV (CoM, chest, pelvis, swing foot in
+                 :mod:`~closedloop_walking.core.wbc_tasks`) with
                  ẍ_k = ẍ_r + K_d (ẋ_r − ẋ) + K_p (x_r − x):
                  CoM (3)            the MPC's CoM position, velocity and acceleration
                  CoP (2 or 3/foot)  admittance (11)-(13) on each support sole's roll and
@@ -65,7 +66,7 @@ from closedloop_walking.core.force_control import (
 )
 from closedloop_walking.core.qp import DenseQp, QpProblem
 from closedloop_walking.core.robot_model import RobotModel, frame_yaw_rad
-from closedloop_walking.core.swing import SwingTrajectory, sole_rotation, tilt_of
+from closedloop_walking.core.swing import SwingTrajectory, tilt_of
 from closedloop_walking.core.wbc_config import TaskGains, WbcConfig
 from closedloop_walking.core.wbc_io import (
     SwingStep,
@@ -73,6 +74,12 @@ from closedloop_walking.core.wbc_io import (
     WbcInput,
     WbcOutput,
     validated,
+)
+from closedloop_walking.core.wbc_tasks import (
+    com_task,
+    orientation_task,
+    swing_task,
+    upright_error,
 )
 
 _max_reduce = np.maximum.reduce  # np.max without its Python wrapper (the same reduction)
@@ -317,20 +324,19 @@ class WholeBodyController:
         [rad] and ``speeds`` [rad/s] of the control robot's q and v."""
         m, c = self.model, self.config
         rows = []
-        com_error = inputs.com_reference_m - m.com_m
-        com_acc = inputs.com_acceleration_reference_mps2 + c.com.stiffness_per_s2 * com_error
-        com_acc += c.com.damping_per_s * (inputs.com_velocity_reference_mps - m.com_velocity_mps)
-        rows.append((m.com_jacobian, com_acc - m.com_drift_mps2, c.com.weight))
+        com_error, row = com_task(m, inputs, c.com)
+        rows.append(row)
         yaws = [frame_yaw_rad(m.sole_placement(f)) for f in (Foot.LEFT, Foot.RIGHT)]
         heading = pin.rpy.rpyToMatrix(0.0, 0.0, mean_angle(*yaws))  # the soles' mean heading
-        chest_error = self._upright_error(m.chest_frame, self._chest_rest, heading)
-        rows.append(self._orientation_row(m.chest_frame, chest_error, c.chest))
-        pelvis_error = self._upright_error(m.base_frame, self._pelvis_rest, heading)
-        rows.append(self._orientation_row(m.base_frame, pelvis_error, c.pelvis))
+        chest_error = upright_error(m, m.chest_frame, self._chest_rest, heading)
+        rows.append(orientation_task(m, m.chest_frame, chest_error, c.chest))
+        pelvis_error = upright_error(m, m.base_frame, self._pelvis_rest, heading)
+        rows.append(orientation_task(m, m.base_frame, pelvis_error, c.pelvis))
         swing_error = None
         for foot, state in feet.items():
             if isinstance(state, _Swing):
-                swing_error, row = self._swing_row(foot, state.trajectory, inputs.t_s)
+                frame = m.sole_frames[foot]
+                swing_error, row = swing_task(m, frame, state.trajectory, inputs.t_s, c.swing_foot)
                 rows.append(row)
         equalities, moment_errors, velocities, v_df = self._contact_rows(inputs, feet, rows)
         posture_error = self._half_sitting_joints - joints
@@ -341,38 +347,6 @@ class WholeBodyController:
             moment_errors, velocities, v_df,
         )  # fmt: skip
         return rows, posture_acc, equalities, errors
-
-    def _upright_error(self, frame: int, rest: np.ndarray, heading: np.ndarray) -> np.ndarray:
-        """Rotation vector from ``frame`` to its half-sitting orientation ``rest`` turned to
-        ``heading`` (the rotation about the vertical to the soles' mean yaw) [rad], world
-        frame."""
-        return pin.log3(heading @ rest @ self.model.placement(frame).rotation.T)
-
-    def _orientation_row(self, frame: int, error_rad: np.ndarray, gains: TaskGains):
-        m = self.model
-        acc = gains.stiffness_per_s2 * error_rad - gains.damping_per_s * m.velocity(frame)[3:]
-        return m.jacobian(frame)[3:], acc - m.drift(frame)[3:], gains.weight
-
-    def _swing_row(self, foot: Foot, trajectory: SwingTrajectory, t_s: float):
-        """Swing-foot task (6 rows): position, yaw and tilt of the trajectory (level unless the
-        step has a target tilt)."""
-        m, g = self.model, self.config.swing_foot
-        frame = m.sole_frames[foot]
-        sole, velocity = m.placement(frame), m.velocity(frame)
-        position, linear, acceleration, yaw, tilt = trajectory.sample_floats(t_s)
-        error = np.array(position) - sole.translation
-        rotation_error = pin.log3(sole_rotation(yaw[0], tilt[0]) @ sole.rotation.T)
-        # ẍ_r + K_d (ẋ_r − ẋ) + K_p (x_r − x), on floats (the same IEEE operations per
-        # component as on arrays); small tilts: the tilt's rates are the angular velocity's
-        # horizontal part, the yaw's its vertical one
-        kp, kd = g.stiffness_per_s2, g.damping_per_s
-        v, e, r = velocity.tolist(), error.tolist(), rotation_error.tolist()
-        acc = [acceleration[i] + kp * e[i] + kd * (linear[i] - v[i]) for i in range(3)]
-        acc += [kp * r[i] - kd * v[3 + i] for i in range(3)]
-        for i, (rate, acceleration_i) in enumerate(zip(tilt[1], tilt[2], strict=True)):
-            acc[3 + i] += acceleration_i + kd * rate
-        acc[5] += yaw[2] + kd * yaw[1]
-        return error, (m.jacobian(frame), np.array(acc) - m.drift(frame), g.weight)
 
     def _contact_rows(self, inputs: WbcInput, feet: dict, rows: list):
         """Admittance (11)-(13) and FFDC (14)-(16) rows of each support sole (appended to
