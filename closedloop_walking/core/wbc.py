@@ -11,7 +11,8 @@ QP layout, one solve per tick:
 
     Variables    a (nv): base (6, in the base frame) and joint accelerations
     Objective    Σ_k w_k ‖J_k a + J̇_k v − ẍ_k‖² + ε ‖a‖² (divided by the largest w_k),
-                 tasks k of Table IV with
+                 tasks k of Table IV (CoM, chest, pelvis, swing foot in
+                 :mod:`~closedloop_walking.core.wbc_tasks`) with
                  ẍ_k = ẍ_r + K_d (ẋ_r − ẋ) + K_p (x_r − x):
                  CoM (3)            the MPC's CoM position, velocity and acceleration
                  CoP (2 or 3/foot)  admittance (11)-(13) on each support sole's roll and
@@ -65,13 +66,20 @@ from closedloop_walking.core.force_control import (
 )
 from closedloop_walking.core.qp import DenseQp, QpProblem
 from closedloop_walking.core.robot_model import RobotModel, frame_yaw_rad
-from closedloop_walking.core.swing import SwingTrajectory, sole_rotation, tilt_of
+from closedloop_walking.core.swing import SwingTrajectory, tilt_of
+from closedloop_walking.core.wbc_config import TaskGains, WbcConfig
 from closedloop_walking.core.wbc_io import (
     SwingStep,
     TaskErrors,
     WbcInput,
     WbcOutput,
     validated,
+)
+from closedloop_walking.core.wbc_tasks import (
+    com_task,
+    orientation_task,
+    swing_task,
+    upright_error,
 )
 
 _max_reduce = np.maximum.reduce  # np.max without its Python wrapper (the same reduction)
@@ -94,94 +102,6 @@ _SETTLING_MIN_LOAD = 0.03
 """Fraction of the weight below which an early-landed sole's CoP is not trusted (no
 compliance; see :meth:`WholeBodyController._contact_rows`)."""
 _SAME_TIME_S = 1e-6
-
-
-# ---------------------------------------------------------------------------- configuration
-@dataclass(frozen=True)
-class TaskGains:
-    """Weight [-], stiffness K_p [1/s²] and damping K_d [1/s] of one task (Table IV);
-    K_d defaults to the critical 2√K_p."""
-
-    weight: float
-    stiffness_per_s2: float
-    damping_per_s: float = math.nan
-
-    def __post_init__(self) -> None:
-        if math.isnan(self.damping_per_s):
-            object.__setattr__(self, "damping_per_s", 2.0 * math.sqrt(self.stiffness_per_s2))
-        values = (self.weight, self.stiffness_per_s2, self.damping_per_s)
-        if not all(math.isfinite(x) and x >= 0.0 for x in values) or self.weight == 0.0:
-            raise ValueError(f"task gains must be finite, >= 0, weight > 0: {values}")
-
-
-@dataclass(frozen=True)
-class WbcConfig:
-    """Table IV's tasks, and the contact switching and limit parameters."""
-
-    com: TaskGains = TaskGains(1e4, 100.0)
-    cop: TaskGains = TaskGains(1e6, 1.0, 150.0)
-    swing_foot: TaskGains = TaskGains(5000.0, 200.0)
-    chest: TaskGains = TaskGains(200.0, 50.0)
-    posture: TaskGains = TaskGains(10.0, 1.0)
-    """Table IV's low-gain posture, on the leg joints (those between the base and a sole)."""
-    upper_body_posture: TaskGains = TaskGains(1000.0, 10.0)
-    """Not in Table IV: the posture of every other joint (arms, waist, neck). With Table
-    IV's gains on them too, the CoM task swung JVRC-1's arms into their shoulder limits
-    (shoulder pitch 0.6 rad off half-sitting) and it fell after 14 s at 0.2 m/s; with these
-    it walks 20 s."""
-    pelvis: TaskGains = TaskGains(50.0, 50.0)
-    """Not in Table IV: the pelvis upright too. With the chest task alone, on a robot whose
-    chest sits above waist joints (JVRC-1), the pelvis pitched 27° forward within 4 s of
-    walking, the waist bending back under the posture task's weak hold."""
-    contact_stiffness_per_s2: float = 2500.0
-    """K_p [1/s²] holding a support sole's x, y, yaw (and normal in single support)."""
-    swing_apex_height_m: float = 0.05
-    """h [m]: swing apex above the higher of lift-off and landing heights."""
-    swing_max_rise_speed_mps: float = math.inf
-    """[m/s]: short swings rise less (``SwingTrajectory.max_rise_speed_mps``)."""
-    swing_takeoff_fraction: float = 0.0
-    swing_landing_fraction: float = 0.0
-    swing_plateau_fraction: float = 0.0
-    """Fractions of the swing duration: take-off (the sole lifts without moving forward),
-    landing (it descends above its landing spot) and apex plateau of
-    :class:`~closedloop_walking.core.swing.SwingTrajectory` (0: the plain quintics). Off by
-    default: on JVRC-1 (0.2 m/s) with 0.15, 0.25, 0.2 an early touchdown on a 17 mm
-    obstacle landed 5-7 mm instead of 29 mm short of its planned position, but the flat
-    walk's tilt rose from 1.0° to 2.7° (faster swing, the real sole lagging the control
-    robot's by up to 4 cm) and the 3 cm uneven ground and 5° slope still fell (5.3 s,
-    7.5 s)."""
-    swing_descends_through: bool = False
-    """The swing reaches its target height still descending at
-    ``late_touchdown_descent_mps`` (velocity continuous into the late-touchdown descent).
-    Off: with 0.15 m/s (and the phases above) JVRC-1 fell on flat ground at 13 s."""
-    touchdown_force_ratio: float = 0.1
-    """Touchdown when the swing sole's measured normal force exceeds this fraction of m g."""
-    late_touchdown_descent_mps: float = 0.05
-    """[m/s]: descent of a swing sole past its planned touchdown until contact."""
-    touchdown_compliance: bool = False
-    """A support sole without a reference wrench — one that touched down before the plan's
-    double support — complies in roll and pitch to a CoP at its centre ((13) with τ_r = 0)
-    instead of being held at its touchdown orientation. See :meth:`_contact_rows`."""
-    early_touchdown_unload_s: float = 0.0
-    """[s]: a sole that touches down more than this before its planned touchdown gets a
-    zero reference wrench until the plan's double support, so that FFDC (14)-(16) unloads
-    it (0: off). See :meth:`_contact_rows`."""
-    joint_limit_approach: float = 0.2
-    """ρ [-]: fraction of the distance to a joint limit the joint may cover per tick."""
-    regularization: float = 1e-6
-    """ε [-]: weight of ‖a‖² (keeps the Hessian positive definite)."""
-
-    def __post_init__(self) -> None:
-        positive = (self.contact_stiffness_per_s2, self.touchdown_force_ratio)
-        if not all(x > 0.0 for x in positive) or not 0.0 < self.joint_limit_approach <= 1.0:
-            raise ValueError("contact stiffness, touchdown ratio > 0 and 0 < ρ <= 1 required")
-        if self.swing_apex_height_m < 0.0 or self.late_touchdown_descent_mps < 0.0:
-            raise ValueError("swing apex height and descent speed must be >= 0")
-        if not self.early_touchdown_unload_s >= 0.0:
-            raise ValueError("early touchdown unloading time must be >= 0")
-        phases = (self.swing_takeoff_fraction, self.swing_landing_fraction)
-        if min(phases) < 0.0 or sum(phases) >= 1.0 or not 0 <= self.swing_plateau_fraction < 1:
-            raise ValueError("swing take-off + landing and plateau fractions must be in [0, 1)")
 
 
 # ---------------------------------------------------------------------------- contact states
@@ -404,20 +324,19 @@ class WholeBodyController:
         [rad] and ``speeds`` [rad/s] of the control robot's q and v."""
         m, c = self.model, self.config
         rows = []
-        com_error = inputs.com_reference_m - m.com_m
-        com_acc = inputs.com_acceleration_reference_mps2 + c.com.stiffness_per_s2 * com_error
-        com_acc += c.com.damping_per_s * (inputs.com_velocity_reference_mps - m.com_velocity_mps)
-        rows.append((m.com_jacobian, com_acc - m.com_drift_mps2, c.com.weight))
+        com_error, row = com_task(m, inputs, c.com)
+        rows.append(row)
         yaws = [frame_yaw_rad(m.sole_placement(f)) for f in (Foot.LEFT, Foot.RIGHT)]
         heading = pin.rpy.rpyToMatrix(0.0, 0.0, mean_angle(*yaws))  # the soles' mean heading
-        chest_error = self._upright_error(m.chest_frame, self._chest_rest, heading)
-        rows.append(self._orientation_row(m.chest_frame, chest_error, c.chest))
-        pelvis_error = self._upright_error(m.base_frame, self._pelvis_rest, heading)
-        rows.append(self._orientation_row(m.base_frame, pelvis_error, c.pelvis))
+        chest_error = upright_error(m, m.chest_frame, self._chest_rest, heading)
+        rows.append(orientation_task(m, m.chest_frame, chest_error, c.chest))
+        pelvis_error = upright_error(m, m.base_frame, self._pelvis_rest, heading)
+        rows.append(orientation_task(m, m.base_frame, pelvis_error, c.pelvis))
         swing_error = None
         for foot, state in feet.items():
             if isinstance(state, _Swing):
-                swing_error, row = self._swing_row(foot, state.trajectory, inputs.t_s)
+                frame = m.sole_frames[foot]
+                swing_error, row = swing_task(m, frame, state.trajectory, inputs.t_s, c.swing_foot)
                 rows.append(row)
         equalities, moment_errors, velocities, v_df = self._contact_rows(inputs, feet, rows)
         posture_error = self._half_sitting_joints - joints
@@ -428,38 +347,6 @@ class WholeBodyController:
             moment_errors, velocities, v_df,
         )  # fmt: skip
         return rows, posture_acc, equalities, errors
-
-    def _upright_error(self, frame: int, rest: np.ndarray, heading: np.ndarray) -> np.ndarray:
-        """Rotation vector from ``frame`` to its half-sitting orientation ``rest`` turned to
-        ``heading`` (the rotation about the vertical to the soles' mean yaw) [rad], world
-        frame."""
-        return pin.log3(heading @ rest @ self.model.placement(frame).rotation.T)
-
-    def _orientation_row(self, frame: int, error_rad: np.ndarray, gains: TaskGains):
-        m = self.model
-        acc = gains.stiffness_per_s2 * error_rad - gains.damping_per_s * m.velocity(frame)[3:]
-        return m.jacobian(frame)[3:], acc - m.drift(frame)[3:], gains.weight
-
-    def _swing_row(self, foot: Foot, trajectory: SwingTrajectory, t_s: float):
-        """Swing-foot task (6 rows): position, yaw and tilt of the trajectory (level unless the
-        step has a target tilt)."""
-        m, g = self.model, self.config.swing_foot
-        frame = m.sole_frames[foot]
-        sole, velocity = m.placement(frame), m.velocity(frame)
-        position, linear, acceleration, yaw, tilt = trajectory.sample_floats(t_s)
-        error = np.array(position) - sole.translation
-        rotation_error = pin.log3(sole_rotation(yaw[0], tilt[0]) @ sole.rotation.T)
-        # ẍ_r + K_d (ẋ_r − ẋ) + K_p (x_r − x), on floats (the same IEEE operations per
-        # component as on arrays); small tilts: the tilt's rates are the angular velocity's
-        # horizontal part, the yaw's its vertical one
-        kp, kd = g.stiffness_per_s2, g.damping_per_s
-        v, e, r = velocity.tolist(), error.tolist(), rotation_error.tolist()
-        acc = [acceleration[i] + kp * e[i] + kd * (linear[i] - v[i]) for i in range(3)]
-        acc += [kp * r[i] - kd * v[3 + i] for i in range(3)]
-        for i, (rate, acceleration_i) in enumerate(zip(tilt[1], tilt[2], strict=True)):
-            acc[3 + i] += acceleration_i + kd * rate
-        acc[5] += yaw[2] + kd * yaw[1]
-        return error, (m.jacobian(frame), np.array(acc) - m.drift(frame), g.weight)
 
     def _contact_rows(self, inputs: WbcInput, feet: dict, rows: list):
         """Admittance (11)-(13) and FFDC (14)-(16) rows of each support sole (appended to
