@@ -197,3 +197,21 @@ def test_schemes_are_all_or_a_list_of_known_names(tmp_path, capsys):
 def test_adaptation_is_the_controllers_default_and_can_be_switched_off(robot):
     assert PushSweepSetup(robot).spec("closed-loop").options.adapt
     assert not PushSweepSetup(robot, adapt=False).spec("closed-loop").options.adapt
+
+
+class _RaisingRuns(_FakeRuns):
+    """A controller that raises (as a feasibility error out of the loop) where it would fall."""
+
+    def __call__(self, spec):
+        if sum(push.impulse_n_s for push in spec.pushes) > 7.0:
+            raise InvalidInputError("self-intersecting plan: the step 1 overlaps the sole")
+        return super().__call__(spec)
+
+
+def test_a_trial_whose_controller_raises_is_a_failed_trial_not_the_end(robot, monkeypatch, capsys):
+    """The sweep goes on: the trial counts as a fall and the error is reported."""
+    monkeypatch.setattr("closedloop_walking.humanoid.sweep.run_simulation", _RaisingRuns())
+    setup = PushSweepSetup(robot, phases=4, iterations=2, max_impulse_ns=20.0)
+    table = sweep(setup, ("closed-loop",), ("forward",))
+    assert table["forward"]["closed-loop"]["median_Ns"] == 6.25  # as with a fall above 7 N s
+    assert "the controller raised: self-intersecting plan" in capsys.readouterr().err

@@ -174,7 +174,12 @@ def bisect_phase(task: tuple[PushSweepSetup, str, str, PushInstant, bool]) -> Ph
         if impulse == 0.0:
             return True  # the unpushed reference run survived
         pushes = (sim_push(instant, impulse),)
-        return survived(setup, run_simulation(setup.spec(scheme, pushes)).summary)
+        try:
+            return survived(setup, run_simulation(setup.spec(scheme, pushes)).summary)
+        except InvalidInputError as error:  # the controller gave up: a failed trial
+            print(f"    {scheme} {direction} {instant.label}: {impulse:6.2f} N s: the "
+                  f"controller raised: {error}", file=sys.stderr, flush=True)  # fmt: skip
+            return False
 
     def report(impulse: float, ok: bool) -> None:
         if progress and impulse > 0.0:
