@@ -53,6 +53,8 @@ ROSBAG2_VERSION = 9
 STORAGE_IDENTIFIER = "mcap"
 ROS_DISTRO = "jazzy"
 METADATA_FILE = "metadata.yaml"
+NAMESPACE_KEY = "namespace"
+"""Key of ``custom_data`` in the metadata: the ROS namespace of the recorded graph."""
 DEFINITION_SEPARATOR = "=" * 80
 INFINITE_DURATION_NS = 2**63 - 1
 """RMW_DURATION_INFINITE: rosbag2 writes it as sec 9223372036, nsec 854775807."""
@@ -233,10 +235,21 @@ class BagWriter:
     """Writes one rosbag2 MCAP bag; :meth:`close` (or the ``with`` block) finalizes it.
 
     ``path`` is the bag directory, which must not exist (rosbag2 refuses to overwrite too).
-    ``compression``: MCAP chunk compression, one of :data:`COMPRESSIONS`.
+    ``compression``: MCAP chunk compression, one of :data:`COMPRESSIONS`. ``namespace``: the
+    ROS namespace the graph was recorded in (``custom_data.namespace`` of the metadata,
+    :func:`bag_namespace`); topics are stored with their absolute names, as rosbag2 does.
     """
 
-    def __init__(self, path: Path | str, compression: str = "none", chunk_size: int = 1 << 20):
+    def __init__(
+        self,
+        path: Path | str,
+        compression: str = "none",
+        chunk_size: int = 1 << 20,
+        namespace: str = "/",
+    ):
+        if not namespace.startswith("/"):
+            raise BagError(f"namespace {namespace!r} must be absolute")
+        self.namespace = namespace
         self.path = Path(path)
         if compression not in COMPRESSIONS:
             raise BagError(f"compression {compression!r}: expected one of {sorted(COMPRESSIONS)}")
@@ -264,6 +277,8 @@ class BagWriter:
         type_description_hash: str | None = None,
     ) -> TopicRecord:
         """Register a topic (once); its schema is written with the first topic of its type."""
+        if not topic.startswith("/"):
+            raise BagError(f"topic {topic!r}: a bag stores absolute topic names")
         if topic in self.topics:
             raise BagError(f"topic {topic} is already in the bag")
         package, name = split_type_name(type_name)
@@ -345,7 +360,7 @@ class BagWriter:
                     "message_count": total,
                 }
             ],
-            "custom_data": None,
+            "custom_data": {NAMESPACE_KEY: self.namespace},
             "ros_distro": ROS_DISTRO,
         }
 
@@ -409,6 +424,13 @@ def read_messages(
                     classes[channel.topic] = message_class(schema.name)
                 msg = deserialize_message(message.data, classes[channel.topic])
                 yield channel.topic, message.log_time, msg
+
+
+def bag_namespace(info: Mapping[str, Any]) -> str:
+    """The namespace a bag was recorded in (``custom_data``; ``/`` if it does not say)."""
+    custom = info.get("custom_data") or {}
+    namespace = custom.get(NAMESPACE_KEY, "/") if isinstance(custom, Mapping) else "/"
+    return namespace if isinstance(namespace, str) and namespace.startswith("/") else "/"
 
 
 def topic_counts(info: Mapping[str, Any]) -> dict[str, int]:

@@ -90,8 +90,8 @@ END_MARGIN_S = 0.2
 has that tick's messages before the bridge stops (the bag goes a few ticks beyond)."""
 CONNECTED_LINE = "connected to the simulation"
 """walking_controller_node's line once its /joint_states matched the bridge."""
-BRIDGE_TOPICS = ("/clock", "/joint_states", "/left_foot/wrench", "/right_foot/wrench", "/imu",
-                 "/ground_truth/odom")  # fmt: skip
+BRIDGE_TOPICS = ("clock", "joint_states", "left_foot/wrench", "right_foot/wrench", "imu",
+                 "ground_truth/odom")  # fmt: skip
 READY_MARKERS = {
     "recorder_node": "recording",
     "walking_controller_node": "ready",
@@ -111,8 +111,8 @@ PIPELINE_NODES = (
     "footstep_planner_node", "feasibility_node", "mpc_node", "force_distribution_node",
     "wbc_node",
 )  # fmt: skip
-PIPELINE_TOPICS = ("/pendulum/state", "/footsteps", "/footsteps/feasible", "/footsteps/optimized",
-                   "/mpc/prediction", "/force_distribution/references")  # fmt: skip
+PIPELINE_TOPICS = ("pendulum/state", "footsteps", "footsteps/feasible", "footsteps/optimized",
+                   "mpc/prediction", "force_distribution/references")  # fmt: skip
 MODULES = {
     "footstep_planner_node": "closedloop_walking.nodes.footstep_planner_node",
     "feasibility_node": "closedloop_walking.nodes.feasibility_node",
@@ -552,13 +552,16 @@ class _Run:
         o, recorder = self.observer, self.children.get("recorder_node")
         controller = self.children[self.spec.whole_body_node]
         readers = 1 + (recorder is not None)
-        recorded_topics = (*BRIDGE_TOPICS, "/footsteps/optimized")
+        recorded_topics = (*BRIDGE_TOPICS, "footsteps/optimized")
         if self.spec.graph == "split":
             recorded_topics = (*BRIDGE_TOPICS, *PIPELINE_TOPICS)
 
         def matched() -> bool:
             recorded = recorder is None or all(
-                any(f"subscribed to {topic} [" in line for line in recorder.lines)
+                any(
+                    f"subscribed to {o._m.resolved_topic(topic)} [" in line
+                    for line in recorder.lines
+                )
                 for topic in recorded_topics
             )
             return (
@@ -677,10 +680,14 @@ def build_summary(spec: BringupSpec, observer: Observer, codes, died, wall_s: fl
 
 
 def _bag_summary(path: Path) -> dict:
-    from closedloop_walking.bag import BagError, read_metadata, topic_counts
+    from closedloop_walking.bag import BagError, bag_namespace, read_metadata, topic_counts
+    from closedloop_walking.nodes.messages import relative_topic
 
     try:
-        return {"path": str(path), "message_counts": topic_counts(read_metadata(path))}
+        info = read_metadata(path)
+        namespace = bag_namespace(info)
+        counts = {relative_topic(t, namespace): n for t, n in topic_counts(info).items()}
+        return {"path": str(path), "namespace": namespace, "message_counts": counts}
     except BagError as error:
         return {"path": str(path), "error": str(error)}
 

@@ -5,7 +5,9 @@ sim clock, takes joint position commands and pushes, and is the only clock of th
 every other node runs with ``use_sim_time``. Field layouts and frames of every message:
 :mod:`closedloop_walking.nodes.messages` (one conversion function each way).
 
-Topics (all reliable, volatile, depth 10; stamped in sim time; δ = the control period)::
+Topics (all reliable, volatile, depth 10; stamped in sim time; δ = the control period),
+relative names shown resolved in the root namespace (``-r __ns:=/robot1`` moves them all,
+the clock included, to ``/robot1/...``)::
 
     /clock               rosgraph_msgs/Clock           out  every clock_period_s (δ)
     /left_foot/wrench    geometry_msgs/WrenchStamped   out  every wrench_period_s (δ), left_sole

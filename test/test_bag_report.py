@@ -138,8 +138,9 @@ def test_the_relaxed_updates_of_a_bag_are_the_sum_of_the_nodes_last_counts():
 def _messages(bag: Path, topics: list[str]) -> list[tuple[str, object]]:
     """``(topic, message)`` of ``topics`` in log-time order, as rosbags reads them."""
     with AnyReader([bag], default_typestore=TYPESTORE) as reader:
-        connections = [c for c in reader.connections if c.topic in topics]
-        return [(c.topic, reader.deserialize(raw, c.msgtype))
+        connections = [c for c in reader.connections if m.relative_topic(c.topic) in topics]
+        assert connections, f"none of {topics} in {bag}"
+        return [(m.relative_topic(c.topic), reader.deserialize(raw, c.msgtype))
                 for c, _, raw in reader.messages(connections)]  # fmt: skip
 
 
@@ -303,8 +304,12 @@ def _bag_without_the_plant(path: Path) -> Path:
     vector = TYPESTORE.types["geometry_msgs/msg/Vector3"]
     msg = twist(linear=vector(x=0.2, y=0.0, z=0.0), angular=vector(x=0.0, y=0.0, z=0.0))
     with rosbag.BagWriter(path) as writer:
-        writer.add_topic(m.CMD_VEL_TOPIC, "geometry_msgs/msg/Twist")
-        writer.write(m.CMD_VEL_TOPIC, bytes(TYPESTORE.serialize_cdr(msg, twist.__msgtype__)), 0)
+        writer.add_topic(m.resolved_topic(m.CMD_VEL_TOPIC), "geometry_msgs/msg/Twist")
+        writer.write(
+            m.resolved_topic(m.CMD_VEL_TOPIC),
+            bytes(TYPESTORE.serialize_cdr(msg, twist.__msgtype__)),
+            0,
+        )
     return path
 
 

@@ -34,20 +34,28 @@ NODE_MODULES = sorted(
 )
 CONTROLLER_NODES = ("walking_controller_node", "wbc_node", "footstep_planner_node",
                     "feasibility_node", "mpc_node", "force_distribution_node")  # fmt: skip
-ROBOT_DRIVER_TOPICS = {m.JOINT_STATES_TOPIC, *m.FOOT_WRENCH_TOPICS, m.IMU_TOPIC}
-"""What a robot driver publishes for the controller (the simulator's bridge too)."""
+ROBOT_DRIVER_TOPICS = {
+    m.resolved_topic(t) for t in (m.JOINT_STATES_TOPIC, *m.FOOT_WRENCH_TOPICS, m.IMU_TOPIC)
+}
+"""What a robot driver publishes for the controller (the simulator's bridge too), as the
+graph names them (the nodes run in the root namespace)."""
 ALLOWED_TOPICS = {
     *ROBOT_DRIVER_TOPICS,
-    m.CLOCK_TOPIC,  # use_sim_time
-    m.CMD_VEL_TOPIC,
     "/parameter_events",
-    m.PENDULUM_STATE_TOPIC,
-    m.STANCE_TOPIC,
-    m.FOOTSTEPS_TOPIC,
-    m.FEASIBLE_FOOTSTEPS_TOPIC,
-    m.OPTIMIZED_FOOTSTEPS_TOPIC,
-    m.PREDICTION_TOPIC,
-    m.FOOT_REFERENCES_TOPIC,
+    *(
+        m.resolved_topic(topic)
+        for topic in (
+            m.CLOCK_TOPIC,  # use_sim_time
+            m.CMD_VEL_TOPIC,
+            m.PENDULUM_STATE_TOPIC,
+            m.STANCE_TOPIC,
+            m.FOOTSTEPS_TOPIC,
+            m.FEASIBLE_FOOTSTEPS_TOPIC,
+            m.OPTIMIZED_FOOTSTEPS_TOPIC,
+            m.PREDICTION_TOPIC,
+            m.FOOT_REFERENCES_TOPIC,
+        )
+    ),
 }
 """Every topic a controller node may subscribe: the driver's, the pipeline's, the clock."""
 TIMEOUT_S = 120.0
@@ -159,9 +167,12 @@ def test_no_controller_node_subscribes_ground_truth_or_any_simulator_topic(runni
         subscribed[name] = {topic for topic, _ in topics}
     print(json.dumps({name: sorted(topics) for name, topics in subscribed.items()}, indent=1))
     for name, topics in subscribed.items():
-        assert m.ODOM_TOPIC not in topics and m.PUSH_TOPIC not in topics, name
+        assert m.resolved_topic(m.ODOM_TOPIC) not in topics, name
+        assert m.resolved_topic(m.PUSH_TOPIC) not in topics, name
         assert topics <= ALLOWED_TOPICS, (name, topics - ALLOWED_TOPICS)
-        assert m.CLOCK_TOPIC in topics, name  # use_sim_time: the graph reports everything
+        assert m.resolved_topic(m.CLOCK_TOPIC) in topics, (
+            name
+        )  # use_sim_time: the graph reports everything
     for name in ("walking_controller_node", "wbc_node"):  # the robot driver's topics, all
         assert ROBOT_DRIVER_TOPICS <= subscribed[name], name
     assert all(process.process.poll() is None for process in processes.values())

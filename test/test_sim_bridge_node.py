@@ -384,7 +384,7 @@ def test_free_running_survives_malformed_commands_and_pushes_holding_the_last_va
         assert h.counter(kind) == sum(k == kind for k, _, _ in burst), kind
     assert h.counter("commands") == 1 and h.counter("timeouts") == 0
     log = process.stderr()
-    lines = [line for line in log.splitlines() if "/joint_commands rejected" in line]
+    lines = [line for line in log.splitlines() if f"{m.JOINT_COMMANDS_TOPIC} rejected" in line]
     assert 1 <= len(lines) < len(burst)  # throttled
     assert "no body 'NO_SUCH_BODY'" in log and "Traceback" not in log
     assert h.counter("pushes") == 0 and not h.diagnostics[-1]["mujoco_warnings"]

@@ -142,34 +142,45 @@ class BagReportError(ValueError):
 def read_bag(path: Path | str) -> tuple[list[tuple[str, int, Any]], dict[str, int]]:
     """``(topic, log time [ns], message)`` of the topics of :data:`TOPIC_TYPES` in log-time
     order, read and decoded with rosbags (Jazzy typestore), and the message count of every
-    topic of the bag. A message rosbags cannot decode comes as ``(None, log time, topic)``."""
+    topic of the bag. A message rosbags cannot decode comes as ``(None, log time, topic)``.
+    Topic names are relative to the namespace the bag was recorded in (``joint_states`` for
+    ``/robot1/joint_states`` in ``/robot1``); a topic outside it keeps its absolute name."""
     from rosbags.highlevel import AnyReader, AnyReaderError
     from rosbags.serde import SerdeError
     from rosbags.typesys import Stores, get_typestore
+
+    from closedloop_walking.bag import BagError, bag_namespace, read_metadata
 
     path = Path(path)
     if not path.exists():
         raise BagReportError(f"{path}: no such file or directory")
     if not (path / "metadata.yaml").is_file():
         raise BagReportError(f"{path}: not a rosbag2 bag (no metadata.yaml in a directory)")
+    try:
+        namespace = bag_namespace(read_metadata(path))
+    except BagError as error:
+        raise BagReportError(str(error)) from None
     messages, counts = [], {}
     try:
         with AnyReader([path], default_typestore=get_typestore(Stores.ROS2_JAZZY)) as reader:
+            topics = {c.id: m.relative_topic(c.topic, namespace) for c in reader.connections}
             for connection in reader.connections:
-                counts[connection.topic] = counts.get(connection.topic, 0) + connection.msgcount
-                expected = TOPIC_TYPES.get(connection.topic, connection.msgtype)
+                topic = topics[connection.id]
+                counts[topic] = counts.get(topic, 0) + connection.msgcount
+                expected = TOPIC_TYPES.get(topic, connection.msgtype)
                 if connection.msgtype != expected:
                     raise BagReportError(
                         f"{path}: {connection.topic} is {connection.msgtype}, not {expected}"
                     )
-            used = [c for c in reader.connections if c.topic in TOPIC_TYPES]
+            used = [c for c in reader.connections if topics[c.id] in TOPIC_TYPES]
             for connection, log_ns, raw in reader.messages(used) if used else ():
+                topic = topics[connection.id]
                 try:
                     msg = reader.deserialize(raw, connection.msgtype)
                 except (SerdeError, ValueError, IndexError, struct.error):
-                    messages.append((None, log_ns, connection.topic))
+                    messages.append((None, log_ns, topic))
                     continue
-                messages.append((connection.topic, log_ns, msg))
+                messages.append((topic, log_ns, msg))
     except (AnyReaderError, OSError, SerdeError) as error:
         raise BagReportError(f"{path}: cannot read the bag ({error})") from None
     return messages, counts
@@ -511,6 +522,13 @@ def require_topics(counts: dict[str, int], path: Path | str) -> None:
     """:class:`BagReportError` unless every topic of :data:`REQUIRED_TOPICS` has messages."""
     missing = [t for t in REQUIRED_TOPICS if not counts.get(t)]
     if missing:
+        from closedloop_walking.bag import BagError, bag_namespace, read_metadata
+
+        try:
+            namespace = bag_namespace(read_metadata(path))
+        except BagError:
+            namespace = "/"
+        missing = [m.resolved_topic(t, namespace) for t in missing]
         raise BagReportError(f"{path}: no messages on {', '.join(missing)} (no "
                              "sim_bridge_node recorded?)")  # fmt: skip
 

@@ -5,6 +5,13 @@ float64 (CDR is IEEE 754, so ``inf`` and every bit pattern survive) and times tr
 integer nanoseconds. The topic names and QoS profiles live here too, so that a publisher and
 its subscribers cannot disagree.
 
+Every topic name is relative (``joint_states``, not ``/joint_states``): a node resolves it in
+its namespace, so ``--ros-args -r __ns:=/robot1`` moves the node's whole interface to
+``/robot1/joint_states`` and so on. The tables below write them as resolved in the root
+namespace. One exception is rclpy's own: a node on ``use_sim_time`` reads the absolute
+``/clock``, so a node in a namespace whose clock is the bridge's ``<ns>/clock`` also gets
+``-r /clock:=<ns>/clock`` (bringup gives it; :func:`clock_remapping`).
+
 Message contract. Frames: ``world`` is the REP-105 world frame with REP-103 axes (x forward,
 y left, z up); SI units; t⁰ is the MPC time, the stamp of the state an update runs on; Δt the
 MPC period, δ_d the ZMP delay of (19), C the number of MPC samples (Sec. III-B).
@@ -162,26 +169,67 @@ from closedloop_walking.core.robot_io import BaseState, ImuReading, JointCommand
 # --- topics and QoS -------------------------------------------------------------------------
 
 WORLD_FRAME = "world"
-PENDULUM_STATE_TOPIC = "/pendulum/state"
-FOOTSTEPS_TOPIC = "/footsteps"
-OPTIMIZED_FOOTSTEPS_TOPIC = "/footsteps/optimized"
-FEASIBLE_FOOTSTEPS_TOPIC = "/footsteps/feasible"
-STANCE_TOPIC = "/footsteps/stance"
-FOOT_REFERENCES_TOPIC = "/force_distribution/references"
-ZMP_REFERENCE_TOPIC = "/mpc/zmp_reference"
-PREDICTION_TOPIC = "/mpc/prediction"
-DIAGNOSTICS_TOPIC = "/diagnostics"
-CLOCK_TOPIC = "/clock"
-JOINT_STATES_TOPIC = "/joint_states"
-JOINT_COMMANDS_TOPIC = "/joint_commands"
-FOOT_WRENCH_TOPICS = ("/left_foot/wrench", "/right_foot/wrench")
+PENDULUM_STATE_TOPIC = "pendulum/state"
+FOOTSTEPS_TOPIC = "footsteps"
+OPTIMIZED_FOOTSTEPS_TOPIC = "footsteps/optimized"
+FEASIBLE_FOOTSTEPS_TOPIC = "footsteps/feasible"
+STANCE_TOPIC = "footsteps/stance"
+FOOT_REFERENCES_TOPIC = "force_distribution/references"
+ZMP_REFERENCE_TOPIC = "mpc/zmp_reference"
+PREDICTION_TOPIC = "mpc/prediction"
+DIAGNOSTICS_TOPIC = "diagnostics"
+CLOCK_TOPIC = "clock"
+JOINT_STATES_TOPIC = "joint_states"
+JOINT_COMMANDS_TOPIC = "joint_commands"
+FOOT_WRENCH_TOPICS = ("left_foot/wrench", "right_foot/wrench")
 """Per foot, in the order of ``sim_bridge.robot_builder.FEET`` (left, right)."""
-IMU_TOPIC = "/imu"
-ODOM_TOPIC = "/ground_truth/odom"
-PUSH_TOPIC = "/push"
+IMU_TOPIC = "imu"
+ODOM_TOPIC = "ground_truth/odom"
+PUSH_TOPIC = "push"
 BASE_FRAME = "base_link"
 SOLE_FRAMES = ("left_sole", "right_sole")
 """Frame ids of the foot wrenches, in the order of :data:`FOOT_WRENCH_TOPICS`."""
+
+
+def namespace_name(namespace: str) -> str:
+    """A node namespace in its canonical form: ``/`` or ``/a/b`` (no trailing slash);
+    ValueError naming it if it is not one (empty parts, characters ROS refuses)."""
+    text = "/" + namespace.strip("/") if namespace not in ("", "/") else "/"
+    parts = text.strip("/").split("/") if text != "/" else []
+    for part in parts:
+        if (
+            not part
+            or not (part[0].isalpha() or part[0] == "_")
+            or not all(c.isalnum() or c == "_" for c in part)
+        ):
+            raise ValueError(
+                f"namespace {namespace!r}: each part must be letters, digits and '_', "
+                "not starting with a digit"
+            )
+    return text
+
+
+def resolved_topic(topic: str, namespace: str = "/") -> str:
+    """The absolute name of a relative ``topic`` in ``namespace`` (an absolute one as is)."""
+    if topic.startswith("/"):
+        return topic
+    namespace = namespace_name(namespace)
+    return f"{namespace.rstrip('/')}/{topic}"
+
+
+def relative_topic(name: str, namespace: str = "/") -> str:
+    """An absolute topic ``name`` relative to ``namespace`` (``/robot1/imu`` → ``imu`` in
+    ``/robot1``); a name outside the namespace stays absolute."""
+    prefix = namespace_name(namespace).rstrip("/") + "/"
+    return name[len(prefix) :] if name.startswith(prefix) else name
+
+
+def clock_remapping(namespace: str) -> list[str]:
+    """The ``--ros-args`` remapping that makes a node's sim time (rclpy's ``/clock``) the
+    clock of ``namespace`` (none in the root namespace)."""
+    clock = resolved_topic(CLOCK_TOPIC, namespace)
+    return [] if clock == "/" + CLOCK_TOPIC else ["-r", f"/{CLOCK_TOPIC}:={clock}"]
+
 
 STATE_QOS = QoSProfile(
     history=HistoryPolicy.KEEP_LAST,
@@ -921,7 +969,7 @@ def diagnostics_to_msg(
 
 # --- velocity command -----------------------------------------------------------------------
 
-CMD_VEL_TOPIC = "/cmd_vel"
+CMD_VEL_TOPIC = "cmd_vel"
 CMD_VEL_QOS = QoSProfile(
     history=HistoryPolicy.KEEP_LAST,
     depth=10,
@@ -954,7 +1002,7 @@ def velocity_command_from_twist(msg: Twist) -> VelocityCommand:
     )
 
 
-FOLLOWED_COMMAND_TOPIC = "/footsteps/command"
+FOLLOWED_COMMAND_TOPIC = "footsteps/command"
 
 
 def followed_command_to_msg(command: VelocityCommand, stamp_ns: int) -> TwistStamped:
