@@ -36,10 +36,10 @@ import pinocchio as pin
 
 from closedloop_walking.core.errors import InvalidInputError, require_finite
 from closedloop_walking.core.external_forces import MassEstimator
-from closedloop_walking.core.footsteps import Foot
+from closedloop_walking.core.footsteps import Foot, SolePose
 from closedloop_walking.core.force_control import SoleWrench
 from closedloop_walking.core.robot_model import RobotModel
-from closedloop_walking.core.sole_anchor import standing_sole_poses
+from closedloop_walking.core.sole_anchor import planned_sole_poses, standing_sole_poses
 
 
 @dataclass(frozen=True)
@@ -149,10 +149,26 @@ class StateEstimator:
         """Where the soles of the robot standing on both are, in the start frame the joints
         and the IMU define (:mod:`~closedloop_walking.core.sole_anchor`): the anchor of a
         start without ground truth. Raises InvalidInputError on a non-finite sample."""
+        return standing_sole_poses(self.model, self._imu_frame, *self._posture(sensors))
+
+    def planned_soles(
+        self, sensors: Sensors, planned: dict[Foot, SolePose], ground_height_m: float = 0.0
+    ) -> dict[Foot, pin.SE3]:
+        """Where the soles of ``planned`` (the plan's soles on the ground, world planar
+        poses) are mid-walk, tilted as the joints and the IMU say, at ``ground_height_m``
+        [m] (:func:`~closedloop_walking.core.sole_anchor.planned_sole_poses`): the anchor of
+        a restart on the plan in force. Raises InvalidInputError on a non-finite sample."""
+        joints, imu_rotation = self._posture(sensors)
+        return planned_sole_poses(
+            self.model, self._imu_frame, joints, imu_rotation, planned, ground_height_m
+        )
+
+    def _posture(self, sensors: Sensors) -> tuple[np.ndarray, np.ndarray]:
+        """The sample's joint positions [rad] and IMU orientation, checked finite."""
         n = len(self.model.joint_names)
         joints = require_finite("joint positions", sensors.joint_positions_rad, (n,))
         imu_rotation = require_finite("IMU orientation", sensors.imu_rotation, (3, 3))
-        return standing_sole_poses(self.model, self._imu_frame, joints, imu_rotation)
+        return joints, imu_rotation
 
     # ------------------------------------------------------------------ per tick
     def update(self, sensors: Sensors) -> Estimate:

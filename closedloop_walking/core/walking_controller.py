@@ -184,6 +184,47 @@ class WalkingController:
         estimate = self.estimator.update(sensors)
         self.wbc.reset(estimate.q)
         planar = {foot: _planar(pose) for foot, pose in sole_poses.items()}
+        self._begin(estimate, sole_poses, planar)
+        return estimate
+
+    def resume(self, sensors: Sensors, plan: FootstepPlan) -> Estimate:
+        """Start mid-walk at ``sensors.t_s`` on ``plan``, the footstep plan in force (the one
+        being executed, with the poses where past steps landed): a whole-body controller
+        restarted while the robot walks, which must not start "standing". The estimator is
+        anchored on the plan's soles in contact at that time, at their planned poses on the
+        start frame's ground (:meth:`StateEstimator.planned_soles`); the control robot starts
+        at the estimated configuration and velocity, each support foot with its touchdown,
+        and a foot the plan has in the air swings on its step's trajectory from the plan's
+        contact it lifted from (:meth:`WholeBodyController.resume`), as the controller that
+        stopped was tracking it. The pendulum layer restarts standing where the plan last
+        had each foot on the ground (an in-process :meth:`step` replans from there; the
+        node graph's stages keep the plan)."""
+        t = float(sensors.t_s)
+        contacts = {c.foot: c for c in plan.contacts_at(t)}
+        planned = {foot: c.pose for foot, c in contacts.items()}
+        sole_poses = self.estimator.planned_soles(sensors, planned)
+        self.estimator.reset(sole_poses)
+        estimate = self.estimator.update(sensors)
+        step = _swing_step(plan, t, 0.0)
+        swing = step if step is not None and step.foot not in contacts else None
+        stood = dict(planned)
+        if swing is not None:  # where the swinging sole stood before it lifted
+            before = {c.foot: c.pose for c in plan.contacts_at(swing.lift_off_s - 1e-6)}
+            stood[swing.foot] = before.get(swing.foot, swing.target)
+        self._begin(estimate, sole_poses, stood)
+        lift_off = None
+        if swing is not None:
+            swing = self._swing_step(plan, t)
+            pose = stood[swing.foot]
+            rotation = pin.rpy.rpyToMatrix(0.0, 0.0, pose.yaw_rad)
+            lift_off = pin.SE3(rotation, np.array([pose.x_m, pose.y_m, self._ground_m]))
+        landed = {foot: _landing(plan, c.point) for foot, c in contacts.items()}
+        self.wbc.resume(estimate.q, estimate.v, landed, swing, lift_off)
+        return estimate
+
+    def _begin(self, estimate: Estimate, sole_poses: dict[Foot, pin.SE3], planar) -> None:
+        """The pendulum layer standing on ``planar`` (both feet's planar poses), the ground
+        under the anchored ``sole_poses`` and the reference model at ``estimate``."""
         plan = FootstepPlan.standing(Stance(left=planar[Foot.LEFT], right=planar[Foot.RIGHT]))
         o = self.options
         self.layer = WalkingLayer(
@@ -209,7 +250,6 @@ class WalkingController:
         self._sent = deque([zmp.copy()] * (delay_ticks + 1), maxlen=delay_ticks + 1)
         self._reference = np.stack([estimate.com_m[:2], estimate.com_velocity_mps[:2], zmp])
         self.last = None
-        return estimate
 
     # ------------------------------------------------------------------ one tick
     def step(self, sensors: Sensors, command: VelocityCommand | None = None) -> ControllerOutput:
@@ -435,6 +475,16 @@ def _split(zmp_xy, estimate: Estimate, weight: float, feet) -> dict[Foot, SoleWr
         )  # fmt: skip
         for foot in Foot
     }
+
+
+def _landing(plan: FootstepPlan, point: int) -> tuple[float, float]:
+    """Touchdown and lift-off times [s] of the step at plan point ``point`` (−inf for a
+    stance sole or a plan's first contact: on the ground before the plan)."""
+    i = point - 2
+    if i < 1:
+        return -math.inf, -math.inf
+    before = plan.steps[i - 1]
+    return before.t_s_s, before.t_ds_s
 
 
 def _swing_step(plan: FootstepPlan, t_s: float, ground_m: float) -> SwingStep | None:

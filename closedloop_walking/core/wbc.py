@@ -48,13 +48,13 @@ semi-implicit q ⊕ δ v⁺ moves a sole held at zero task acceleration by ½ δ
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 import pinocchio as pin
 
 from closedloop_walking.core.config import GRAVITY_MPS2
-from closedloop_walking.core.errors import require_finite
+from closedloop_walking.core.errors import InvalidInputError, require_finite
 from closedloop_walking.core.footsteps import Foot, mean_angle
 from closedloop_walking.core.force_control import (
     SoleWrench,
@@ -265,6 +265,38 @@ class WholeBodyController:
         )
         return self.last_output
 
+    def resume(
+        self,
+        q: np.ndarray,
+        v: np.ndarray,
+        landed: dict[Foot, tuple[float, float]],
+        swing: SwingStep | None = None,
+        lift_off_sole: pin.SE3 | None = None,
+    ) -> WbcOutput:
+        """Start mid-walk (a restarted controller) from ``q``, ``v`` (the estimate): the feet
+        of ``landed`` in support, each with its touchdown time and the lift-off time of the
+        step it landed [s] (−inf, −inf: on the ground since the start); the other foot on
+        the swing of ``swing``, lifted at ``lift_off_sole`` (its sole's pose when it left
+        the ground: the plan's contact before the step), so that its trajectory is the one
+        the controller that stopped was tracking."""
+        self.reset(q)
+        self.v = require_finite("v", v, (self.model.nv,)).copy()
+        self.model.update(self.q, self.v)
+        self._feet = {foot: _Support(self.model.sole_placement(foot).copy()) for foot in landed}
+        for foot, (touchdown_s, lift_off_s) in landed.items():
+            self._touchdowns[foot] = (touchdown_s, 0.0)
+            if math.isfinite(lift_off_s):
+                self._landed[foot] = lift_off_s
+        if swing is not None:
+            if swing.foot in landed:
+                raise InvalidInputError(f"the {swing.foot.value} foot cannot swing and stand")
+            self._feet[swing.foot] = self._lifted(swing, lift_off_sole)
+        missing = set(Foot) - set(self._feet)
+        if missing:
+            raise InvalidInputError(f"resume: no state for the {missing.pop().value} foot")
+        self.last_output = replace(self.last_output, support=self.support)
+        return self.last_output
+
     @property
     def support(self) -> frozenset[Foot]:
         return frozenset(f for f, s in self._feet.items() if isinstance(s, _Support))
@@ -342,9 +374,9 @@ class WholeBodyController:
         force = inputs.measured_wrenches[foot].normal_force_n
         return past_apex and force >= self._touchdown_force_n
 
-    def _lifted(self, step: SwingStep) -> _Swing:
-        """The swing of ``step`` from the sole's current pose (and tilt)."""
-        sole = self.model.sole_placement(step.foot)
+    def _lifted(self, step: SwingStep, sole: pin.SE3 | None = None) -> _Swing:
+        """The swing of ``step`` from ``sole`` (default: the sole's current pose and tilt)."""
+        sole = self.model.sole_placement(step.foot) if sole is None else sole
         trajectory = SwingTrajectory(
             sole.translation.copy(), frame_yaw_rad(sole), _target_m(step), step.target.yaw_rad,
             step.lift_off_s, step.touchdown_s, self.config.swing_apex_height_m,
