@@ -19,6 +19,7 @@ the clock included, to ``/robot1/...``)::
                                                             time) and on each rejected message
     /joint_commands      sensor_msgs/JointState        in   positions by name
     /push                geometry_msgs/WrenchStamped   in   frame_id = body name
+    /sim/hold            std_msgs/Bool                 in   true: a known restart, no timeout
 
 After each tick the topics due go out in the order above, ``/joint_states`` last, so a
 controller that answers ``/joint_states`` has the tick's other sensors on their way already.
@@ -44,6 +45,22 @@ subscriptions; so every reader gets tick 0 and the walk starts at t = 0, as the 
 loop does. A command repeated before that counts as late. A release commands nothing and
 never steps: its copies that come later (a sender repeats it until it sees ``/clock``) are
 counted (``releases``) and ignored.
+
+**Whose graph** (``run_id``, as ``bringup`` runs it). A release carries the run id of the
+bridge it releases (:func:`~closedloop_walking.nodes.messages.release_to_msg`); with a
+``run_id`` set, a release of another run (another bringup on the same graph) is ignored and
+counted (``foreign_releases``), and only the run's release releases tick 0. The run id is on
+``/diagnostics`` and in the ready line. Every :data:`GRAPH_CHECK_PERIOD_S` the node looks at
+the publishers of its clock: another one (a stray simulator in the same domain and
+namespace) is an ERROR line and a WARN on ``/diagnostics`` (``other_clock_publishers``), for
+as long as it is there: two clocks make every sim-time reader's time meaningless.
+
+**Restarts.** While ``/sim/hold`` is true (bringup sets it while it respawns a node) the
+lockstep timeout does not advance: sim time waits for the restart. When the number of
+``/joint_states`` readers grows while the node still waits on the same tick (a restarted
+controller subscribed), that tick is published again after :data:`REPUBLISH_MARGIN_S`
+(``republished_ticks``, :mod:`sim_bridge.restart_watch`): the new controller never received
+it. Each timeout publishes ``/diagnostics`` at once.
 
 **Free running** (``lockstep: false``): a wall-clock timer every δ / ``real_time_factor``
 steps, with the latest valid command, the ticks that sim time owes the wall clock (so
@@ -77,7 +94,8 @@ node's own, all read-only, with the defaults of :data:`NODE_PARAMETERS`: ``terra
 fields of :class:`~sim_bridge.terrain.Terrain`: ``terrain.kind`` flat/uneven/bumpy/slope/soft,
 ...), ``seed``, ``physics_dt_s``, ``control_period_s`` (0: the robot's
 ``force_control.wbc_period_s``), ``robot_file`` (a model file replacing the packaged one),
-``lockstep``, ``command_timeout_s``, ``real_time_factor``, ``push_duration_s``,
+``lockstep``, ``command_timeout_s``, ``wait_for_release``, ``min_readers``, ``run_id``,
+``real_time_factor``, ``push_duration_s``,
 ``push_max_force_n``, ``push_max_torque_nm``,
 ``diagnostics_period_s`` and the five publication periods (0: every tick; else a whole
 number of control periods). A bad value ends the process with one line and exit code 1;
@@ -101,6 +119,7 @@ from rclpy.exceptions import ParameterException
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock as ClockMsg
 from sensor_msgs.msg import Imu, JointState
+from std_msgs.msg import Bool
 
 from closedloop_walking.core.config import ConfigError, RobotConfig
 from closedloop_walking.core.errors import InvalidInputError
@@ -108,6 +127,7 @@ from closedloop_walking.core.footsteps import Foot
 from closedloop_walking.nodes import messages as m
 from closedloop_walking.nodes.process import node_main
 from sim_bridge.disturbances import Push
+from sim_bridge.restart_watch import ReturningReader
 from sim_bridge.robot_builder import ModelBuildError
 from sim_bridge.simulator import InvalidCommandError, Observation, Simulator
 from sim_bridge.terrain import Terrain
@@ -122,10 +142,17 @@ COUNTERS = (
     "timeouts",
     "overruns",
     "releases",
+    "foreign_releases",
+    "republished_ticks",
     "pushes",
     "rejected_pushes",
 )
 """Counters on ``/diagnostics`` (besides one per rejection kind and their sum)."""
+GRAPH_CHECK_PERIOD_S = 0.2
+"""Steady-clock period of the checks of the graph: other /clock publishers, a reader that
+(re)subscribed while lockstep waits (:mod:`sim_bridge.restart_watch`) [s]."""
+REPUBLISH_MARGIN_S = 0.5
+"""Wall time between a new /joint_states reader seen and the tick waited on sent again [s]."""
 MAX_CATCH_UP_TICKS = 10
 """Free running: most ticks stepped in one timer callback to catch up with the wall clock."""
 PUBLISHED = ("clock", "wrench", "imu", "odom", "joint_states")
@@ -144,6 +171,7 @@ NODE_PARAMETERS: dict[str, tuple[object, str]] = {
     "lockstep": (True, "step only when the tick's command came (else free running)"),
     "command_timeout_s": (0.5, "lockstep: wall time to wait for a tick's command [s]"),
     "wait_for_release": (False, "lockstep: publish tick 0 only after a first command"),
+    "run_id": ("", "the run this bridge belongs to: only a release carrying it counts"),
     "min_readers": (0, "with wait_for_release: matched readers each sensor topic needs first"),
     "real_time_factor": (1.0, "free running: sim seconds per wall second (0: no limit)"),
     "push_duration_s": (0.1, "duration of a /push [s]"),
@@ -185,6 +213,7 @@ class BridgeSettings:
     min_readers: int = 0
     push_max_force_n: float = 5000.0
     push_max_torque_nm: float = 1000.0
+    run_id: str = ""
 
 
 def _typed(name: str, default: object, value: object) -> object:
@@ -230,6 +259,7 @@ def settings_from_parameters(values: dict[str, object]) -> BridgeSettings:
         push_duration_s=v["push_duration_s"],
         push_max_force_n=v["push_max_force_n"],
         push_max_torque_nm=v["push_max_torque_nm"],
+        run_id=v["run_id"],
         diagnostics_period_s=v["diagnostics_period_s"],
         periods_s={group: v[f"{group}_period_s"] for group in PUBLISHED},
     )
@@ -325,6 +355,9 @@ class SimBridgeNode(Node):
         self.last_problem = ""
         self._problem_now = False
         self._imu_frame = self.robot.model.imu_body or self.robot.model.base_body or m.BASE_FRAME
+        self._held = False  # a known restart: lockstep waits without timeout
+        self._returning = ReturningReader(REPUBLISH_MARGIN_S)
+        self._other_clocks: list[str] = []
         self._create_endpoints()
         mode = self._create_timers()
         self._released = not (s.lockstep and s.wait_for_release)
@@ -340,7 +373,7 @@ class SimBridgeNode(Node):
             f"MuJoCo {self.robot.name} ready: {len(self.sim.joint_names)} joints, "
             f"{self.sim.mass_kg:.1f} kg, {s.terrain.kind} terrain, control period "
             f"{self.sim.control_period_ns / 1e6:g} ms ({self.sim.steps_per_control} physics "
-            f"steps), {mode}"
+            f"steps), {mode}" + (f", run {s.run_id}" if s.run_id else "")
         )
 
     def _create_endpoints(self) -> None:
@@ -355,6 +388,7 @@ class SimBridgeNode(Node):
         self.diagnostics_pub = self.create_publisher(DiagnosticArray, m.DIAGNOSTICS_TOPIC, qos)
         self.create_subscription(JointState, m.JOINT_COMMANDS_TOPIC, self._on_command, qos)
         self.create_subscription(WrenchStamped, m.PUSH_TOPIC, self._on_push, qos)
+        self.create_subscription(Bool, m.HOLD_TOPIC, self._on_hold, qos)
 
     def _create_timers(self) -> str:
         """Diagnostics and the lockstep timeout or the free-running step, on the steady
@@ -362,6 +396,7 @@ class SimBridgeNode(Node):
         s = self.settings
         steady = Clock(clock_type=ClockType.STEADY_TIME)
         self.create_timer(s.diagnostics_period_s, self._publish_diagnostics, clock=steady)
+        self.create_timer(GRAPH_CHECK_PERIOD_S, self._check_graph, clock=steady)
         self._timeout_timer = None
         if s.lockstep:
             self._timeout_timer = self.create_timer(
@@ -439,6 +474,8 @@ class SimBridgeNode(Node):
     def _on_timeout(self) -> None:
         if not self._released or self._release_timer_active():
             return  # tick 0 not out yet: there is nothing to answer
+        if self._held:
+            return  # a known restart: sim time waits for it
         self.counters["timeouts"] += 1
         self._note_problem(
             f"no command for t = {self.sim.time_ns / 1e9:.3f} s within "
@@ -450,6 +487,44 @@ class SimBridgeNode(Node):
             throttle_duration_sec=WARNING_THROTTLE_S,
         )
         self._advance()
+        self._publish_diagnostics()  # every timeout is told at once (bringup fails the run)
+
+    def _on_hold(self, msg: Bool) -> None:
+        """``sim/hold``: while true, lockstep waits however long a known restart takes."""
+        if bool(msg.data) != self._held:
+            self._held = bool(msg.data)
+            what = "held for a restart (no timeout)" if self._held else "hold released"
+            self.get_logger().info(f"t = {self.sim.time_ns / 1e9:.3f} s: {what}")
+
+    def _check_graph(self) -> None:
+        """Another publisher of this bridge's clock is told (ERROR once, WARN on
+        ``/diagnostics``: the graph's time cannot be trusted); in lockstep, the tick waited
+        on goes out again for a reader that (re)subscribed (:mod:`sim_bridge.restart_watch`)."""
+        clocks = self.get_publishers_info_by_topic(m.CLOCK_TOPIC)
+        others = sorted(f"{i.node_namespace.rstrip('/')}/{i.node_name}" for i in clocks)
+        own = self.get_fully_qualified_name()
+        if own in others:
+            others.remove(own)  # once: a stray of the same name stays
+        if len(clocks) > 1 and not self._other_clocks:
+            self._note_problem(
+                f"{len(clocks) - 1} other publisher(s) of {self.resolve_topic_name(m.CLOCK_TOPIC)}"
+                f" (nodes {', '.join(sorted(set(others)))}): two clocks in one graph"
+            )
+            self.get_logger().error(self.last_problem)
+            self._publish_diagnostics()
+        self._other_clocks = others if len(clocks) > 1 else []
+        if not (self.settings.lockstep and self._released) or self._release_timer_active():
+            return
+        readers = self.joint_states_pub.get_subscription_count()
+        if self._returning.update(time.monotonic(), readers, self.sim.time_ns):
+            self.counters["republished_ticks"] += 1
+            self.get_logger().info(
+                f"a new reader of {m.JOINT_STATES_TOPIC} while waiting: t = "
+                f"{self.sim.time_ns / 1e9:.3f} s published again"
+            )
+            self._publish(self.sim.observe())
+            if self._timeout_timer is not None:
+                self._timeout_timer.reset()  # a new wait for the tick sent again
 
     def _publish(self, observation: Observation) -> None:
         """The topics due at this tick, ``/joint_states`` last (module docstring)."""
@@ -497,6 +572,17 @@ class SimBridgeNode(Node):
 
     def _on_command(self, msg: JointState) -> None:
         if m.is_release(msg):
+            run = m.release_run_id(msg)
+            if self.settings.run_id and run != self.settings.run_id:
+                self.counters["foreign_releases"] += 1
+                self._note_problem(
+                    f"a release of run {run or '(none)'} ignored: this bridge is run "
+                    f"{self.settings.run_id} (another bringup on this graph?)"
+                )
+                self.get_logger().warning(
+                    self.last_problem, throttle_duration_sec=WARNING_THROTTLE_S
+                )
+                return
             self.counters["releases"] += 1
             if self.settings.lockstep and not self._released:
                 self._released = True
@@ -518,6 +604,9 @@ class SimBridgeNode(Node):
         if not self.settings.lockstep:
             return
         if not self._released:  # the release: publish tick 0 once the readers are matched
+            if self.settings.run_id:  # only the run's own release releases
+                self.counters["late_commands"] += 1
+                return
             self._released = True
             self._release_timer.reset()
             return
@@ -579,10 +668,13 @@ class SimBridgeNode(Node):
         """WARN while the latest command was refused or the latest tick timed out, or MuJoCo
         warned; OK otherwise."""
         warnings = self.sim.warnings()
-        warn = self._problem_now or bool(warnings)
+        warn = self._problem_now or bool(warnings) or bool(self._other_clocks)
         values = {
             "sim_time_s": f"{self.sim.time_ns / 1e9:.9f}",
             "mode": "lockstep" if self.settings.lockstep else "free_running",
+            "run_id": self.settings.run_id,
+            "held": self._held,
+            "other_clock_publishers": ", ".join(self._other_clocks),
             **self.counters,
             "rejected_commands": sum(self.rejected.values()),
             **self.rejected,

@@ -28,6 +28,7 @@ from node_graph import GraphClient, process_launcher
 from rclpy.serialization import deserialize_message, serialize_message
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import Imu, JointState
+from std_msgs.msg import Bool
 
 from closedloop_walking.core.config import ConfigError, load_robot_config, robot_config_path
 from closedloop_walking.core.errors import InvalidInputError
@@ -324,6 +325,51 @@ def test_the_release_publishes_tick_0_and_its_late_copies_step_nothing(launch, h
     assert h.counter("commands") == 0 and h.counter("rejected_commands") == 0
     h.send(SIM.half_sitting, 0)  # the answer to tick 0
     h.spin_until(lambda: h.last_stamp() == TICK_NS, "tick 1")
+
+
+def test_only_the_runs_release_releases_and_a_hold_stops_the_timeout(launch, harness):
+    """Issue 14 item 5, on the bridge: with a ``run_id`` a release of another run (another
+    bringup in the graph) is ignored and counted; the run's own releases tick 0. While
+    ``/sim/hold`` is true the lockstep timeout does not advance (a known restart); released,
+    it does again."""
+    timeout_s = 1.0
+    launch("wait_for_release:=true", "min_readers:=1", f"command_timeout_s:={timeout_s}",
+           "diagnostics_period_s:=0.2", "run_id:=run_a")  # fmt: skip
+    h = harness()
+    hold = h.node.create_publisher(Bool, m.HOLD_TOPIC, m.OUTPUT_QOS)
+    h.wait_for_graph()
+    h.wait_for_matches([hold], [], "sim/hold")
+    h.command_pub.publish(m.release_to_msg("run_b"))
+    h.command_pub.publish(m.release_to_msg())  # no run id
+    h.spin_until(lambda: h.counter("foreign_releases") == 2, "the foreign releases counted")
+    h.spin_for(0.3)
+    assert h.received[m.JOINT_STATES_TOPIC] == [] and h.counter("releases") == 0
+    assert h.diagnostics[-1]["run_id"] == "run_a"
+    assert "ignored: this bridge is run run_a" in h.diagnostics[-1]["last_problem"]
+    h.command_pub.publish(m.release_to_msg("run_a"))
+    assert h.wait_for_tick() == 0
+    hold.publish(Bool(data=True))
+    h.spin_until(lambda: h.diagnostics[-1]["held"] == "True", "held")
+    h.spin_for(3 * timeout_s)  # three timeouts long: sim time waits
+    assert h.stamps(m.JOINT_STATES_TOPIC) == [0] and h.counter("timeouts") == 0
+    hold.publish(Bool(data=False))
+    h.spin_until(lambda: h.last_stamp() == TICK_NS, "the timeout tick", timeout_s=4 * timeout_s)
+    h.spin_until(lambda: h.counter("timeouts") >= 1, "the timeout counted")
+
+
+def test_a_second_clock_publisher_is_reported(launch, harness):
+    """Another publisher of the bridge's clock (a stray simulator in the same domain and
+    namespace): an ERROR line, WARN diagnostics naming it, while it is there."""
+    process = launch("diagnostics_period_s:=0.2")
+    h = harness()
+    h.wait_for_graph()
+    stray = h.node.create_publisher(Clock, m.CLOCK_TOPIC, m.OUTPUT_QOS)
+    h.spin_until(lambda: h.diagnostics and h.diagnostics[-1]["other_clock_publishers"],
+                 "the other clock in diagnostics")  # fmt: skip
+    assert h.diagnostics[-1]["other_clock_publishers"] == "/sim_bridge_test"
+    process.wait_for_log("other publisher(s) of /clock (nodes /sim_bridge_test)", TIMEOUT_S)
+    h.node.destroy_publisher(stray)
+    h.spin_until(lambda: not h.diagnostics[-1]["other_clock_publishers"], "the stray gone")
 
 
 def malformed_commands():

@@ -90,7 +90,10 @@ sole, :mod:`sim_bridge.robot_builder`), the IMU frame named after ``model.imu_bo
                                                      any order; velocity and effort ignored;
                                                      header.stamp = the tick it answers (or 0);
                                                      no joints at all: the release of tick 0
-                                                     (stamp 0; it commands nothing)
+                                                     (stamp 0, frame_id the bridge's run id;
+                                                     it commands nothing)
+    /sim/hold            std_msgs/Bool               true while a known restart is in progress:
+                                                     the lockstep bridge does not time out
     /push                geometry_msgs/WrenchStamped frame_id = the body pushed; force [N] and
                                                      torque [N m] in world axes at the body's
                                                      CoM; header.stamp = start (0: now); the
@@ -186,6 +189,7 @@ FOOT_WRENCH_TOPICS = ("left_foot/wrench", "right_foot/wrench")
 IMU_TOPIC = "imu"
 ODOM_TOPIC = "ground_truth/odom"
 PUSH_TOPIC = "push"
+HOLD_TOPIC = "sim/hold"
 BASE_FRAME = "base_link"
 SOLE_FRAMES = ("left_sole", "right_sole")
 """Frame ids of the foot wrenches, in the order of :data:`FOOT_WRENCH_TOPICS`."""
@@ -760,10 +764,16 @@ def joint_command_to_msg(
     return msg
 
 
-def release_to_msg() -> JointState:
+def release_to_msg(run_id: str = "") -> JointState:
     """The release of a lockstep simulation waiting to publish its tick 0: a
-    ``/joint_commands`` message with no joints, stamped 0 (module table)."""
-    return JointState(header=_stamped(0, ""))
+    ``/joint_commands`` message with no joints, stamped 0, its frame_id the run id of the
+    simulation it releases (module table; a bridge of another run ignores it)."""
+    return JointState(header=_stamped(0, run_id))
+
+
+def release_run_id(msg: JointState) -> str:
+    """The run id a release carries ('' for none)."""
+    return msg.header.frame_id
 
 
 def is_release(msg: JointState) -> bool:

@@ -29,16 +29,23 @@ class TickAssembler:
     :class:`~closedloop_walking.core.force_control.SoleWrench` per foot, an
     :class:`~closedloop_walking.core.robot_io.ImuReading`); :meth:`pop_ready` returns the
     newest tick whose readings are all there, and forgets everything up to it, counting the
-    older joint states it skips (gaps). Memory stays bounded: at most :attr:`KEPT` stamps per
-    stream.
+    older joint states it skips (gaps). A reading stamped at or before the last tick handed
+    out is dropped and counted (:attr:`repeated`): a driver that sends the tick it waits on
+    again (``sim_bridge_node``, for a controller that restarted) must not make the others
+    run that tick twice. Memory stays bounded: at most :attr:`KEPT` stamps per stream.
     """
 
     KEPT = 50
 
     def __init__(self) -> None:
         self.streams: dict[str | Foot, dict[int, object]] = {name: {} for name in STREAMS}
+        self.last_stamp_ns: int | None = None
+        self.repeated = 0
 
     def add(self, stream: str | Foot, stamp_ns: int, value: object) -> None:
+        if self.last_stamp_ns is not None and stamp_ns <= self.last_stamp_ns:
+            self.repeated += 1
+            return
         kept = self.streams[stream]
         kept[stamp_ns] = value
         if len(kept) > self.KEPT:
@@ -54,6 +61,7 @@ class TickAssembler:
         stamp = max(ready)
         values = {name: s[name][stamp] for name in STREAMS}
         skipped = sum(1 for t in s["joints"] if t < stamp)
+        self.last_stamp_ns = stamp
         for kept in s.values():
             for t in [t for t in kept if t <= stamp]:
                 del kept[t]
