@@ -33,7 +33,8 @@ reference ``/footsteps`` of t_k rebased after a failure); ``/mpc/prediction`` ca
 inputs and references too (:data:`~closedloop_walking.nodes.messages.INPUT_CHANNELS`), and
 has no points after a failed update; ``/mpc/zmp_reference`` is the update's reference
 x_z,r^0 (the closed loop's command; the baselines' stabilizer corrects it in ``wbc_node``),
-the state's own command after a failure. All on PIPELINE_QOS. A restarted node has no plan
+the state's own command after a failure. All on PIPELINE_QOS but ``/footsteps/optimized``,
+PLAN_QOS (transient-local: a restarted ``wbc_node`` resumes on it). A restarted node has no plan
 executed: it starts from the next solution.
 """
 
@@ -102,9 +103,9 @@ class MpcNode(Node):
         self._waiting_logged = False
 
         qos = m.PIPELINE_QOS if self.lockstep else m.OUTPUT_QOS
-        plan_qos = m.PIPELINE_QOS if self.lockstep else m.PLAN_QOS
+        # the plan being executed, latched: a wbc_node restarted mid-walk resumes on it
         self.optimized_pub = self.create_publisher(
-            JointTrajectory, m.OPTIMIZED_FOOTSTEPS_TOPIC, plan_qos
+            JointTrajectory, m.OPTIMIZED_FOOTSTEPS_TOPIC, m.PLAN_QOS
         )
         self.prediction_pub = self.create_publisher(JointTrajectory, m.PREDICTION_TOPIC, qos)
         self.reference_pub = self.create_publisher(PointStamped, m.ZMP_REFERENCE_TOPIC, qos)

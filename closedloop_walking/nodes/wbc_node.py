@@ -20,6 +20,15 @@ the walk is the in-process one whatever the latency. At the first tick it publis
 stance it anchored on (``/footsteps/stance``, a standing plan, transient-local) for the
 planner.
 
+**A restart of this node** (killed mid-walk, respawned): ``mpc_node`` latches the plan
+being executed (``/footsteps/optimized``, transient-local), so a node that starts mid-walk
+receives it before its first tick (taken once the pipeline has been connected for
+:data:`START_MARGIN_S`) and resumes on it: the estimator anchored on the plan's soles in
+contact, a swinging foot on its step (:meth:`WalkingController.resume`), the ZMP command the
+measured ZMP, and an IS-MPC update at once. Without a latched plan it starts standing. The
+bridge sends the tick it waits on again once the new node subscribes
+(:mod:`sim_bridge.sim_bridge_node`).
+
 **A stage that stops answering** (killed, restarting): sim time stands still with the
 bridge. Once a new reader of ``/pendulum/state`` appears (the restarted stage) and the graph
 is whole again, and otherwise every ``pendulum_resend_s`` of wall time (a lost message; the
@@ -94,6 +103,11 @@ RESTART_RESEND_S = 1.0
 """After a restart, the period of the re-sends until an answer comes [s]: the restarted
 stage may still be matching its own inputs, and a copy of a stage's answer sent before it
 matched is lost (volatile)."""
+START_MARGIN_S = 0.5
+"""Wall time the pipeline is connected before the first tick is taken [s]: the latched plan
+in force, if any, arrives once its subscription matched (a restart resumes on it)."""
+RESUMED_LINE = "resumed mid-walk"
+"""Logged when the node starts on the plan in force instead of standing."""
 PIPELINE_STAGES = ("footstep_planner_node", "feasibility_node", "mpc_node",
                    "force_distribution_node")  # fmt: skip
 """The nodes that subscribe /pendulum/state."""
@@ -149,10 +163,17 @@ class WbcNode(WalkingControllerNode):
             m.plan_from_msg,
             lambda msg: m.foot_references_from_msg(msg)[1],
         )
+        # the plan being executed is latched (mpc_node, transient-local): a wbc_node that
+        # starts mid-walk receives it and resumes on it
+        qos_of = {m.OPTIMIZED_FOOTSTEPS_TOPIC: m.PLAN_QOS}
         self.output_subs = [
-            self.create_subscription(JointTrajectory, topic, self._output(topic, decode), qos)
+            self.create_subscription(
+                JointTrajectory, topic, self._output(topic, decode), qos_of.get(topic, qos)
+            )
             for topic, decode in zip(PIPELINE_OUTPUTS, decoders, strict=True)
         ]
+        self.plan_in_force: tuple[int, FootstepPlan] | None = None  # before the first tick
+        self._connected_s: float | None = None  # since when the pipeline is connected
         self.next_update_s = -math.inf
         self.command_xy_m = None
         self.plan: FootstepPlan | None = None
@@ -160,7 +181,7 @@ class WbcNode(WalkingControllerNode):
         # (sample, in_force, sensors, estimate, state message, since, timings, measured, given)
         self.waiting = None
         self.counters |= {"updates": 0, "held_updates": 0, "resent_states": 0,
-                          "resent_first_state": 0}  # fmt: skip
+                          "resent_first_state": 0, "resumed": 0}  # fmt: skip
         self.wall_ms["pipeline"] = deque(maxlen=WALL_SAMPLES)  # state sent -> answers in [ms]
         steady = Clock(clock_type=ClockType.STEADY_TIME)
         self._readers_seen = 0  # of /pendulum/state, at the last check
@@ -179,11 +200,39 @@ class WbcNode(WalkingControllerNode):
         return settings
 
     # ------------------------------------------------------------------ the tick
+    def _try_tick(self) -> None:
+        """Ticks, once the node may start: the first waits until the pipeline has been
+        connected for :data:`START_MARGIN_S` (so that a plan in force, latched, is in)."""
+        if self.started or self._may_start():
+            super()._try_tick()
+
+    def _may_start(self) -> bool:
+        if not self._pipeline_connected():
+            self._connected_s = None
+            return False
+        now = time.monotonic()
+        if self._connected_s is None:
+            self._connected_s = now
+        return now - self._connected_s >= START_MARGIN_S
+
     def _start(self, sensors, sample) -> None:
-        super()._start(sensors, sample)
-        standing = self.controller.layer.plan  # standing on the anchored soles
-        self.plan = standing
-        self.stance_pub.publish(m.plan_to_msg(standing, sample.stamp_ns))
+        """Standing at a first start; on the plan in force if one is latched (this node
+        restarted mid-walk: :meth:`WalkingController.resume`)."""
+        if self.plan_in_force is None:
+            super()._start(sensors, sample)
+            standing = self.controller.layer.plan  # standing on the anchored soles
+            self.plan = standing
+            self.stance_pub.publish(m.plan_to_msg(standing, sample.stamp_ns))
+            return
+        planned_ns, plan = self.plan_in_force
+        self.controller.resume(sensors, plan)
+        self.started, self.first_tick_ns, self.plan = True, sample.stamp_ns, plan
+        self.counters["resumed"] = 1
+        support = ", ".join(sorted(foot.value for foot in self.controller.wbc.support))
+        self.get_logger().info(
+            f"{RESUMED_LINE} at t = {sample.stamp_ns / 1e9:.3f} s on the plan of "
+            f"t = {planned_ns / 1e9:.3f} s (support: {support})"
+        )
 
     def _step(self, sensors, sample, in_force) -> ControllerOutput | None:
         timings: dict[str, float] = {}
@@ -237,6 +286,8 @@ class WbcNode(WalkingControllerNode):
             except m.MessageError as error:
                 self._bad(topic, str(error))
                 value = None
+            if topic == m.OPTIMIZED_FOOTSTEPS_TOPIC and value is not None and not self.started:
+                self.plan_in_force = (stamp_ns, value)
             self.outputs.add(topic, stamp_ns, value)
             self._try_outputs()
 
@@ -297,7 +348,10 @@ class WbcNode(WalkingControllerNode):
 
     def _resend(self) -> None:
         """Send the state waited for again when :func:`resend_due` says so (a lost message,
-        a state lost to discovery, a restarted stage)."""
+        a state lost to discovery, a restarted stage); before the first tick, take it
+        if it came while the node could not start yet."""
+        if not self.started:
+            self._try_tick()
         now = time.monotonic()
         readers = self._stage_readers()
         if readers > self._readers_seen and self.waiting is not None and self.counters["updates"]:
