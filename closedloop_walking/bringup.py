@@ -18,6 +18,16 @@ nothing, so a late copy steps nothing); the bridge then publishes tick 0 as soon
 sensor topic has its readers matched (``min_readers``: the whole-body node and the
 recorder). Every reader gets tick 0 and the controller starts at t = 0, as in process.
 
+**Its own graph.** A run has a run id (random, in the summary). The bridge gets it
+(``run_id``), answers only a release that carries it, and says it on ``/diagnostics``; this
+process releases only once it has heard its own bridge's run id there. From the first child
+on, every :data:`GRAPH_CHECK_PERIOD_S` it checks the publishers of the run's topics (the
+bridge's sensors and clock, each stage's outputs, ``/joint_commands``): each must be the
+node of this run that owns the topic, no more of them than were started (a respawned
+node's killed process lingers in the graph until its lease ends). A stray graph in the same
+domain and namespace — a second ``/clock``, a second ``sim_bridge_node`` — or a bridge of
+another run id ends the run at once: refused (:mod:`~closedloop_walking.graph_trust`).
+
 **The command** (what :class:`~closedloop_walking.humanoid.simulate.SimulationSpec` runs in
 process): ``(vx, vy, wz)`` from the start, zero from ``stop_s`` (default 3 s before the end),
 given to the node that follows commands (the footstep planner node; the walking controller
@@ -28,13 +38,29 @@ from this process once reached the planner 75 ms of sim time late on a loaded ma
 node tells the command it follows on ``/footsteps/command``. With ``--external-cmd-vel`` the
 nodes follow ``/cmd_vel`` instead, from any publisher.
 
-**The end**: at ``duration_s`` of sim time (``/clock``), on Ctrl-C or SIGTERM, or when a
-child exits by itself. Every child still running gets SIGINT (the recorder finalizes its
-bag), is waited for ``STOP_TIMEOUT_S``, then SIGKILLed; ``fastdds shm clean`` removes the
-shared-memory files of killed processes. Exit code 0; 1 if a child died before the end
-(named on stderr and in the summary) or failed to start; 130 after Ctrl-C. If this process
-is killed itself (SIGKILL), the kernel sends each child SIGINT (Linux), so no node is left
-running.
+**Respawn** (``--respawn NODE``): a node that dies during the walk is started again with
+the same command line, and sim time waits for it: this process sets ``/sim/hold`` (the
+bridge's lockstep timeout does not advance) until sim time moves again. A restarted stage
+gets the update it missed from ``wbc_node``; a restarted ``wbc_node`` resumes on the plan in
+force (``mpc_node`` latches it) and the bridge sends it the tick it waits on. The recorder
+stopping (any way) ends nothing: the walk goes on, unrecorded from there.
+
+**Namespaces** (``--namespace /robot1``): every node runs with ``-r __ns:=/robot1`` and its
+sim time on ``/robot1/clock`` (:func:`namespace_arguments`); this process's node lives there
+too, the recorder records that namespace only. Two runs in one domain, in two namespaces,
+walk two robots independently.
+
+**The end**: at ``duration_s`` of sim time (``/clock``), when the robot falls, on Ctrl-C or
+SIGTERM, when a child exits by itself (unless respawned; the recorder aside), or when the
+graph is refused. Every child still running gets SIGINT (the recorder finalizes its bag),
+is waited for ``STOP_TIMEOUT_S``, then SIGKILLed; ``fastdds shm clean`` removes the
+shared-memory files of killed processes. The exit code and, on failure, one last line
+``[bringup] FAILED (exit code N): why`` (and ``failure`` in the summary) come from
+:func:`~closedloop_walking.graph_trust.verdict`: 0 a clean walk; 1 a child failed to start,
+died for good, or sim time stalled; 3 the robot fell; 4 the bridge advanced on its lockstep
+timeout (the walk is not the deterministic one); 5 refused; 130 after Ctrl-C. If this
+process is killed itself (SIGKILL), the kernel sends each child SIGINT (Linux), so no node
+is left running.
 
 **The summary** (``summary.json``, keys as in-process ``simulate`` where they exist): from
 the ground-truth odometry this process received — distance, final base position at the
@@ -59,6 +85,7 @@ import subprocess
 import sys
 import threading
 import time
+import uuid
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -66,6 +93,7 @@ from pathlib import Path
 import numpy as np
 
 from closedloop_walking.core.config import RobotConfig
+from closedloop_walking.graph_trust import foreign_run, owners, stranger, verdict
 from closedloop_walking.humanoid.bag_report import commanded_path, timed_segments
 from closedloop_walking.humanoid.simulate import FALL_HEIGHT_RATIO, FALL_TILT_DEG, SimulationSpec
 from sim_bridge.terrain import Terrain
@@ -83,6 +111,10 @@ RELEASE_PERIOD_S = 0.1
 """Wall period at which the release of tick 0 is sent until the first /clock [s]."""
 STALL_TIMEOUT_S = 30.0
 """Wall time without sim time advancing after which the run is ended as stalled [s]."""
+UNKNOWN_NODE_NAME = "_NODE_NAME_UNKNOWN_"
+"""rmw's node name of an endpoint discovered before its participant's node information."""
+GRAPH_CHECK_PERIOD_S = 0.25
+"""Wall period of the checks that the graph's publishers are this run's [s]."""
 GRAPH_MARGIN_S = 0.5
 """Wall time between every endpoint being seen and the release of the first tick [s]."""
 END_MARGIN_S = 0.2
@@ -113,6 +145,13 @@ PIPELINE_NODES = (
 )  # fmt: skip
 PIPELINE_TOPICS = ("pendulum/state", "footsteps", "footsteps/feasible", "footsteps/optimized",
                    "mpc/prediction", "force_distribution/references")  # fmt: skip
+STAGE_TOPICS = {
+    "pendulum/state": "wbc_node", "footsteps": "footstep_planner_node",
+    "footsteps/command": "footstep_planner_node", "footsteps/feasible": "feasibility_node",
+    "footsteps/optimized": "mpc_node", "mpc/prediction": "mpc_node",
+    "mpc/zmp_reference": "mpc_node", "force_distribution/references": "force_distribution_node",
+}  # fmt: skip
+"""The split graph's topics, each with the one node that publishes it."""
 MODULES = {
     "footstep_planner_node": "closedloop_walking.nodes.footstep_planner_node",
     "feasibility_node": "closedloop_walking.nodes.feasibility_node",
@@ -150,6 +189,19 @@ class BringupSpec:
     respawn: tuple[str, ...] = ()
     """Nodes restarted (with the same command line) when they die during the walk, instead of
     ending the run; each restart is reported and counted in the summary."""
+    namespace: str = "/"
+    """The ROS namespace of every node of the run (``-r __ns:=``): two runs in one domain, in
+    two namespaces, are two independent robots."""
+    external_bridge: bool = False
+    """Start no bridge: a ``sim_bridge_node`` started elsewhere (another host) with this
+    run's ``run_id`` (and bringup's bridge parameters, logged at the start) is the plant."""
+    run_id: str | None = None
+    """The run id (default: a random one); with ``external_bridge``, the external bridge's."""
+
+    def __post_init__(self) -> None:
+        from closedloop_walking.nodes.messages import namespace_name
+
+        object.__setattr__(self, "namespace", namespace_name(self.namespace))
 
     @property
     def controller_nodes(self) -> tuple[str, ...]:
@@ -195,9 +247,21 @@ def _bool(value: bool) -> str:
     return "true" if value else "false"
 
 
-def node_commands(spec: BringupSpec) -> dict[str, list[str]]:
-    """The command line of each child, in start order."""
-    common = ["--ros-args", "--params-file", str(spec.params_file), "-p", "use_sim_time:=true"]
+def namespace_arguments(namespace: str) -> list[str]:
+    """``--ros-args`` remappings that put a node in ``namespace``, its sim time on that
+    namespace's clock (none in the root namespace)."""
+    from closedloop_walking.nodes.messages import clock_remapping, namespace_name
+
+    namespace = namespace_name(namespace)
+    if namespace == "/":
+        return []
+    return ["-r", f"__ns:={namespace}", *clock_remapping(namespace)]
+
+
+def node_commands(spec: BringupSpec, run_id: str = "") -> dict[str, list[str]]:
+    """The command line of each child, in start order; ``run_id``: the bridge's."""
+    common = ["--ros-args", "--params-file", str(spec.params_file), "-p", "use_sim_time:=true",
+              *namespace_arguments(spec.namespace)]  # fmt: skip
     controller = {
         "scheme": spec.scheme, "adapt": _bool(spec.adapt), "recovery": _bool(spec.recovery),
         "force_distribution": _bool(spec.force_distribution),
@@ -208,7 +272,8 @@ def node_commands(spec: BringupSpec) -> dict[str, list[str]]:
               for f in dataclasses.fields(Terrain)}  # fmt: skip
     bridge |= {"terrain.kind": spec.terrain.kind, "seed": str(spec.seed), "lockstep": "true",
                "command_timeout_s": repr(BRIDGE_COMMAND_TIMEOUT_S), "wait_for_release": "true",
-               "min_readers": str(1 + (spec.record is not None))}  # fmt: skip
+               "min_readers": str(1 + (spec.record is not None)),
+               "run_id": run_id or "''"}  # fmt: skip
     bridge["robot_file"] = spec.robot_file or "''"
 
     def params(values: dict[str, str]) -> list[str]:
@@ -219,6 +284,7 @@ def node_commands(spec: BringupSpec) -> dict[str, list[str]]:
         recorder = node_executable("recorder_node", "closedloop_walking.nodes.recorder_node")
         commands["recorder_node"] = [
             *recorder, "--ros-args", "-p", "use_sim_time:=true", "-p", f"output:={spec.record}",
+            *namespace_arguments(spec.namespace),
         ]  # fmt: skip
     if spec.graph == "single":
         commands["walking_controller_node"] = [
@@ -338,10 +404,11 @@ def ros_environment() -> dict[str, str]:
 
 
 class Observer:
-    """The rclpy node of the bringup process (own context): publishes ``/cmd_vel``, watches
-    ``/clock``, ``/ground_truth/odom`` and ``/diagnostics``."""
+    """The rclpy node of the bringup process (own context, the run's namespace): sends the
+    release and ``/sim/hold``, watches ``/clock``, ``/ground_truth/odom``, ``/diagnostics``
+    (the bridge's run id) and the graph's publishers."""
 
-    def __init__(self, spec: BringupSpec, domain_id: int):
+    def __init__(self, spec: BringupSpec, domain_id: int, run_id: str = ""):
         import rclpy
         from diagnostic_msgs.msg import DiagnosticArray
         from geometry_msgs.msg import Twist, TwistStamped
@@ -351,13 +418,18 @@ class Observer:
         from rclpy.node import Node
         from rosgraph_msgs.msg import Clock
         from sensor_msgs.msg import JointState
+        from std_msgs.msg import Bool
 
         from closedloop_walking.nodes import messages as m
 
-        self.spec, self._m = spec, m
+        self.spec, self._m, self.run_id = spec, m, run_id
+        self.namespace = m.namespace_name(spec.namespace)
         self.context = Context()
         rclpy.init(args=[], context=self.context, domain_id=domain_id)
-        self.node = Node("bringup", context=self.context, start_parameter_services=False)
+        self.node = Node(
+            "bringup", namespace=self.namespace, context=self.context,
+            start_parameter_services=False,
+        )  # fmt: skip
         self.executor = SingleThreadedExecutor(context=self.context)
         self.executor.add_node(self.node)
         qos = m.OUTPUT_QOS
@@ -367,6 +439,9 @@ class Observer:
             # does not match)
             self.cmd_pub = self.node.create_publisher(Twist, m.CMD_VEL_TOPIC, m.CMD_VEL_QOS)
         self.release_pub = self.node.create_publisher(JointState, m.JOINT_COMMANDS_TOPIC, qos)
+        self.hold_pub = self.node.create_publisher(Bool, m.HOLD_TOPIC, qos)
+        self._bool = Bool
+        self.held_since_ns: int | None = None  # sim time at which the hold was set
         self.bridge_subscriptions = [
             self.node.create_subscription(Clock, m.CLOCK_TOPIC, self._on_clock, qos),
             self.node.create_subscription(Odometry, m.ODOM_TOPIC, self._on_odom, qos),
@@ -385,7 +460,9 @@ class Observer:
         self.final: tuple[int, object] | None = None  # (stamp, BaseState) at <= duration
         self.max_tilt_deg = 0.0
         self.fell_at_s: float | None = None
+        self.fall_reason = ""
         self.diagnostics: dict[str, dict[str, str]] = {}
+        self.bridge_run_ids: set[str] = set()  # of every bridge's /diagnostics heard
 
     def spin(self, seconds: float) -> None:
         self.executor.spin_once(timeout_sec=seconds)
@@ -393,7 +470,7 @@ class Observer:
     def release(self) -> None:
         """Send, every RELEASE_PERIOD_S until the first /clock, the release of the bridge's
         tick 0 (no joints: a copy that arrives after tick 0 went out steps nothing)."""
-        msg = self._m.release_to_msg()
+        msg = self._m.release_to_msg(self.run_id)
 
         def send() -> None:
             if self.clock_ns is None:
@@ -425,13 +502,41 @@ class Observer:
         low = base.position_m[2] < FALL_HEIGHT_RATIO * self.start_base.position_m[2]
         if low or tilt > FALL_TILT_DEG:
             self.fell_at_s = stamp_ns / 1e9
+            self.fall_reason = (
+                f"base at {base.position_m[2]:.3f} m, below {FALL_HEIGHT_RATIO:g} of its start"
+                if low
+                else f"base tilted {tilt:.1f} deg, above {FALL_TILT_DEG:g}"
+            )
 
     def _on_followed(self, msg) -> None:
         self.followed.append(self._m.followed_command_from_msg(msg))
 
     def _on_diag(self, msg) -> None:
         for status in msg.status:
-            self.diagnostics[status.name] = {kv.key: kv.value for kv in status.values}
+            self.diagnostics[status.name] = values = {kv.key: kv.value for kv in status.values}
+            if status.name.startswith("sim_bridge_node") and "run_id" in values:
+                self.bridge_run_ids.add(values["run_id"])
+
+    def hold(self, on: bool) -> None:
+        """``/sim/hold``: lockstep waits without timeout (a known restart) while on."""
+        self.held_since_ns = self.clock_ns if on else None
+        self.hold_pub.publish(self._bool(data=on))
+
+    def publishers(self, topics) -> dict[str, list[str]]:
+        """Topic → the names of the nodes publishing it (a node of another namespace that
+        publishes on this one's topic: with its namespace)."""
+        ns = self.node.get_namespace()
+
+        def name(info) -> str:
+            if info.node_namespace == ns:
+                return info.node_name
+            return f"{info.node_namespace.rstrip('/')}/{info.node_name}"
+
+        return {  # an endpoint discovered before its node's name is skipped until named
+            topic: [name(i) for i in self.node.get_publishers_info_by_topic(topic)
+                    if i.node_name != UNKNOWN_NODE_NAME]
+            for topic in topics
+        }  # fmt: skip
 
     def done(self) -> bool:
         """The tick at ``duration_s`` was observed (or the robot fell)."""
@@ -454,7 +559,11 @@ def _tilt_deg(rotation: np.ndarray) -> float:
 
 
 class StartError(RuntimeError):
-    """A child exited or stayed silent while starting."""
+    """A child exited or stayed silent while starting, or sim time stalled."""
+
+
+class RefusedError(RuntimeError):
+    """The graph is not this run's own (:mod:`~closedloop_walking.graph_trust`)."""
 
 
 class _Run:
@@ -464,17 +573,28 @@ class _Run:
         self.spec = spec
         self.out = out or sys.stderr
         self.env = ros_environment()
+        self.run_id = spec.run_id or uuid.uuid4().hex[:12]
         self.children: dict[str, Child] = {}
+        self.started: dict[str, int] = {"bringup": 1}  # processes started per node name
         self.died: list[dict] = []
         self.respawned: list[dict] = []
+        self.recorder_exit: dict | None = None
         self.commands: dict[str, list[str]] = {}
-        self.observer = Observer(spec, int(self.env["ROS_DOMAIN_ID"]))
+        self.observer = Observer(spec, int(self.env["ROS_DOMAIN_ID"]), self.run_id)
+        stages = {} if spec.graph == "single" else STAGE_TOPICS
+        topics = ("clock", "joint_states", "left_foot/wrench", "right_foot/wrench", "imu",
+                  "ground_truth/odom")  # fmt: skip
+        allowed = owners(topics, stages, spec.whole_body_node)
+        resolve = self.observer.node.resolve_topic_name
+        self.allowed = {resolve(topic): names for topic, names in allowed.items()}
+        self._checked_s = 0.0
 
     def say(self, text: str) -> None:
         print(f"[bringup] {text}", file=self.out, flush=True)
 
     def start(self, name: str, command: list[str]) -> None:
         self.children[name] = child = Child(name, command, self.env, self.out)
+        self.started[name] = self.started.get(name, 0) + 1
         self.say(f"started {name} (pid {child.process.pid})")
         deadline = time.monotonic() + START_TIMEOUT_S
         while not child.ready.is_set():
@@ -484,6 +604,23 @@ class _Run:
             if time.monotonic() > deadline:
                 raise StartError(f"{name} not ready after {START_TIMEOUT_S:g} s")
             self.observer.spin(0.02)
+
+    def check_graph(self) -> None:
+        """Every GRAPH_CHECK_PERIOD_S: the graph's publishers are this run's and the bridge
+        heard is this run's (RefusedError naming what is not)."""
+        now = time.monotonic()
+        if now - self._checked_s < GRAPH_CHECK_PERIOD_S:
+            return
+        self._checked_s = now
+        o = self.observer
+        problem = stranger(o.publishers(self.allowed), self.allowed, self.started)
+        problem = problem or foreign_run(o.bridge_run_ids, self.run_id)
+        if problem is not None:
+            domain = self.env["ROS_DOMAIN_ID"]
+            raise RefusedError(
+                f"{problem} (ROS domain {domain}, namespace {o.namespace}; give "
+                "another ROS_DOMAIN_ID or --namespace)"
+            )
 
     def wait_for_command_readers(self, count: int) -> None:
         """Until ``count`` subscriptions matched /cmd_vel, plus a margin (discovery)."""
@@ -498,25 +635,36 @@ class _Run:
             self.observer.spin(0.02)
 
     def check_children(self) -> None:
+        """A child that exited: respawned (``--respawn``, sim time held meanwhile), the
+        recorder let go (the walk goes on unrecorded), any other one dead for good."""
+        self.check_graph()
         for child in list(self.children.values()):
-            if child.exited_early() and child.name in self.spec.respawn and self.walking:
-                t = self.observer.clock_ns
-                code = child.process.returncode
-                self.respawned.append({"node": child.name, "exit_code": code,
-                                       "sim_time_s": None if t is None else t / 1e9})  # fmt: skip
-                self.say(f"{child.name} died (exit code {code}): respawning it")
-                self.start(child.name, self.commands[child.name])
+            if not child.exited_early():
                 continue
-            if child.exited_early() and all(d["node"] != child.name for d in self.died):
-                t = self.observer.clock_ns
-                self.died.append({"node": child.name, "exit_code": child.process.returncode,
-                                  "sim_time_s": None if t is None else t / 1e9})  # fmt: skip
-                self.say(f"{child.name} died (exit code {child.process.returncode})")
+            t = self.observer.clock_ns
+            code = child.process.returncode
+            when = None if t is None else t / 1e9
+            if child.name in self.spec.respawn and self.walking:
+                self.respawned.append({"node": child.name, "exit_code": code, "sim_time_s": when})
+                self.say(f"{child.name} died (exit code {code}): respawning it (sim time waits)")
+                self.observer.hold(True)
+                self.start(child.name, self.commands[child.name])
+                self.observer.clock_wall_s = time.monotonic()  # the stall clock restarts
+                continue
+            if child.name == "recorder_node" and self.walking and self.recorder_exit is None:
+                self.recorder_exit = {"exit_code": code, "sim_time_s": when}
+                self.say(f"recorder_node exited (exit code {code}): walking on, unrecorded")
+                continue
+            if child.name != "recorder_node" and all(d["node"] != child.name for d in self.died):
+                self.died.append({"node": child.name, "exit_code": code, "sim_time_s": when})
+                self.say(f"{child.name} died (exit code {code})")
 
     walking = False
 
     def walk(self) -> None:
-        self.commands = commands = node_commands(self.spec)
+        self.commands = commands = node_commands(self.spec, self.run_id)
+        self.say(f"run {self.run_id}: ROS domain {self.env['ROS_DOMAIN_ID']}, namespace "
+                 f"{self.observer.namespace}")  # fmt: skip
         for name in ("recorder_node", *self.spec.controller_nodes):
             if name in commands:
                 self.start(name, commands[name])
@@ -526,43 +674,51 @@ class _Run:
                 {"footstep_planner_node", self.spec.whole_body_node} & set(self.children)
             )
             self.wait_for_command_readers(readers)
-        self.start("sim_bridge_node", commands["sim_bridge_node"])
+        if self.spec.external_bridge:
+            self.started["sim_bridge_node"] = 1  # one, started elsewhere with this run id
+            args = commands["sim_bridge_node"]
+            line = " ".join(["sim_bridge_node", *args[args.index("--ros-args") :]])
+            self.say(f"waiting for an external sim_bridge_node of run {self.run_id}: {line}")
+        else:
+            self.start("sim_bridge_node", commands["sim_bridge_node"])
         self.wait_for_graph()
         self.observer.release()
         self.walking = True
         self.say(f"walking: {self.spec.duration_s:g} s of sim time")
-        while not self.observer.done():
+        o = self.observer
+        while not o.done():
             self.check_children()
             if self.died:
                 return
-            if time.monotonic() - self.observer.clock_wall_s > STALL_TIMEOUT_S:
-                t = self.observer.clock_ns
+            if o.held_since_ns is not None and (o.clock_ns or 0) > o.held_since_ns:
+                o.hold(False)
+                self.say(f"sim time runs again from t = {o.clock_ns / 1e9:.3f} s")
+            if time.monotonic() - o.clock_wall_s > STALL_TIMEOUT_S:
+                t = o.clock_ns
                 raise StartError(f"sim time stalled at {t and t / 1e9} s for {STALL_TIMEOUT_S} s")
-            self.observer.spin(0.01)
+            o.spin(0.01)
         end = time.monotonic() + END_MARGIN_S
         while time.monotonic() < end:
-            self.observer.spin(0.01)
+            o.spin(0.01)
 
     def wait_for_graph(self) -> None:
-        """Until this process receives the bridge's topics, the controller says it matched
-        ``/joint_states``, the recorder subscribed to the bridge's and the controller's topics
-        (it saw their publishers), and the graph shows the /joint_states subscriptions; plus a
-        margin. The bridge published tick 0 before anyone matched (lost) and is waiting for
-        its command."""
+        """Until this process receives the bridge's topics and its ``/diagnostics`` with this
+        run's id, the controller says it matched ``/joint_states``, the recorder subscribed
+        to the bridge's and the controller's topics (it saw their publishers), and the graph
+        shows the /joint_states subscriptions; plus a margin. The bridge waits for the
+        release of this run."""
         o, recorder = self.observer, self.children.get("recorder_node")
         controller = self.children[self.spec.whole_body_node]
         readers = 1 + (recorder is not None)
         recorded_topics = (*BRIDGE_TOPICS, "footsteps/optimized")
         if self.spec.graph == "split":
             recorded_topics = (*BRIDGE_TOPICS, *PIPELINE_TOPICS)
+        recorded_names = [o.node.resolve_topic_name(topic) for topic in recorded_topics]
 
         def matched() -> bool:
             recorded = recorder is None or all(
-                any(
-                    f"subscribed to {o._m.resolved_topic(topic)} [" in line
-                    for line in recorder.lines
-                )
-                for topic in recorded_topics
+                any(f"subscribed to {topic} [" in line for line in recorder.lines)
+                for topic in recorded_names
             )
             return (
                 recorded
@@ -570,7 +726,9 @@ class _Run:
                 and all(sub.get_publisher_count() >= 1 for sub in o.bridge_subscriptions)
                 and o.followed_sub.get_publisher_count() >= 1
                 and o.release_pub.get_subscription_count() >= 1
+                and o.hold_pub.get_subscription_count() >= 1
                 and o.node.count_subscribers(BRIDGE_TOPICS[1]) >= readers
+                and self.run_id in o.bridge_run_ids
             )
 
         deadline = time.monotonic() + START_TIMEOUT_S
@@ -582,6 +740,8 @@ class _Run:
         end = time.monotonic() + GRAPH_MARGIN_S
         while time.monotonic() < end:
             o.spin(0.02)
+        self._checked_s = 0.0
+        self.check_graph()
 
     def stop(self) -> dict[str, int]:
         """SIGINT to each child, wait, SIGKILL a straggler; the exit codes. Upstream first
@@ -603,11 +763,12 @@ class _Run:
 
 
 def run_bringup(spec: BringupSpec, out=None) -> tuple[int, dict]:
-    """Run the graph (module docstring): ``(exit code, summary)``."""
+    """Run the graph (module docstring): ``(exit code, summary)``; a failed run ends with one
+    line saying why (:func:`~closedloop_walking.graph_trust.verdict`)."""
     from rclpy.executors import ExternalShutdownException
 
     run = _Run(spec, out)
-    interrupted, failure = False, None
+    interrupted, failure, refused = False, None, None
     wall_start = time.monotonic()
     # Ctrl-C and SIGTERM raise here, in the main thread, whatever rclpy's own handler (set up
     # by the observer's rclpy.init) would do with them: a SIGINT right after the start was
@@ -622,15 +783,25 @@ def run_bringup(spec: BringupSpec, out=None) -> tuple[int, dict]:
     except StartError as error:
         failure = str(error)
         run.say(f"start failed: {error}")
+    except RefusedError as error:
+        refused = str(error)
+        run.say(f"refusing this graph: {error}")
     finally:
         signal.signal(signal.SIGTERM, previous)
         signal.signal(signal.SIGINT, previous_int)
-        run.check_children()
+        try:
+            run.check_children()
+        except RefusedError as error:  # a stranger seen only now: the run is not trusted
+            refused = refused or str(error)
         codes = run.stop()
     summary = build_summary(spec, run.observer, codes, run.died, time.monotonic() - wall_start)
     summary["interrupted"], summary["start_failure"] = interrupted, failure
-    summary["respawned"] = run.respawned
-    code = 1 if run.died or failure else (130 if interrupted else 0)
+    summary |= {"refused": refused, "respawned": run.respawned, "run_id": run.run_id,
+                "recorder_exit": run.recorder_exit}  # fmt: skip
+    code, summary["failure"] = verdict(summary)
+    summary["exit_code"] = code
+    if summary["failure"] is not None and not interrupted:
+        run.say(f"FAILED (exit code {code}): {summary['failure']}")
     return code, summary
 
 
@@ -641,7 +812,9 @@ def _raise_interrupt(signum, frame) -> None:
 def build_summary(spec: BringupSpec, observer: Observer, codes, died, wall_s: float) -> dict:
     """``summary.json`` of a run (module docstring)."""
     summary = {"robot": spec.robot.name, "scheme": spec.scheme, "graph": f"dds-{spec.graph}",
-               "fell": observer.fell_at_s is not None, "fell_at_s": observer.fell_at_s}  # fmt: skip
+               "fell": observer.fell_at_s is not None, "fell_at_s": observer.fell_at_s,
+               "fall_reason": observer.fall_reason or None,
+               "namespace": observer.namespace}  # fmt: skip
     command = {"vx_mps": spec.vx_mps, "vy_mps": spec.vy_mps, "wz_radps": spec.wz_radps,
                "until_s": spec.simulation_spec().command_end_s,
                "source": "/cmd_vel" if spec.external_command else "scripted"}  # fmt: skip

@@ -416,6 +416,7 @@ def cmd_bringup(args) -> int:
         adapt=args.adapt, recovery=args.recovery, force_distribution=args.force_distribution,
         step_in_place=args.step_in_place, robot_file=args.robot_file, record=record,
         graph=args.graph, respawn=tuple(args.respawn), external_command=args.external_cmd_vel,
+        namespace=args.namespace, external_bridge=args.external_bridge, run_id=args.run_id,
     )  # fmt: skip
     try:
         code, summary = run_bringup(spec)
@@ -426,14 +427,11 @@ def cmd_bringup(args) -> int:
     if out is not None:
         print(f"wrote {write_summary(summary, out)}")
     print(json.dumps({k: summary.get(k) for k in _BRINGUP_LINE}, default=float))
-    for death in summary["died"]:
-        print(f"closedloop-walking bringup: {death['node']} died (exit code "
-              f"{death['exit_code']})", file=sys.stderr)  # fmt: skip
-    return code
+    return code  # a failure: bringup's last line on stderr said why
 
 
 _BRINGUP_LINE = ("robot", "fell", "duration_s", "distance_m", "final_base_xy", "final_error_m",
-                 "max_base_tilt_deg", "real_time_factor")  # fmt: skip
+                 "max_base_tilt_deg", "real_time_factor", "exit_code", "failure")  # fmt: skip
 
 
 # ------------------------------------------------------------------------ plot, summary
@@ -777,6 +775,17 @@ def build_parser() -> argparse.ArgumentParser:
         metavar="NODE",
         help="restart this node if it dies during the walk (repeatable)",
     )
+    p.add_argument(
+        "--namespace",
+        default="/",
+        help="ROS namespace of every node of the run (default /): robots in one domain",
+    )
+    p.add_argument(
+        "--external-bridge",
+        action="store_true",
+        help="start no simulator: wait for a sim_bridge_node of --run-id started elsewhere",
+    )
+    p.add_argument("--run-id", help="the run id (default: random; the external bridge's)")
     p.add_argument(
         "--external-cmd-vel",
         action="store_true",

@@ -31,6 +31,7 @@ from node_graph import GraphClient
 from rosgraph_msgs.msg import Clock
 
 from closedloop_walking.bringup import (
+    BRIDGE_COMMAND_TIMEOUT_S,
     GRAPHS,
     PIPELINE_NODES,
     BringupSpec,
@@ -334,39 +335,177 @@ def _wait_for_sim_time(dds_env: dict[str, str], t_ns: int) -> None:
         client.close()
 
 
-def test_the_mpc_node_killed_mid_walk_and_respawned_the_walk_goes_on(dds_env, tmp_path):
-    """Item 7: the IS-MPC node SIGKILLed while walking, restarted by bringup (--respawn).
-    In lockstep sim time waits for the pipeline (the whole-body node re-sends the state it
-    waits for, the stages that answered it answer again), so the robot neither falls nor
-    gets a NaN command; the restarted MPC has no warm start, so the walk is not the same to
-    the bit but ends within 2 cm of the uninterrupted one."""
+def _during_walk(dds_env, tmp_path, args: list[str], act) -> tuple[int, str]:
+    """A bringup with ``args`` (``--out tmp_path``); once its stages are warm,
+    ``act(child pids)``; then until it ends: (exit code, its output)."""
     process = subprocess.Popen(
-        cli("--duration", str(DURATION_S), "--stop", str(STOP_S), "--vx", str(VX_MPS),
-            "--respawn", "mpc_node", "--out", str(tmp_path)),
-        cwd=tmp_path, env=dds_env, text=True, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+        cli(*args, "--out", str(tmp_path)), cwd=tmp_path, env=dds_env, text=True,
+        stdout=subprocess.PIPE, stderr=subprocess.PIPE,
     )  # fmt: skip
     try:
         lines: list[str] = []
         _wait_for_line(process, FIRST_UPDATE_LINE, lines)  # the stages are warm
         rest = _drain(process, lines)
-        _wait_for_sim_time(dds_env, KILL_AT_NS)  # walking by then, whatever the machine's load
-        os.kill(_pids(lines)["mpc_node"], signal.SIGKILL)
+        act(_pids(lines))
         process.wait(timeout=TIMEOUT_S)
         rest.join(timeout=10.0)
-        stderr = "".join(lines)
     finally:
         _end(process)
-    assert process.returncode == 0, stderr[-3000:]
-    assert "mpc_node died (exit code -9): respawning it" in stderr
-    # the state waited for went out again once the new MPC subscribed, not after a timeout
-    assert "a restarted stage is back; sending the state again" in stderr, stderr[-3000:]
+    return process.returncode, "".join(lines)
+
+
+def _at_sim_time(dds_env, t_ns: int, action):
+    """An ``act`` of :func:`_during_walk`: ``action(pids)`` once sim time reaches ``t_ns``
+    (walking by then, whatever the machine's load)."""
+
+    def act(pids: dict[str, int]) -> None:
+        _wait_for_sim_time(dds_env, t_ns)
+        action(pids)
+
+    return act
+
+
+def _respawned_walk(node: str, dds_env, tmp_path) -> tuple[int, str, dict]:
+    """The scenario walk with ``node`` SIGKILLed at KILL_AT_NS of sim time and respawned:
+    (exit code, bringup's output, summary)."""
+    args = ["--duration", str(DURATION_S), "--stop", str(STOP_S), "--vx", str(VX_MPS),
+            "--respawn", node]  # fmt: skip
+    kill = _at_sim_time(dds_env, KILL_AT_NS, lambda pids: os.kill(pids[node], signal.SIGKILL))
+    code, stderr = _during_walk(dds_env, tmp_path, args, kill)
+    assert code == 0, stderr[-3000:]
+    assert f"{node} died (exit code -9): respawning it (sim time waits)" in stderr
     summary = json.loads((tmp_path / "summary.json").read_text())
     (respawn,) = summary["respawned"]
-    assert respawn["node"] == "mpc_node" and respawn["sim_time_s"] >= KILL_AT_NS / 1e9
-    assert not summary["fell"] and summary["max_base_tilt_deg"] < 5.0
+    assert respawn["node"] == node and respawn["sim_time_s"] >= KILL_AT_NS / 1e9
+    return code, stderr, summary
+
+
+def _assert_walk_goes_on(summary: dict, within_m: float) -> None:
+    """The walking criteria (test_humanoid.assert_walk), no lockstep timeout, and the final
+    base position within ``within_m`` of the uninterrupted in-process walk."""
+    assert not summary["fell"] and summary["max_base_tilt_deg"] < 10.0, summary
+    assert summary["final_error_m"] < 0.3, summary
+    wbc = summary["diagnostics"]["wbc_node: state estimation and whole-body control"]
+    bridge = summary["diagnostics"]["sim_bridge_node: MuJoCo simulation"]
+    assert wbc["controller_errors"] == "0" and bridge["timeouts"] == "0"
     spec = SimulationSpec(robot=ROBOT, vx_mps=VX_MPS, duration_s=DURATION_S, stop_s=STOP_S)
     uninterrupted = np.array(run_simulation(spec).summary["final_base_xy"])
-    assert np.linalg.norm(np.array(summary["final_base_xy"]) - uninterrupted) < 0.02
+    difference = np.linalg.norm(np.array(summary["final_base_xy"]) - uninterrupted)
+    print(f"final base xy {summary['final_base_xy']}: {1e3 * difference:.1f} mm from the "
+          "uninterrupted walk")  # fmt: skip
+    assert difference < within_m
+
+
+def test_the_mpc_node_killed_mid_walk_and_respawned_the_walk_goes_on(dds_env, tmp_path):
+    """Item 7: the IS-MPC node SIGKILLed while walking, restarted by bringup (--respawn).
+    In lockstep sim time waits for the pipeline (the whole-body node re-sends the state it
+    waits for, the stages that answered it answer again; the bridge is held), so the robot
+    neither falls nor gets a NaN command; the restarted MPC has no warm start, so the walk
+    is not the same to the bit but ends within 2 cm of the uninterrupted one."""
+    _, stderr, summary = _respawned_walk("mpc_node", dds_env, tmp_path)
+    # the state waited for went out again once the new MPC subscribed, not after a timeout
+    assert "a restarted stage is back; sending the state again" in stderr, stderr[-3000:]
+    _assert_walk_goes_on(summary, 0.02)
+
+
+def test_the_wbc_node_killed_mid_walk_and_respawned_resumes_on_the_plan(dds_env, tmp_path):
+    """Issue 14 item 5: the whole-body node SIGKILLed while walking (it used to restart
+    "standing" on a bridge that had advanced on its timeout meanwhile: the robot fell).
+    Bringup holds the bridge (no timeout for a known restart); the bridge sends the tick it
+    waits on again once the new node subscribes; the new node resumes on the plan in force
+    (latched by mpc_node): the walk goes on, to within 2 cm of the uninterrupted one
+    (measured 6 mm)."""
+    _, stderr, summary = _respawned_walk("wbc_node", dds_env, tmp_path)
+    assert "held for a restart (no timeout)" in stderr and "hold released" in stderr
+    assert f"a new reader of {m.JOINT_STATES_TOPIC} while waiting" in stderr, stderr[-3000:]
+    assert "[wbc_node]: resumed mid-walk at t = " in stderr, stderr[-3000:]
+    _assert_walk_goes_on(summary, 0.02)
+
+
+def test_stopping_the_recorder_does_not_abort_the_walk(dds_env, tmp_path):
+    """Issue 14 item 5: the recorder stopped (SIGINT) mid-walk used to end the run as a dead
+    child. Now the walk goes on to its end, exit 0, unrecorded from there: the bag is
+    finalized (readable, its ticks consecutive) and ends before the walk does."""
+    bag = tmp_path / "bag"
+    stop = _at_sim_time(
+        dds_env, KILL_AT_NS, lambda pids: os.kill(pids["recorder_node"], signal.SIGINT)
+    )
+    args = ["--duration", "4", "--vx", str(VX_MPS), "--record", str(bag)]
+    code, stderr = _during_walk(dds_env, tmp_path, args, stop)
+    assert code == 0, stderr[-3000:]
+    assert "recorder_node exited (exit code 0): walking on, unrecorded" in stderr
+    summary = json.loads((tmp_path / "summary.json").read_text())
+    assert summary["duration_s"] == 4.0 and not summary["died"]
+    assert summary["recorder_exit"]["sim_time_s"] >= KILL_AT_NS / 1e9
+    stamps = bag_stamps(bag)[m.JOINT_STATES_TOPIC]
+    assert stamps[0] == 0 and np.all(np.diff(stamps) == TICK_NS)
+    assert KILL_AT_NS <= stamps[-1] < 4_000_000_000
+
+
+def test_a_stray_bridge_in_the_domain_is_refused(dds_env, tmp_path):
+    """Issue 14 item 5: a free-running sim_bridge_node of nobody's run in the same domain
+    (it once gave bringup its /clock, and the run said fell: false). Bringup sees a
+    sim_bridge_node publishing the clock that it did not start, refuses, exit code 5, one
+    line saying why; it starts no bridge of its own and leaves the stray alone."""
+    script = Path(sys.executable).with_name("sim_bridge_node")
+    stray_command = (
+        [str(script)] if script.exists() else [sys.executable, "-m", "sim_bridge.sim_bridge_node"]
+    )
+    stray = subprocess.Popen(
+        [*stray_command, "--ros-args", "--params-file", str(robot_config_path("jvrc1")),
+         "-p", "lockstep:=false"],
+        env=dds_env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True,
+    )  # fmt: skip
+    try:
+        _wait_for_line(stray, "ready", [])
+        done = subprocess.run(
+            cli("--duration", "3", "--out", str(tmp_path)), cwd=tmp_path, env=dds_env,
+            capture_output=True, text=True, timeout=TIMEOUT_S,
+        )  # fmt: skip
+        assert stray.poll() is None  # bringup leaves what it did not start alone
+    finally:
+        stray.kill()
+        stray.wait()
+    assert done.returncode == 5, done.stderr[-3000:]
+    last = done.stderr.strip().splitlines()[-1]
+    assert last.startswith("[bringup] FAILED (exit code 5): refused: /clock has 1 publisher(s) "
+                           "named sim_bridge_node where this run started 0"), last  # fmt: skip
+    assert "[bringup] started sim_bridge_node" not in done.stderr
+    summary = json.loads((tmp_path / "summary.json").read_text())
+    assert summary["refused"] and summary["exit_code"] == 5 and "duration_s" not in summary
+
+
+def test_a_fall_exits_nonzero_with_the_reason(dds_env, tmp_path):
+    """Issue 14 item 5: a fall used to exit 0 and print nothing. The open-loop stabilizer
+    does not stand (it falls 3.1 s after a standing start, in process as over DDS): bringup
+    ends the run at the fall, exit code 3, its last line the time and the rule."""
+    done = subprocess.run(
+        cli("--scheme", "open-loop-stabilizer", "--vx", "0", "--duration", "6", "--out",
+            str(tmp_path)),
+        cwd=tmp_path, env=dds_env, capture_output=True, text=True, timeout=TIMEOUT_S,
+    )  # fmt: skip
+    assert done.returncode == 3, done.stderr[-3000:]
+    last = done.stderr.strip().splitlines()[-1]
+    assert last.startswith("[bringup] FAILED (exit code 3): the robot fell at t = 3."), last
+    assert "above 30" in last or "below 0.6 of its start" in last
+    summary = json.loads((tmp_path / "summary.json").read_text())
+    assert summary["fell"] and summary["exit_code"] == 3 and summary["failure"] in last
+
+
+def test_a_bridge_that_ran_on_timeouts_fails_the_run(dds_env, tmp_path):
+    """Issue 14 item 5: the whole-body node frozen (SIGSTOP) for longer than the bridge's
+    lockstep timeout (10 s): the bridge advances on the held command, which is no longer
+    the deterministic walk; bringup exits 4 and says so, even though the robot stands."""
+
+    def freeze(pids: dict[str, int]) -> None:
+        os.kill(pids["wbc_node"], signal.SIGSTOP)
+        time.sleep(BRIDGE_COMMAND_TIMEOUT_S + 1.5)
+        os.kill(pids["wbc_node"], signal.SIGCONT)
+
+    code, stderr = _during_walk(dds_env, tmp_path, ["--duration", "4", "--vx", "0"], freeze)
+    assert code == 4, stderr[-3000:]
+    last = stderr.strip().splitlines()[-1]
+    assert last.startswith("[bringup] FAILED (exit code 4): the bridge advanced "), last
 
 
 def test_sensor_messages_that_stop_make_the_wbc_hold_its_command_and_say_so(dds_env, tmp_path):
@@ -445,6 +584,10 @@ def test_the_newest_complete_tick_is_taken_and_older_ones_counted_as_gaps():
     stamp, sample, skipped = assembler.pop_ready()
     assert (stamp, sample.stamp_ns, sample.joints, sample.imu, skipped) == (20, 20, "j", "i", 0)
     assert sample.wrenches == {Foot.LEFT: "l", Foot.RIGHT: "r"}
+    # tick 20 sent again (a bridge serving a restarted controller): dropped, counted
+    for stream in ("joints", "imu", Foot.LEFT, Foot.RIGHT):
+        assembler.add(stream, 20, "again")
+    assert assembler.pop_ready() is None and assembler.repeated == 4
 
 
 def _script_of(command_line: list[str]) -> ScriptedCommand | None:
@@ -502,7 +645,7 @@ def test_the_summary_scores_the_commands_the_planner_followed():
     observer = SimpleNamespace(
         fell_at_s=None, start_base=start, final=(4_000_000_000, final), followed=followed,
         max_tilt_deg=1.0, first_clock=(0, 0.0), end_wall_s=8.0, duration_ns=4_000_000_000,
-        diagnostics={},
+        diagnostics={}, fall_reason="", namespace="/",
     )  # fmt: skip
     summary = build_summary(spec, observer, {}, [], 8.0)
     np.testing.assert_allclose(summary["commanded_final_xy"], [0.4, 0.0], atol=1e-12)  # 2 s
