@@ -689,3 +689,20 @@ def test_the_followed_command_round_trips_with_its_stamp_and_the_base_frame():
     assert isinstance(msg, TwistStamped) and msg.header.frame_id == m.BASE_FRAME
     assert (msg.header.stamp.sec, msg.header.stamp.nanosec) == (2, 475_000_001)
     assert m.followed_command_from_msg(msg) == (2_475_000_001, command)
+
+
+def test_topic_names_are_relative_and_resolve_in_a_namespace():
+    names = [getattr(m, name) for name in dir(m) if name.endswith("_TOPIC")]
+    names += [*m.FOOT_WRENCH_TOPICS]
+    assert names and not [name for name in names if name.startswith("/")]
+    assert m.resolved_topic(m.JOINT_STATES_TOPIC) == "/joint_states"
+    assert m.resolved_topic(m.JOINT_STATES_TOPIC, "/robot1") == "/robot1/joint_states"
+    assert m.resolved_topic("/rosout", "/robot1") == "/rosout"  # absolute stays
+    assert m.relative_topic("/robot1/left_foot/wrench", "/robot1/") == "left_foot/wrench"
+    assert m.relative_topic("/robot2/imu", "/robot1") == "/robot2/imu"  # not under it
+    assert m.relative_topic("/imu") == "imu"
+    assert m.clock_remapping("/") == []
+    assert m.clock_remapping("robot1") == ["-r", "/clock:=/robot1/clock"]
+    for bad in ("/1robot", "/a//b", "/a-b"):
+        with pytest.raises(ValueError, match="namespace"):
+            m.namespace_name(bad)

@@ -331,6 +331,20 @@ def test_request_qos_matches_every_offer():
     assert mixed.durability.name == "VOLATILE" and mixed.reliability.name == "BEST_EFFORT"
 
 
+def test_a_namespaced_recorder_records_its_namespace_only():
+    settings = rec.RecorderSettings(
+        "b", rec.resolved_patterns(("mpc/*",), "/robot1"), rec.resolved_patterns((), "/robot1"),
+        False, 0.1, 5.0, 10, "none",
+    )  # fmt: skip
+    assert settings.topics == ("/robot1/mpc/*",)
+    assert rec.selected("/robot1/mpc/prediction", settings, "/robot1")
+    assert not rec.selected("/robot2/mpc/prediction", settings, "/robot1")
+    everything = rec.RecorderSettings("b", (), (), False, 0.1, 5.0, 10, "none")
+    assert rec.selected("/robot1/joint_states", everything, "/robot1")
+    assert not rec.selected("/rosout", everything, "/robot1")  # another robot's logs too
+    assert rec.selected("/rosout", everything)  # the root namespace: every topic
+
+
 if __name__ == "__main__":
     if sys.argv[1:2] == ["publish"]:
         publish(sys.argv[2])

@@ -20,8 +20,9 @@ Parameters (``-p name:=value``):
 
 - ``output`` (string): the bag directory, which must not exist. Default
   ``rosbag2_YYYY_MM_DD-HH_MM_SS`` in the working directory, as rosbag2 names it.
-- ``topics`` (string array): topic names or ``fnmatch`` patterns to record (``/mpc/*``);
-  empty or unset: every topic.
+- ``topics`` (string array): topic names or ``fnmatch`` patterns to record (``/mpc/*``;
+  a relative one, ``mpc/*``, is taken in the node's namespace); empty or unset: every topic
+  of the node's namespace (every topic in the root namespace).
 - ``exclude`` (string array): names or patterns never recorded; applied after ``topics``.
 - ``include_hidden_topics`` (bool, false): also record topics with a ``_``-prefixed part.
 - ``discovery_period_s`` (double, 0.1 s): period of the topic discovery.
@@ -31,6 +32,10 @@ Parameters (``-p name:=value``):
   recorder may fall 1000 messages behind on a topic (5 s of a 200 Hz one) without a loss
   (with 100, a loaded machine once lost 31 ticks of /clock).
 - ``compression`` (string, ``none``): MCAP chunk compression, ``none``, ``lz4`` or ``zstd``.
+
+**Namespaces.** A recorder started in a namespace (``-r __ns:=/robot1``) records the topics
+under it only (``/robot1/...``: one robot of several in a domain), and writes the namespace
+into the bag's metadata (``custom_data``), where the bag readers find it.
 
 Ctrl-C or SIGTERM: the bag is finalized (MCAP summary, ``metadata.yaml``), one line
 summarizes it and the process exits 0. A bad parameter or an existing ``output``: one line,
@@ -92,8 +97,22 @@ def is_hidden(topic: str) -> bool:
     return any(part.startswith("_") for part in topic.split("/"))
 
 
-def selected(topic: str, settings: RecorderSettings) -> bool:
-    """Whether ``topic`` passes the ``topics``/``exclude``/hidden filters."""
+def in_namespace(topic: str, namespace: str) -> bool:
+    """Whether ``topic`` lies under ``namespace`` (every topic is under ``/``)."""
+    return namespace == "/" or topic.startswith(namespace.rstrip("/") + "/")
+
+
+def resolved_patterns(patterns: Sequence[str], namespace: str) -> tuple[str, ...]:
+    """The ``topics``/``exclude`` patterns as absolute ones (a relative one in ``namespace``)."""
+    prefix = namespace.rstrip("/") + "/"
+    return tuple(p if p.startswith("/") else prefix + p for p in patterns)
+
+
+def selected(topic: str, settings: RecorderSettings, namespace: str = "/") -> bool:
+    """Whether ``topic`` passes the namespace, ``topics``/``exclude`` (absolute patterns)
+    and hidden filters."""
+    if not in_namespace(topic, namespace):
+        return False
     if is_hidden(topic) and not settings.include_hidden_topics:
         return False
     if settings.topics and not any(fnmatchcase(topic, p) for p in settings.topics):
@@ -157,8 +176,11 @@ class RecorderNode(Node):
 
     def __init__(self, **kwargs) -> None:
         super().__init__(NODE_NAME, **kwargs)
+        self.namespace = self.get_namespace()
         self.settings = self._settings()
-        self.bag = BagWriter(self.settings.output, compression=self.settings.compression)
+        self.bag = BagWriter(
+            self.settings.output, compression=self.settings.compression, namespace=self.namespace
+        )
         self._recorded: dict[str, Any] = {}
         self._skipped: set[str] = set()
         self._progress_counts: dict[str, int] = {}
@@ -168,6 +190,8 @@ class RecorderNode(Node):
         if self.settings.progress_period_s > 0.0:
             self.create_timer(self.settings.progress_period_s, self._progress, clock=steady)
         which = "all topics" if not self.settings.topics else ", ".join(self.settings.topics)
+        if self.namespace != "/":
+            which += f" in {self.namespace}"
         clock = "sim time (/clock)" if self._use_sim_time() else "system time"
         self.get_logger().info(
             f"recording {which} to {self.bag.path} (log times: {clock}, discovery every "
@@ -189,8 +213,8 @@ class RecorderNode(Node):
         exclude = declare("exclude", Parameter.Type.STRING_ARRAY, "names or patterns skipped")
         settings = RecorderSettings(
             output=declare("output", "", "bag directory (must not exist)") or default_output(),
-            topics=tuple(topics or ()),
-            exclude=tuple(exclude or ()),
+            topics=resolved_patterns(topics or (), self.namespace),
+            exclude=resolved_patterns(exclude or (), self.namespace),
             include_hidden_topics=declare("include_hidden_topics", False, "record /_x topics"),
             discovery_period_s=declare("discovery_period_s", 0.1, "topic discovery period [s]"),
             progress_period_s=declare("progress_period_s", 5.0, "progress line period [s]"),
@@ -211,7 +235,7 @@ class RecorderNode(Node):
         for topic, types in self.get_topic_names_and_types():
             if topic in self._recorded or topic in self._skipped:
                 continue
-            if not selected(topic, self.settings):
+            if not selected(topic, self.settings, self.namespace):
                 self._skipped.add(topic)
                 continue
             if len(types) != 1:
