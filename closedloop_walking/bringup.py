@@ -576,6 +576,8 @@ class _Run:
         self.run_id = spec.run_id or uuid.uuid4().hex[:12]
         self.children: dict[str, Child] = {}
         self.started: dict[str, int] = {"bringup": 1}  # processes started per node name
+        if spec.external_bridge:  # one, started elsewhere with this run id, maybe already up
+            self.started["sim_bridge_node"] = 1
         self.died: list[dict] = []
         self.respawned: list[dict] = []
         self.recorder_exit: dict | None = None
@@ -675,7 +677,6 @@ class _Run:
             )
             self.wait_for_command_readers(readers)
         if self.spec.external_bridge:
-            self.started["sim_bridge_node"] = 1  # one, started elsewhere with this run id
             args = commands["sim_bridge_node"]
             line = " ".join(["sim_bridge_node", *args[args.index("--ros-args") :]])
             self.say(f"waiting for an external sim_bridge_node of run {self.run_id}: {line}")

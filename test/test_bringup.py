@@ -414,7 +414,7 @@ def test_the_wbc_node_killed_mid_walk_and_respawned_resumes_on_the_plan(dds_env,
     Bringup holds the bridge (no timeout for a known restart); the bridge sends the tick it
     waits on again once the new node subscribes; the new node resumes on the plan in force
     (latched by mpc_node): the walk goes on, to within 2 cm of the uninterrupted one
-    (measured 6 mm)."""
+    (measured 6 and 8.9 mm)."""
     _, stderr, summary = _respawned_walk("wbc_node", dds_env, tmp_path)
     assert "held for a restart (no timeout)" in stderr and "hold released" in stderr
     assert f"a new reader of {m.JOINT_STATES_TOPIC} while waiting" in stderr, stderr[-3000:]
