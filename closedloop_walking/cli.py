@@ -242,6 +242,12 @@ def cmd_bench(args) -> int:
             f"{result['simulator_steps_per_s']:.0f} steps/s "
             f"({result['simulator_real_time_factor']:.1f}x)"
         )
+    if "tick_on_time_ratio" in result:
+        ratio, load = result["tick_on_time_ratio"], result["load_average"]["before"][0]
+        print(f"ticks on time {ratio:.4f}; sensor-to-command latency p99 "
+              f"{result['latency_ms']['p99']:.2f} ms; IS-MPC answer latency median "
+              f"{result['mpc_latency_ms']['median']:.2f} ms, p99 "
+              f"{result['mpc_latency_ms']['p99']:.2f} ms; load average {load:.2f}")  # fmt: skip
     if "real_time_factor_medians" in result:
         medians = result["real_time_factor_medians"]
         print("real-time factor (median): " + ", ".join(f"{k} {v:.2f}" for k, v in medians.items()))
@@ -531,6 +537,7 @@ def cmd_bringup(args) -> int:
     from closedloop_walking.bringup import BringupSpec, run_bringup, write_summary
     from closedloop_walking.core.config import robot_config_path
     from closedloop_walking.core.errors import InvalidInputError
+    from closedloop_walking.humanoid.simulate import SimPush
     from sim_bridge.terrain import Terrain
 
     params_file = Path(args.robot_config) if args.robot_config else robot_config_path(args.robot)
@@ -551,7 +558,13 @@ def cmd_bringup(args) -> int:
         step_in_place=args.step_in_place, robot_file=args.robot_file, record=record,
         graph=args.graph, respawn=tuple(args.respawn), external_command=args.external_cmd_vel,
         namespace=args.namespace, external_bridge=args.external_bridge, run_id=args.run_id,
+        realtime=args.realtime, real_time_factor=args.real_time_factor,
+        latency_compensation=args.latency_compensation, latency_s=args.latency,
+        measurements=Path(args.out).resolve() if args.out and args.realtime else None,
+        pushes=tuple(SimPush.parse(text) for text in args.push or []),
     )  # fmt: skip
+    if spec.measurements is not None:
+        spec.measurements.mkdir(parents=True, exist_ok=True)
     try:
         code, summary = run_bringup(spec)
     except ValueError as error:  # a combination the graph cannot run
@@ -989,6 +1002,25 @@ def build_parser() -> argparse.ArgumentParser:
         action="store_true",
         help="follow /cmd_vel (teleop_keyboard or any Twist publisher) instead of --vx/--vy/--wz",
     )
+    p.add_argument(
+        "--realtime",
+        action="store_true",
+        help="nothing waits: the bridge runs free on the wall clock, every node on its newest "
+        "inputs (split graph)",
+    )
+    p.add_argument("--real-time-factor", type=float, default=1.0,
+                   help="--realtime: sim seconds per wall second of the bridge")  # fmt: skip
+    p.add_argument(
+        "--latency-compensation",
+        choices=("delay", "predict", "none"),
+        default="delay",
+        help="--realtime: the IS-MPC answer's latency through the ZMP delay of its model (delay, "
+        "the paper's), by predicting the state sent (predict), or not at all",
+    )
+    p.add_argument("--latency", type=float, default=0.02,
+                   help="--realtime: the answer latency the compensation assumes [s]")  # fmt: skip
+    p.add_argument("--push", action="append", metavar="T:FX,FY,FZ:DUR[:BODY]",
+                   help="a push [s, N, s] on BODY (default: the base; repeatable)")  # fmt: skip
     p.set_defaults(func=cmd_bringup)
 
     p = sub.add_parser("plot", help="the plots of `simulate` from a recorded bag")

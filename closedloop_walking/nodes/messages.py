@@ -56,6 +56,14 @@ OUTPUT_QOS::
     points[k]         k = 0..C: modelled ZMP, CoM, DCM [m] at t^k = t⁰ + δ_d + kΔt (20)
     time_from_start   t^k − t⁰ [ns]; the CoM velocity is ω (DCM − CoM), (2)
 
+``/footsteps/gait`` — sensor_msgs/JointState ⇄ :class:`GaitIntent`, every Δt, PIPELINE_QOS:
+what the footstep reference stage decided at the update besides the plan::
+
+    header.stamp      t⁰ [ns]                                  header.frame_id   world
+    name              recovering_until_s stopping
+    position          end of the standing recovery's steps [s] (−inf: none); 1 while a
+                      planner closes the gait on a zero command, else 0
+
 ``/diagnostics`` — diagnostic_msgs/DiagnosticArray, OUTPUT_QOS: one DiagnosticStatus per
 node, its counters as KeyValue strings.
 
@@ -129,6 +137,7 @@ is where every stamp of the graph lies. ``builtin_interfaces/Time`` and ``Durati
 from __future__ import annotations
 
 import math
+import struct
 from collections.abc import Collection, Mapping, Sequence
 from dataclasses import dataclass
 from fractions import Fraction
@@ -166,6 +175,7 @@ from closedloop_walking.core.footsteps import (
     SolePose,
     Stance,
 )
+from closedloop_walking.core.gait_mode import GaitIntent
 from closedloop_walking.core.ismpc import IsMpc, MpcSolution, MpcState
 from closedloop_walking.core.robot_io import BaseState, ImuReading, JointCommand, JointReadings
 
@@ -177,6 +187,7 @@ FOOTSTEPS_TOPIC = "footsteps"
 OPTIMIZED_FOOTSTEPS_TOPIC = "footsteps/optimized"
 FEASIBLE_FOOTSTEPS_TOPIC = "footsteps/feasible"
 STANCE_TOPIC = "footsteps/stance"
+GAIT_TOPIC = "footsteps/gait"
 FOOT_REFERENCES_TOPIC = "force_distribution/references"
 ZMP_REFERENCE_TOPIC = "mpc/zmp_reference"
 PREDICTION_TOPIC = "mpc/prediction"
@@ -885,6 +896,43 @@ def odometry_from_msg(msg: Odometry) -> tuple[int, BaseState]:
     )
 
 
+# --- serialized readers (an observer of every tick) --------------------------------------------
+
+_CDR_LE = 1
+"""Byte 1 of the CDR encapsulation header of little-endian plain CDR (ROS 2's default)."""
+
+
+def _cdr_le(data: bytes, what: str) -> None:
+    if len(data) < 12 or data[1] != _CDR_LE:
+        raise MessageError(f"{what}: not a little-endian CDR message")
+
+
+def clock_ns_from_cdr(data: bytes) -> int:
+    """The time [ns] of a serialized ``/clock`` message (rosgraph_msgs/Clock), read from its
+    bytes: the same as :func:`clock_from_msg` of the deserialized message, without building
+    it (a raw subscription)."""
+    _cdr_le(data, CLOCK_TOPIC)
+    sec, nanosec = struct.unpack_from("<iI", data, 4)
+    return sec * _NS_PER_S + nanosec
+
+
+def odometry_pose_from_cdr(data: bytes) -> tuple[int, np.ndarray, np.ndarray]:
+    """``(stamp [ns], base position [m], orientation (w, x, y, z))`` of a serialized
+    ``/ground_truth/odom`` message (nav_msgs/Odometry), read from its bytes: the pose of
+    :func:`odometry_from_msg`, exactly, without building the message. CDR aligns each field
+    to its size, counted from the payload after the 4-byte encapsulation header."""
+    _cdr_le(data, ODOM_TOPIC)
+    sec, nanosec, frame_length = struct.unpack_from("<iII", data, 4)
+    offset = 12 + frame_length  # payload offset of child_frame_id, before alignment
+    offset += -offset % 4
+    (child_length,) = struct.unpack_from("<I", data, 4 + offset)
+    offset += 4 + child_length
+    offset += -offset % 8
+    values = np.frombuffer(data, dtype="<f8", count=7, offset=4 + offset)
+    x, y, z, w = values[3:]
+    return sec * _NS_PER_S + nanosec, values[:3].copy(), np.array([w, x, y, z])
+
+
 # --- robot parameters -----------------------------------------------------------------------
 
 NODE_PARAMETERS = ("use_sim_time", "start_type_description_service")
@@ -1010,6 +1058,31 @@ def velocity_command_from_twist(msg: Twist) -> VelocityCommand:
     return VelocityCommand(
         vx_mps=msg.linear.x, vy_mps=msg.linear.y, wz_radps=msg.angular.z, step_in_place=False
     )
+
+
+# --- gait intent ----------------------------------------------------------------------------
+
+GAIT_CHANNELS = ("recovering_until_s", "stopping")
+
+
+def gait_intent_to_msg(intent: GaitIntent, stamp_ns: int) -> JointState:
+    """``/footsteps/gait`` of the reference stage's update at ``stamp_ns`` (module table)."""
+    position = [float(intent.recovering_until_s), 1.0 if intent.stopping else 0.0]
+    return JointState(header=_stamped(stamp_ns, WORLD_FRAME), name=list(GAIT_CHANNELS),
+                      position=position)  # fmt: skip
+
+
+def gait_intent_from_msg(msg: JointState) -> tuple[int, GaitIntent]:
+    """``(stamp [ns], intent)`` of a ``/footsteps/gait`` message; MessageError if a channel
+    is missing or the flag is not 0 or 1."""
+    _check_frame(msg.header, GAIT_TOPIC)
+    values = dict(zip(msg.name, msg.position, strict=False))
+    if any(name not in values for name in GAIT_CHANNELS) or len(msg.position) != len(msg.name):
+        raise MessageError(f"{GAIT_TOPIC}: expected the channels {GAIT_CHANNELS}, got {msg.name}")
+    if values["stopping"] not in (0.0, 1.0):
+        raise MessageError(f"{GAIT_TOPIC}: stopping must be 0 or 1, got {values['stopping']}")
+    intent = GaitIntent(values["recovering_until_s"], values["stopping"] == 1.0)
+    return time_from_msg(msg.header.stamp), intent
 
 
 FOLLOWED_COMMAND_TOPIC = "footsteps/command"
