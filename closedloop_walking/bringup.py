@@ -64,9 +64,10 @@ gets the update it missed from ``wbc_node``; a restarted ``wbc_node`` resumes on
 force (``mpc_node`` latches it) and the bridge sends it the tick it waits on. The recorder
 stopping (any way) ends nothing: the walk goes on, unrecorded from there.
 
-**Namespaces** (``--namespace /robot1``): every node runs with ``-r __ns:=/robot1`` and its
-sim time on ``/robot1/clock`` (:func:`namespace_arguments`); this process's node lives there
-too, the recorder records that namespace only. Two runs in one domain, in two namespaces,
+**Namespaces** (``--namespace /robot1``): every node runs with ``-r __ns:=/robot1`` and, for
+a node on sim time (the recorder), its clock on ``/robot1/clock``
+(:func:`namespace_arguments`); this process's node lives there too, the recorder records
+that namespace only. Two runs in one domain, in two namespaces,
 walk two robots independently.
 
 **The end**: at ``duration_s`` of sim time (``/clock``), when the robot falls, on Ctrl-C or
