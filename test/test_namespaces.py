@@ -5,7 +5,7 @@ Two bringups at once in the same domain, ``--namespace /robot1`` at 0.2 m/s and
 lives under its namespace, its sim time on its own ``<ns>/clock``: neither bringup finds a
 stranger on its topics (they would refuse), each walk is the walk of a single bringup of its
 command alone in the root namespace (lockstep is deterministic: the final base positions
-measured agree to the bit in one run, to 3e-13 m in another), and each bag holds its own
+measured agree to within 2e-11 m in every run), and each bag holds its own
 namespace only, one message per tick.
 (The split graph is not the in-process loop to the bit: at 0.1 m/s a single bringup ends
 13 mm from it, at 0.2 m/s 2 mm.)
