@@ -69,12 +69,12 @@ def bench_force_distribution(robot, repeat: int = 3) -> dict:
     """Replay a recorded walk: each IS-MPC update (not timed) feeds one force-distribution
     update (timed, double support only; single support has no QP), state carried across Δt."""
     from closedloop_walking.core.force_distribution import (
-        ContactModelState,
         ContactPhase,
         ForceDistribution,
         ForceDistributionInput,
         planned_zmp_samples,
     )
+    from closedloop_walking.core.force_distribution_models import ContactModelState
 
     model = ZmpModel(robot.zmp_model.lambda_per_s, robot.zmp_model.delay_s)
     mpc = IsMpc(robot.mpc, robot.omega_per_s, model, robot.feet, robot.steps)
@@ -254,13 +254,16 @@ def _bench_wbc(robot) -> dict:
     return bench_wbc(robot)
 
 
-def _bench_realtime(robot, out_dir: Path) -> dict:
+def _bench_realtime(robot, out_dir: Path, **realtime) -> dict:
     from closedloop_walking.realtime_bench import bench_realtime
 
-    return bench_realtime(robot, out_dir)
+    return bench_realtime(robot, out_dir, **realtime)
 
 
-def run_bench(component: str, robot, out_dir: Path) -> dict:
+def run_bench(component: str, robot, out_dir: Path, realtime: dict | None = None) -> dict:
+    """``component``'s figures, also written to ``out_dir``/bench.json; ``realtime``: keyword
+    arguments of :func:`~closedloop_walking.realtime_bench.bench_realtime` (its rate and
+    latency compensation) for the ``realtime`` component."""
     if component not in COMPONENTS:
         raise ValueError(f"unknown component {component!r}; expected one of {COMPONENTS}")
     bench = {
@@ -270,7 +273,7 @@ def run_bench(component: str, robot, out_dir: Path) -> dict:
         "physics": bench_physics,
         "wbc": _bench_wbc,
         "graph": bench_graph,
-        "realtime": lambda robot: _bench_realtime(robot, out_dir),
+        "realtime": lambda robot: _bench_realtime(robot, out_dir, **(realtime or {})),
         "video": bench_video,
     }[component]
     result = bench(robot)
