@@ -5,7 +5,9 @@ sim clock, takes joint position commands and pushes, and is the only clock of th
 every other node runs with ``use_sim_time``. Field layouts and frames of every message:
 :mod:`closedloop_walking.nodes.messages` (one conversion function each way).
 
-Topics (all reliable, volatile, depth 10; stamped in sim time; δ = the control period)::
+Topics (all reliable, volatile, depth 10; stamped in sim time; δ = the control period),
+relative names shown resolved in the root namespace (``-r __ns:=/robot1`` moves them all,
+the clock included, to ``/robot1/...``)::
 
     /left_foot/wrench    geometry_msgs/WrenchStamped   out  every wrench_period_s (δ), left_sole
     /right_foot/wrench   geometry_msgs/WrenchStamped   out  every wrench_period_s (δ), right_sole
@@ -17,6 +19,7 @@ Topics (all reliable, volatile, depth 10; stamped in sim time; δ = the control 
                                                             time) and on each rejected message
     /joint_commands      sensor_msgs/JointState        in   positions by name
     /push                geometry_msgs/WrenchStamped   in   frame_id = body name
+    /sim/hold            std_msgs/Bool                 in   true: a known restart, no timeout
 
 After each tick the topics due go out in the order above: the robot driver's first,
 ``/joint_states`` last of them, so a controller that answers ``/joint_states`` has the tick's
@@ -45,6 +48,22 @@ subscriptions; so every reader gets tick 0 and the walk starts at t = 0, as the 
 loop does. A command repeated before that counts as late. A release commands nothing and
 never steps: its copies that come later (a sender repeats it until it sees ``/clock``) are
 counted (``releases``) and ignored.
+
+**Whose graph** (``run_id``, as ``bringup`` runs it). A release carries the run id of the
+bridge it releases (:func:`~closedloop_walking.nodes.messages.release_to_msg`); with a
+``run_id`` set, a release of another run (another bringup on the same graph) is ignored and
+counted (``foreign_releases``), and only the run's release releases tick 0. The run id is on
+``/diagnostics`` and in the ready line. Every :data:`GRAPH_CHECK_PERIOD_S` the node looks at
+the publishers of its clock: another one (a stray simulator in the same domain and
+namespace) is an ERROR line and a WARN on ``/diagnostics`` (``other_clock_publishers``), for
+as long as it is there: two clocks make every sim-time reader's time meaningless.
+
+**Restarts** (lockstep). While ``/sim/hold`` is true (bringup sets it while it respawns a
+node) the lockstep timeout does not advance: sim time waits for the restart. When the number
+of ``/joint_states`` readers grows while the node still waits on the same tick (a restarted
+controller subscribed), that tick is published again after :data:`REPUBLISH_MARGIN_S`
+(``republished_ticks``, :mod:`sim_bridge.restart_watch`): the new controller never received
+it. Each timeout publishes ``/diagnostics`` at once.
 
 **Free running** (``lockstep: false``), as a robot driver runs: a wall-clock timer every
 δ / ``real_time_factor`` steps, with the newest valid command, the ticks that sim time owes
@@ -94,6 +113,7 @@ from __future__ import annotations
 
 import dataclasses
 import sys
+import time
 from dataclasses import dataclass
 
 import numpy as np
@@ -105,6 +125,7 @@ from rclpy.clock import Clock, ClockType
 from rclpy.exceptions import ParameterException
 from rosgraph_msgs.msg import Clock as ClockMsg
 from sensor_msgs.msg import Imu, JointState
+from std_msgs.msg import Bool
 
 from closedloop_walking.core.config import ConfigError, RobotConfig
 from closedloop_walking.core.errors import InvalidInputError
@@ -113,6 +134,7 @@ from closedloop_walking.nodes import messages as m
 from closedloop_walking.nodes.executor import LeanEndpoints
 from closedloop_walking.nodes.process import node_main
 from sim_bridge.disturbances import Push
+from sim_bridge.restart_watch import ReturningReader
 from sim_bridge.robot_builder import ModelBuildError
 from sim_bridge.simulator import InvalidCommandError, Observation, Simulator
 from sim_bridge.stepping import FreeRunningStepping, LockstepStepping
@@ -128,10 +150,17 @@ COUNTERS = (
     "timeouts",
     "overruns",
     "releases",
+    "foreign_releases",
+    "republished_ticks",
     "pushes",
     "rejected_pushes",
 )
 """Counters on ``/diagnostics`` (besides one per rejection kind and their sum)."""
+GRAPH_CHECK_PERIOD_S = 0.2
+"""Steady-clock period of the checks of the graph: other /clock publishers, a reader that
+(re)subscribed while lockstep waits (:mod:`sim_bridge.restart_watch`) [s]."""
+REPUBLISH_MARGIN_S = 0.5
+"""Wall time between a new /joint_states reader seen and the tick waited on sent again [s]."""
 PUBLISHED = ("wrench", "imu", "joint_states", "clock", "odom")
 """Publication groups, in publication order (each has a ``<group>_period_s`` parameter)."""
 
@@ -152,6 +181,7 @@ NODE_PARAMETERS: dict[str, tuple[object, str]] = {
         "publish tick 0 only after a first command (free running: and "
         "start the clock once it is answered)",
     ),
+    "run_id": ("", "the run this bridge belongs to: only a release carrying it counts"),
     "min_readers": (0, "with wait_for_release: matched readers each sensor topic needs first"),
     "real_time_factor": (1.0, "free running: sim seconds per wall second (0: no limit)"),
     "latency_file": (
@@ -198,6 +228,7 @@ class BridgeSettings:
     min_readers: int = 0
     push_max_force_n: float = 5000.0
     push_max_torque_nm: float = 1000.0
+    run_id: str = ""
     latency_file: str = ""
 
 
@@ -246,6 +277,7 @@ def settings_from_parameters(values: dict[str, object]) -> BridgeSettings:
         push_max_torque_nm=v["push_max_torque_nm"],
         diagnostics_period_s=v["diagnostics_period_s"],
         latency_file=v["latency_file"],
+        run_id=v["run_id"],
         periods_s={group: v[f"{group}_period_s"] for group in PUBLISHED},
     )
 
@@ -340,6 +372,9 @@ class SimBridgeNode(LeanEndpoints):
         self.last_problem = ""
         self._problem_now = False
         self._imu_frame = self.robot.model.imu_body or self.robot.model.base_body or m.BASE_FRAME
+        self.held = False  # a known restart: lockstep waits without timeout
+        self._returning = ReturningReader(REPUBLISH_MARGIN_S)
+        self._other_clocks: list[str] = []
         self._create_endpoints()
         mode = self._create_timers()
         self._released = not s.wait_for_release
@@ -355,7 +390,7 @@ class SimBridgeNode(LeanEndpoints):
             f"MuJoCo {self.robot.name} ready: {len(self.sim.joint_names)} joints, "
             f"{self.sim.mass_kg:.1f} kg, {s.terrain.kind} terrain, control period "
             f"{self.sim.control_period_ns / 1e6:g} ms ({self.sim.steps_per_control} physics "
-            f"steps), {mode}"
+            f"steps), {mode}" + (f", run {s.run_id}" if s.run_id else "")
         )
 
     def _create_endpoints(self) -> None:
@@ -370,13 +405,15 @@ class SimBridgeNode(LeanEndpoints):
         self.diagnostics_pub = self.create_publisher(DiagnosticArray, m.DIAGNOSTICS_TOPIC, qos)
         self.create_subscription(JointState, m.JOINT_COMMANDS_TOPIC, self._on_command, qos)
         self.create_subscription(WrenchStamped, m.PUSH_TOPIC, self._on_push, qos)
+        self.create_subscription(Bool, m.HOLD_TOPIC, self._on_hold, qos)
 
     def _create_timers(self) -> str:
         """Diagnostics and the stepping strategy (:mod:`sim_bridge.stepping`), on the steady
         clock; the mode, in words."""
         s = self.settings
         steady = Clock(clock_type=ClockType.STEADY_TIME)
-        self.create_timer(s.diagnostics_period_s, self._publish_diagnostics, clock=steady)
+        self.create_timer(s.diagnostics_period_s, self.publish_diagnostics, clock=steady)
+        self.create_timer(GRAPH_CHECK_PERIOD_S, self._check_graph, clock=steady)
         if s.lockstep:
             self.stepping = LockstepStepping(self, s.command_timeout_s)
         else:
@@ -429,6 +466,41 @@ class SimBridgeNode(LeanEndpoints):
         """Tick 0 is out (after the release, once the readers matched)."""
         return self._released and not self._release_timer_active()
 
+    def _on_hold(self, msg: Bool) -> None:
+        """``sim/hold``: while true, lockstep waits however long a known restart takes."""
+        if bool(msg.data) != self.held:
+            self.held = bool(msg.data)
+            what = "held for a restart (no timeout)" if self.held else "hold released"
+            self.get_logger().info(f"t = {self.sim.time_ns / 1e9:.3f} s: {what}")
+
+    def _check_graph(self) -> None:
+        """Another publisher of this bridge's clock is told (ERROR once, WARN on
+        ``/diagnostics``: the graph's time cannot be trusted); in lockstep, the tick waited
+        on goes out again for a reader that (re)subscribed (:mod:`sim_bridge.restart_watch`)."""
+        clocks = self.get_publishers_info_by_topic(m.CLOCK_TOPIC)
+        others = sorted(f"{i.node_namespace.rstrip('/')}/{i.node_name}" for i in clocks)
+        own = self.get_fully_qualified_name()
+        if own in others:
+            others.remove(own)  # once: a stray of the same name stays
+        if len(clocks) > 1 and not self._other_clocks:
+            self.note_problem(
+                f"{len(clocks) - 1} other publisher(s) of {self.resolve_topic_name(m.CLOCK_TOPIC)}"
+                f" (nodes {', '.join(sorted(set(others)))}): two clocks in one graph"
+            )
+            self.get_logger().error(self.last_problem)
+            self.publish_diagnostics()
+        self._other_clocks = others if len(clocks) > 1 else []
+        if not (self.settings.lockstep and self.started()):
+            return
+        readers = self.joint_states_pub.get_subscription_count()
+        if self._returning.update(time.monotonic(), readers, self.sim.time_ns):
+            self.counters["republished_ticks"] += 1
+            self.get_logger().info(
+                f"a new reader of {m.JOINT_STATES_TOPIC} while waiting: t = "
+                f"{self.sim.time_ns / 1e9:.3f} s published again"
+            )
+            self._publish(self.sim.observe())  # a new wait for the tick sent again
+
     def _publish(self, observation: Observation) -> None:
         """The topics due at this tick, the driver's first, ``/joint_states`` last of them
         (module docstring)."""
@@ -477,6 +549,15 @@ class SimBridgeNode(LeanEndpoints):
 
     def _on_command(self, msg: JointState) -> None:
         if m.is_release(msg):
+            run = m.release_run_id(msg)
+            if self.settings.run_id and run != self.settings.run_id:
+                self.counters["foreign_releases"] += 1
+                self.note_problem(
+                    f"a release of run {run or '(none)'} ignored: this bridge is run "
+                    f"{self.settings.run_id} (another bringup on this graph?)"
+                )
+                self.warn(self.last_problem)
+                return
             self.counters["releases"] += 1
             if not self._released:
                 self._released = True
@@ -491,11 +572,14 @@ class SimBridgeNode(LeanEndpoints):
                 f"{self.last_problem}; holding the last valid command",
                 throttle_duration_sec=WARNING_THROTTLE_S,
             )
-            self._publish_diagnostics()
+            self.publish_diagnostics()
             return
         self.counters["commands"] += 1
         self._problem_now = False
         if not self._released:  # the release: publish tick 0 once the readers are matched
+            if self.settings.run_id:  # only the run's own release releases
+                self.counters["late_commands"] += 1
+                return
             self._released = True
             self._release_timer.reset()
             return
@@ -534,7 +618,7 @@ class SimBridgeNode(LeanEndpoints):
             self.counters["rejected_pushes"] += 1
             self.note_problem(f"{m.PUSH_TOPIC} rejected: {error}")
             self.get_logger().warning(self.last_problem, throttle_duration_sec=WARNING_THROTTLE_S)
-            self._publish_diagnostics()
+            self.publish_diagnostics()
             return
         self.counters["pushes"] += 1
         self.get_logger().info(
@@ -550,14 +634,17 @@ class SimBridgeNode(LeanEndpoints):
     def warn(self, text: str) -> None:
         self.get_logger().warning(text, throttle_duration_sec=WARNING_THROTTLE_S)
 
-    def _publish_diagnostics(self) -> None:
+    def publish_diagnostics(self) -> None:
         """WARN while the latest command was refused or the latest tick timed out, or MuJoCo
         warned; OK otherwise."""
         warnings = self.sim.warnings()
-        warn = self._problem_now or bool(warnings)
+        warn = self._problem_now or bool(warnings) or bool(self._other_clocks)
         values = {
             "sim_time_s": f"{self.sim.time_ns / 1e9:.9f}",
             "mode": self.stepping.name,
+            "run_id": self.settings.run_id,
+            "held": self.held,
+            "other_clock_publishers": ", ".join(self._other_clocks),
             **self.counters,
             **self.stepping.values(),
             "rejected_commands": sum(self.rejected.values()),

@@ -66,6 +66,8 @@ class LockstepStepping:
         node = self.node
         if not node.started():
             return  # tick 0 not out yet: there is nothing to answer
+        if node.held:
+            return  # a known restart (``/sim/hold``): sim time waits for it
         node.counters["timeouts"] += 1
         node.note_problem(
             f"no command for t = {node.sim.time_ns / 1e9:.3f} s within {self.timeout_s:g} s"
@@ -75,6 +77,7 @@ class LockstepStepping:
             f"({node.counters['timeouts']} timeouts so far)"
         )
         node.advance()
+        node.publish_diagnostics()  # every timeout is told at once (bringup fails the run)
 
     def values(self) -> dict[str, object]:
         return {}

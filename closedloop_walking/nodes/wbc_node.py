@@ -19,6 +19,15 @@ what it was given last (:class:`InForce`), as the in-process layer does. At the 
 it publishes the stance it anchored on (``/footsteps/stance``, a standing plan,
 transient-local) for the planner.
 
+**A restart of this node** (killed mid-walk, respawned): ``mpc_node`` latches the plan
+being executed (``/footsteps/optimized``, transient-local), so a node that starts mid-walk
+receives it before its first tick (taken once the pipeline has been connected for
+:data:`START_MARGIN_S`) and resumes on it: the estimator anchored on the plan's soles in
+contact, a swinging foot on its step (:meth:`WalkingController.resume`), the ZMP command the
+measured ZMP, and an IS-MPC update at once. Without a latched plan it starts standing. The
+bridge sends the tick it waits on again once the new node subscribes
+(:mod:`sim_bridge.sim_bridge_node`).
+
 **Schedules** (parameter ``schedule``), two strategies:
 
 * :class:`LockstepUpdates` (``lockstep``): the tick of an update waits for the answers of its
@@ -132,6 +141,11 @@ RESTART_RESEND_S = 1.0
 """After a restart, the period of the re-sends until an answer comes [s]: the restarted
 stage may still be matching its own inputs, and a copy of a stage's answer sent before it
 matched is lost (volatile)."""
+START_MARGIN_S = 0.5
+"""Wall time the pipeline is connected before the first tick is taken [s]: the latched plan
+in force, if any, arrives once its subscription matched (a restart resumes on it)."""
+RESUMED_LINE = "resumed mid-walk"
+"""Logged when the node starts on the plan in force instead of standing."""
 PIPELINE_STAGES = ("footstep_planner_node", "feasibility_node", "mpc_node",
                    "force_distribution_node")  # fmt: skip
 """The nodes that subscribe /pendulum/state."""
@@ -351,10 +365,17 @@ class WbcNode(WalkingControllerNode):
             m.plan_from_msg,
             lambda msg: m.foot_references_from_msg(msg)[1],
         )
+        # the plan being executed is latched (mpc_node, transient-local): a wbc_node that
+        # starts mid-walk receives it and resumes on it
+        qos_of = {m.OPTIMIZED_FOOTSTEPS_TOPIC: m.PLAN_QOS}
         self.output_subs = [
-            self.create_subscription(JointTrajectory, topic, self._output(topic, decode), qos)
+            self.create_subscription(
+                JointTrajectory, topic, self._output(topic, decode), qos_of.get(topic, qos)
+            )
             for topic, decode in zip(PIPELINE_OUTPUTS, decoders, strict=True)
         ]
+        self.plan_in_force: tuple[int, FootstepPlan] | None = None  # before the first tick
+        self._connected_s: float | None = None  # since when the pipeline is connected
         self.intent = GaitIntent()  # the reference stage's, with the newest /footsteps/gait
         self.create_subscription(JointState, m.GAIT_TOPIC, self._on_gait, qos)
         r = self.robot
@@ -364,7 +385,7 @@ class WbcNode(WalkingControllerNode):
         self.held = InForce()
         self.counters |= {"updates": 0, "held_updates": 0, "resent_states": 0,
                           "resent_first_state": 0, "late_answers": 0,
-                          "missing_answers": 0}  # fmt: skip
+                          "missing_answers": 0, "resumed": 0}  # fmt: skip
         self.wall_ms["pipeline"] = deque(maxlen=WALL_SAMPLES)  # state sent -> answers in [ms]
         self.applied_after_ms: deque[float] = deque(maxlen=LATENCY_SAMPLES)  # sim time [ms]
         if self.values["schedule"] == LockstepUpdates.name:
@@ -372,6 +393,8 @@ class WbcNode(WalkingControllerNode):
         else:
             ticks = round(self.values["state_prediction_s"] / self.controller.period_s)
             self.updates = FreeRunningUpdates(self, ticks)
+        # sensors that came while the node could not start yet are taken once it may
+        self.create_timer(RESEND_POLL_S, self._start_when_ready, clock=self.steady_clock)
 
     def _settings(self, flat: dict[str, object]) -> ControllerNodeSettings:
         settings = super()._settings(flat)
@@ -386,11 +409,43 @@ class WbcNode(WalkingControllerNode):
         return SENSOR_QOS_FREE_RUNNING
 
     # ------------------------------------------------------------------ the tick
+    def _try_tick(self) -> None:
+        """Ticks, once the node may start: the first waits until the pipeline has been
+        connected for :data:`START_MARGIN_S` (so that a plan in force, latched, is in)."""
+        if self.started or self._may_start():
+            super()._try_tick()
+
+    def _start_when_ready(self) -> None:
+        if not self.started:
+            self._try_tick()
+
+    def _may_start(self) -> bool:
+        if not self.pipeline_connected():
+            self._connected_s = None
+            return False
+        now = time.monotonic()
+        if self._connected_s is None:
+            self._connected_s = now
+        return now - self._connected_s >= START_MARGIN_S
+
     def _start(self, sensors, sample) -> None:
-        super()._start(sensors, sample)
-        standing = self.controller.layer.plan  # standing on the anchored soles
-        self.held.plan = standing
-        self.stance_pub.publish(m.plan_to_msg(standing, sample.stamp_ns))
+        """Standing at a first start; on the plan in force if one is latched (this node
+        restarted mid-walk: :meth:`WalkingController.resume`)."""
+        if self.plan_in_force is None:
+            super()._start(sensors, sample)
+            standing = self.controller.layer.plan  # standing on the anchored soles
+            self.held.plan = standing
+            self.stance_pub.publish(m.plan_to_msg(standing, sample.stamp_ns))
+            return
+        planned_ns, plan = self.plan_in_force
+        self.controller.resume(sensors, plan)
+        self.started, self.first_tick_ns, self.held.plan = True, sample.stamp_ns, plan
+        self.counters["resumed"] = 1
+        support = ", ".join(sorted(foot.value for foot in self.controller.wbc.support))
+        self.get_logger().info(
+            f"{RESUMED_LINE} at t = {sample.stamp_ns / 1e9:.3f} s on the plan of "
+            f"t = {planned_ns / 1e9:.3f} s (support: {support})"
+        )
 
     def _step(self, sensors, sample, in_force) -> ControllerOutput | None:
         timings: dict[str, float] = {}
@@ -486,6 +541,8 @@ class WbcNode(WalkingControllerNode):
             except m.MessageError as error:
                 self._bad(topic, str(error))
                 value = None
+            if topic == m.OPTIMIZED_FOOTSTEPS_TOPIC and value is not None and not self.started:
+                self.plan_in_force = (stamp_ns, value)
             self.outputs.add(topic, stamp_ns, value)
             if stamp_ns not in self.arrived_s and self.outputs.ready(stamp_ns) is not None:
                 self.arrived_s[stamp_ns] = time.monotonic()
