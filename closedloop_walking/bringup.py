@@ -956,13 +956,15 @@ def _raise_interrupt(signum, frame) -> None:
 
 def build_summary(spec: BringupSpec, observer: Observer, codes, died, wall_s: float) -> dict:
     """``summary.json`` of a run (module docstring)."""
+    from closedloop_walking.nodes.messages import CMD_VEL_TOPIC
+
     summary = {"robot": spec.robot.name, "scheme": spec.scheme, "graph": f"dds-{spec.graph}",
                "fell": observer.fell_at_s is not None, "fell_at_s": observer.fell_at_s,
                "fall_reason": observer.fall_reason or None,
                "namespace": observer.namespace}  # fmt: skip
     command = {"vx_mps": spec.vx_mps, "vy_mps": spec.vy_mps, "wz_radps": spec.wz_radps,
                "until_s": spec.simulation_spec().command_end_s,
-               "source": "/cmd_vel" if spec.external_command else "scripted"}  # fmt: skip
+               "source": CMD_VEL_TOPIC if spec.external_command else "scripted"}  # fmt: skip
     if observer.start_base is not None and observer.final is not None:
         start, (stamp_ns, final) = observer.start_base, observer.final
         start_xy, final_xy = np.array(start.position_m[:2]), np.array(final.position_m[:2])
