@@ -369,7 +369,8 @@ def test_walks_at_the_command_like_the_in_process_planner_and_stops_when_it_goes
     assert (report["missed_ticks"], report["planner_errors"]) == ("0", "0")
     assert report["level"] == DiagnosticStatus.WARN  # stale after commands
     log = process.stderr()
-    assert log.count("refusing /cmd_vel") == 2 and "linear.x=nan" in log and "1e+06" in log
+    assert log.count(f"refusing {m.CMD_VEL_TOPIC}") == 2
+    assert "linear.x=nan" in log and "1e+06" in log
     assert "clamped to the robot's limits" in log and "ramping to zero" in log
 
 

@@ -231,8 +231,9 @@ def test_the_video_of_a_recorded_bringup_starts_as_the_in_process_video(walk_vid
         cwd=REPO_ROOT, env=env, capture_output=True, text=True, timeout=300,
     )  # fmt: skip
     assert done.returncode == 0, done.stderr[-3000:]
-    done = subprocess.run([*cli, "video", str(bag), "--out", str(video)], cwd=REPO_ROOT,
-                          env=env, capture_output=True, text=True, timeout=300)  # fmt: skip
+    done = subprocess.run([*cli, "video", str(bag), "--out", str(video), "--until",
+                           str(DURATION_S)], cwd=REPO_ROOT, env=env, capture_output=True,
+                          text=True, timeout=300)  # the bag goes on past --duration  # fmt: skip
     assert done.returncode == 0, done.stderr[-3000:]
 
     rec = recording_of(read_bag(bag)[0])
