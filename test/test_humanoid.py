@@ -154,9 +154,8 @@ def assert_walks_10_s_at_0_15_mps(robot, scheme: str) -> None:
 
 def test_the_dcm_stabilizer_baseline_walks_10_s_at_0_15_mps(jvrc1):
     """The semi-closed-loop baseline of Sec. VI-B (IS-MPC on the measured DCM with the
-    instantaneous ZMP model, DCM stabilizer every δ; stabilizer gains of jvrc1.yaml, not
-    tuned), commanded for the whole 10 s. Measured: 1.38 m, final error 0.14 m, max tilt
-    0.8°. It also walks 0.1 and 0.2 m/s and stands after a stop."""
+    instantaneous ZMP model, DCM stabilizer every δ; its tuned gains in jvrc1.yaml's
+    ``stabilizer:`` section), commanded for the whole 10 s."""
     assert_walks_10_s_at_0_15_mps(jvrc1, "dcm-closed-loop-stabilizer")
 
 
