@@ -932,6 +932,9 @@ def run_bringup(spec: BringupSpec, out=None) -> tuple[int, dict]:
     summary["interrupted"], summary["start_failure"] = interrupted, failure
     summary |= {"refused": refused, "respawned": run.respawned, "run_id": run.run_id,
                 "recorder_exit": run.recorder_exit}  # fmt: skip
+    if refused:  # what the observer saw was another graph's robot: no walk to report
+        for key in OBSERVED_WALK_KEYS:
+            summary.pop(key, None)
     summary["niceness"] = run.niceness
     summary["cpu_s"] = walk_cpu_s(getattr(run, "cpu_start_s", {}), getattr(run, "cpu_s", {}))
     code, summary["failure"] = verdict(summary)
@@ -952,6 +955,13 @@ def walk_cpu_s(start: dict, end: dict) -> dict[str, float]:
 
 def _raise_interrupt(signum, frame) -> None:
     raise KeyboardInterrupt
+
+
+OBSERVED_WALK_KEYS = (
+    "duration_s", "distance_m", "final_base_xy", "final_base_xyz", "commanded_final_xy",
+    "final_error_m", "max_base_tilt_deg", "real_time_factor",
+)  # fmt: skip
+"""The summary's figures of the walk observed on the graph's topics."""
 
 
 def build_summary(spec: BringupSpec, observer: Observer, codes, died, wall_s: float) -> dict:
