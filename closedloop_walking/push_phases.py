@@ -141,10 +141,15 @@ def gait_cycle(single_supports: Sequence[SingleSupport]) -> tuple[float, float]:
     return 0.5 * (a.start_s + a.end_s), 0.5 * (b.start_s + b.end_s)
 
 
-def phase_time(cycle_s: tuple[float, float], phase: float) -> float:
-    """t_0 + φ (t_1 − t_0) [s], rounded to whole milliseconds."""
+def check_phase(phase: float) -> None:
+    """InvalidInputError unless ``phase`` φ lies in [0, 1) of a gait cycle."""
     if not 0.0 <= phase < 1.0:
         raise InvalidInputError(f"phase must lie in [0, 1), got {phase}")
+
+
+def phase_time(cycle_s: tuple[float, float], phase: float) -> float:
+    """t_0 + φ (t_1 − t_0) [s], rounded to whole milliseconds."""
+    check_phase(phase)
     t0, t1 = cycle_s
     return round(t0 + phase * (t1 - t0), _PHASE_TIME_DECIMALS)
 

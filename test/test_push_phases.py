@@ -14,6 +14,7 @@ from closedloop_walking.push_phases import (
     PushInstant,
     SingleSupport,
     bisect_impulse,
+    check_phase,
     gait_cycle,
     phase_fractions,
     phase_time,
@@ -53,6 +54,8 @@ def test_the_cycle_spans_two_steps_from_the_third_single_support():
     for bad in (-0.1, 1.0):
         with pytest.raises(InvalidInputError, match="phase"):
             phase_time((t0, t1), bad)
+        with pytest.raises(InvalidInputError, match="phase"):
+            check_phase(bad)
 
 
 def test_the_swing_foot_is_the_one_in_the_air_or_next_to_lift_off():

@@ -75,7 +75,7 @@ from closedloop_walking.core.errors import InvalidInputError
 from closedloop_walking.humanoid.simulate import run_simulation
 from closedloop_walking.humanoid.sweep import PushSweepSetup, push_instant_at, sim_push, survived
 from closedloop_walking.parallel import run_tasks
-from closedloop_walking.push_phases import check_direction, phase_time
+from closedloop_walking.push_phases import check_direction, check_phase
 
 GAIN_GRID: dict[str, tuple[float, ...]] = {
     "dcm_prop_gain": (1.5, 2.0, 3.0, 4.0, 6.0, 8.0),
@@ -192,7 +192,7 @@ class TuneSetup:
                 raise InvalidInputError(f"stabilizer tuning: push {direction} impulse must be "
                                         f"> 0 N s, got {impulse}")  # fmt: skip
         for phase in self.phases:
-            phase_time((0.0, 1.0), phase)
+            check_phase(phase)
         if not (self.max_dcm_rms_m > 0.0 and self.duration_s > 3.0):
             raise InvalidInputError("stabilizer tuning: the DCM bound must be > 0 and the "
                                     "walk longer than its 3 s stop")  # fmt: skip

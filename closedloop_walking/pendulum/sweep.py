@@ -33,6 +33,7 @@ from closedloop_walking.push_phases import (
     SingleSupport,
     bisect_impulse,
     check_direction,
+    check_phase,
     gait_cycle,
     phase_fractions,
     phase_time,
@@ -64,7 +65,7 @@ class SweepSetup:
 
     def __post_init__(self) -> None:
         check_direction(self.direction, walking=True)
-        phase_time((0.0, 1.0), self.phase)  # InvalidInputError outside [0, 1)
+        check_phase(self.phase)
 
     def base(self, scheme: str) -> EpisodeSpec:
         """The unpushed episode."""
