@@ -928,13 +928,11 @@ def run_bringup(spec: BringupSpec, out=None) -> tuple[int, dict]:
         except RefusedError as error:  # a stranger seen only now: the run is not trusted
             refused = refused or str(error)
         codes = run.stop()
-    summary = build_summary(spec, run.observer, codes, run.died, time.monotonic() - wall_start)
+    wall_s = time.monotonic() - wall_start
+    summary = build_summary(spec, run.observer, codes, run.died, wall_s, trusted=not refused)
     summary["interrupted"], summary["start_failure"] = interrupted, failure
     summary |= {"refused": refused, "respawned": run.respawned, "run_id": run.run_id,
                 "recorder_exit": run.recorder_exit}  # fmt: skip
-    if refused:  # what the observer saw was another graph's robot: no walk to report
-        for key in OBSERVED_WALK_KEYS:
-            summary.pop(key, None)
     summary["niceness"] = run.niceness
     summary["cpu_s"] = walk_cpu_s(getattr(run, "cpu_start_s", {}), getattr(run, "cpu_s", {}))
     code, summary["failure"] = verdict(summary)
@@ -957,15 +955,11 @@ def _raise_interrupt(signum, frame) -> None:
     raise KeyboardInterrupt
 
 
-OBSERVED_WALK_KEYS = (
-    "duration_s", "distance_m", "final_base_xy", "final_base_xyz", "commanded_final_xy",
-    "final_error_m", "max_base_tilt_deg", "real_time_factor",
-)  # fmt: skip
-"""The summary's figures of the walk observed on the graph's topics."""
-
-
-def build_summary(spec: BringupSpec, observer: Observer, codes, died, wall_s: float) -> dict:
-    """``summary.json`` of a run (module docstring)."""
+def build_summary(
+    spec: BringupSpec, observer: Observer, codes, died, wall_s: float, trusted: bool = True
+) -> dict:
+    """``summary.json`` of a run (module docstring); the walk's figures only of a ``trusted``
+    graph (a refused one's topics carried another graph's robot)."""
     from closedloop_walking.nodes.messages import CMD_VEL_TOPIC
 
     summary = {"robot": spec.robot.name, "scheme": spec.scheme, "graph": f"dds-{spec.graph}",
@@ -975,7 +969,7 @@ def build_summary(spec: BringupSpec, observer: Observer, codes, died, wall_s: fl
     command = {"vx_mps": spec.vx_mps, "vy_mps": spec.vy_mps, "wz_radps": spec.wz_radps,
                "until_s": spec.simulation_spec().command_end_s,
                "source": CMD_VEL_TOPIC if spec.external_command else "scripted"}  # fmt: skip
-    if observer.start_base is not None and observer.final is not None:
+    if trusted and observer.start_base is not None and observer.final is not None:
         start, (stamp_ns, final) = observer.start_base, observer.final
         start_xy, final_xy = np.array(start.position_m[:2]), np.array(final.position_m[:2])
         commanded, command["followed"] = commanded_path(
@@ -991,7 +985,7 @@ def build_summary(spec: BringupSpec, observer: Observer, codes, died, wall_s: fl
             "max_base_tilt_deg": observer.max_tilt_deg,
         }
     first, end = observer.first_clock, observer.end_wall_s
-    if first is not None and end is not None and end > first[1]:
+    if trusted and first is not None and end is not None and end > first[1]:
         sim_s = (observer.duration_ns - first[0]) / 1e9
         summary["real_time_factor"] = sim_s / (end - first[1])
     summary["schedule"] = "free_running" if spec.realtime else "lockstep"

@@ -398,8 +398,8 @@ def _assert_walk_goes_on(summary: dict, within_m: float) -> None:
 
 @pytest.mark.xfail(
     strict=False,
-    reason="known intermittent hang: 1 of 6 clean-clone runs of 2026-12-22 waited past the "
-    "150 s guard after the respawn (bringup's stall exit did not fire); passes otherwise",
+    reason="intermittent: 1 of 6 clean-clone runs of 2026-12-22 exceeded the 150 s guard "
+    "after the respawn (a hang or a slow run: not diagnosed); passes otherwise",
 )
 def test_the_mpc_node_killed_mid_walk_and_respawned_the_walk_goes_on(dds_env, tmp_path):
     """Item 7: the IS-MPC node SIGKILLed while walking, restarted by bringup (--respawn).
@@ -661,6 +661,8 @@ def test_the_summary_scores_the_commands_the_planner_followed():
     observer.followed = []  # none received (the run ended before the first update)
     np.testing.assert_allclose(build_summary(spec, observer, {}, [], 8.0)["commanded_final_xy"],
                                [0.0, 0.0])  # fmt: skip
+    refused = build_summary(spec, observer, {}, [], 8.0, trusted=False)  # a stray's robot
+    assert not {"duration_s", "distance_m", "final_error_m", "real_time_factor"} & set(refused)
 
 
 def test_node_settings_are_validated_naming_the_key():
