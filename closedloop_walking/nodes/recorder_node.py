@@ -67,6 +67,7 @@ from rclpy.qos import (
 from rclpy.topic_endpoint_info import TopicEndpointInfo
 
 from closedloop_walking.bag import COMPRESSIONS, BagError, BagWriter, OfferedQos, message_class
+from closedloop_walking.nodes.messages import resolved_topic
 from closedloop_walking.nodes.process import run_node
 
 NODE_NAME = "recorder_node"
@@ -104,8 +105,7 @@ def in_namespace(topic: str, namespace: str) -> bool:
 
 def resolved_patterns(patterns: Sequence[str], namespace: str) -> tuple[str, ...]:
     """The ``topics``/``exclude`` patterns as absolute ones (a relative one in ``namespace``)."""
-    prefix = namespace.rstrip("/") + "/"
-    return tuple(p if p.startswith("/") else prefix + p for p in patterns)
+    return tuple(resolved_topic(p, namespace) for p in patterns)
 
 
 def selected(topic: str, settings: RecorderSettings, namespace: str = "/") -> bool:
